@@ -1,0 +1,10 @@
+"""EHGO-RLS-DI output-feedback quadrotor control (Lee, Seo, Lee, Boss, Choi).
+
+Public API (stable names): Measurement, Reference, Command, build_controller, load_airframe,
+load_gains, load_mission, ConfigError. See README.md.
+"""
+
+from offboard.config import ConfigError
+from offboard.types import Command, Measurement, Reference
+
+__all__ = ["Command", "ConfigError", "Measurement", "Reference"]

@@ -1,0 +1,65 @@
+"""`offboard` command line. Each subcommand lives in its own module, which provides
+`add_arguments(parser)` and `run(args) -> int`; this file only dispatches and turns a
+ConfigError (or any other user-facing error) into one line on stderr and a non-zero exit."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from offboard.config import ConfigError
+
+# name -> (module, one-line help)
+COMMANDS: dict[str, tuple[str, str]] = {
+    "simulate": ("offboard.simulate", "fly a mission offline against the sim/ plant"),
+    "reproduce": ("offboard.reproduce", "reproduce the paper's Table 1 / Section 6.1 results"),
+    "bench": ("offboard.bench", "controller step time and offline simulation speed"),
+    "sim": ("sim.cli", "run the bundled PX4-like MAVLink vehicle"),
+    "fly": ("offboard.fly", "fly a mission on a MAVLink vehicle through MAVSDK"),
+    "demo": ("offboard.demo", "start the bundled vehicle and fly hold/circle/hold through MAVSDK"),
+    "missions": ("offboard.mission.cli", "list the bundled missions"),
+    "report": ("offboard.report", "RMSe table and plots from a flight log"),
+    "compare": ("offboard.compare", "fly several controllers against the bundled vehicle"),
+}
+
+
+class UserError(Exception):
+    """An error the user can fix (bad URL, port in use, ...); printed as one line."""
+
+
+def build_parser() -> tuple[argparse.ArgumentParser, dict[str, object]]:
+    parser = argparse.ArgumentParser(prog="offboard", description=__doc__.split("\n")[0])
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    modules: dict[str, object] = {}
+    for name, (modname, help_) in COMMANDS.items():
+        try:
+            mod = importlib.import_module(modname)
+        except ModuleNotFoundError as e:
+            if e.name and modname.startswith(e.name):
+                continue  # capability not built yet
+            raise
+        p = sub.add_parser(name, help=help_, description=help_)
+        mod.add_arguments(p)
+        modules[name] = mod
+    return parser, modules
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser, modules = build_parser()
+    args = parser.parse_args(argv)
+    if not args.command:
+        parser.print_help()
+        return 2
+    try:
+        return int(modules[args.command].run(args) or 0)
+    except (ConfigError, UserError) as e:
+        print(f"offboard {args.command}: error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"offboard {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
