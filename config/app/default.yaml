@@ -1,0 +1,14 @@
+# Safety limits of the offboard app (offboard/safety.py). Altitudes are above home, m, positive up.
+geofence:
+  radius: 15.0          # m, horizontal distance from home
+  altitude_min: 0.5     # m; checked only once tracking has started
+  altitude_max: 15.0    # m
+tilt_limit: 45.0        # deg, |roll| or |pitch| beyond this -> failsafe
+stale:
+  cycles: 5             # telemetry older than this many 4 ms cycles is stale: hold last command
+  hold_time: 0.2        # s of stale telemetry before leaving offboard (-> Hold)
+link_lost_time: 3.0     # s without any telemetry: the autopilot's own failsafe owns the vehicle
+land_on_failsafe: true  # after leaving offboard to Hold: land and disarm
+takeoff_timeout: 30.0   # s to reach the mission start altitude
+land_timeout: 60.0      # s to land and disarm at the end
+prestream_time: 1.5     # s of setpoints before offboard start (PX4 needs > 1 s)

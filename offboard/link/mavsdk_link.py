@@ -1,0 +1,340 @@
+"""The MAVSDK link: connection, newest-sample telemetry, offboard setpoint senders, actions.
+
+This is the ONLY place where MAVSDK's degrees (EulerAngle, AttitudeRate) are converted to and
+from the radians used everywhere else.
+
+Telemetry: MAVSDK's asyncio `subscribe_*` generators feed unbounded queues, so a consumer that
+falls behind reads ever older samples. Instead each stream here is subscribed with the native
+callback (MAVSDK's receive thread) and stored in a `Latest` slot that keeps only the newest
+value and its arrival time (time.perf_counter, s). The control loop is woken through the event
+loop (call_soon_threadsafe) and always reads the newest sample.
+
+Setpoints: the asyncio wrapper runs every setter through a thread pool (run_in_executor); a
+setpoint setter in the C++ core only queues a MAVLink message and returns, so the senders here
+call the native plugin directly from the loop, which saves a thread hop (~0.1-0.3 ms) per cycle.
+Actions (arm, takeoff, offboard start/stop ...) wait for a COMMAND_ACK and stay async.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import math
+import threading
+import time
+from collections import deque
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from offboard.types import Measurement
+
+DEG = math.pi / 180.0
+
+
+class LinkError(Exception):
+    """Connection or action failure; str() is one line for the user."""
+
+
+@dataclass
+class Sample:
+    """One telemetry value with its arrival time (perf_counter, s) and a sequence number."""
+
+    value: Any
+    t_arrival: float
+    seq: int
+
+
+class Latest:
+    """Newest sample of one stream. put() runs on MAVSDK's thread; readers run on the loop.
+
+    A single attribute assignment of an immutable Sample is atomic under the GIL, so readers
+    never see a torn value."""
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+        self.sample: Sample | None = None
+        self._seq = 0
+        self._listeners: list[tuple[asyncio.AbstractEventLoop, Any]] = []
+
+    def put(self, value: Any) -> None:
+        self._seq += 1
+        self.sample = Sample(value, time.perf_counter(), self._seq)
+        for loop, cb in self._listeners:
+            try:
+                loop.call_soon_threadsafe(cb, self.name)
+            except RuntimeError:  # loop closed during shutdown
+                pass
+
+    def listen(self, loop: asyncio.AbstractEventLoop, cb) -> None:
+        self._listeners.append((loop, cb))
+
+    @property
+    def seq(self) -> int:
+        return self.sample.seq if self.sample else 0
+
+    def age(self, now: float | None = None) -> float:
+        """Seconds since the newest sample arrived (inf if none yet)."""
+        if self.sample is None:
+            return math.inf
+        return (time.perf_counter() if now is None else now) - self.sample.t_arrival
+
+
+class NewSampleWaiter:
+    """Wakes the control loop when a stream delivers a new sample (no queue, no backlog)."""
+
+    def __init__(self, loop: asyncio.AbstractEventLoop) -> None:
+        self.loop = loop
+        self._fut: asyncio.Future | None = None
+        self.pending: set[str] = set()
+
+    def notify(self, name: str) -> None:  # on the loop thread
+        self.pending.add(name)
+        if self._fut is not None and not self._fut.done():
+            self._fut.set_result(True)
+
+    async def wait(self, timeout: float) -> bool:
+        """Wait until some stream delivered a sample (True) or timeout seconds (False)."""
+        if self.pending:
+            return True
+        fut = self.loop.create_future()
+        self._fut = fut
+        handle = self.loop.call_later(timeout, lambda: fut.done() or fut.set_result(False))
+        try:
+            return await fut
+        finally:
+            handle.cancel()
+            self._fut = None
+
+
+@dataclass
+class Attitude:
+    """Euler attitude from ATTITUDE: t vehicle time s (time_boot), euler (phi, theta, psi) rad."""
+
+    t: float
+    euler: tuple[float, float, float]
+
+
+@dataclass
+class PosVel:
+    """LOCAL_POSITION_NED: position m, velocity m/s, NED."""
+
+    position: tuple[float, float, float]
+    velocity: tuple[float, float, float]
+
+
+_MODES = {  # mavsdk FlightMode enum names -> PX4 mode names used in our logs / autopilot
+    "HOLD": "AUTO.LOITER", "TAKEOFF": "AUTO.TAKEOFF", "LAND": "AUTO.LAND",
+    "OFFBOARD": "OFFBOARD", "POSCTL": "POSCTL", "ALTCTL": "ALTCTL", "MISSION": "AUTO.MISSION",
+    "RETURN_TO_LAUNCH": "AUTO.RTL", "READY": "AUTO.READY", "MANUAL": "MANUAL",
+    "STABILIZED": "STABILIZED", "ACRO": "ACRO", "UNKNOWN": "UNKNOWN",
+}
+
+
+class MavsdkLink:
+    """One vehicle through MAVSDK 4 (native binding). Create with `await MavsdkLink.connect()`."""
+
+    def __init__(self) -> None:
+        self.attitude = Latest("attitude")
+        self.posvel = Latest("posvel")
+        self.rates = Latest("rates")
+        self.armed = Latest("armed")
+        self.in_air = Latest("in_air")
+        self.landed_state = Latest("landed_state")
+        self.flight_mode = Latest("flight_mode")
+        self.health = Latest("health")
+        self.connected = Latest("connected")
+        self.status_texts: deque[tuple[float, str, str]] = deque(maxlen=200)
+        self.mavsdk_log: deque[tuple[float, str, str]] = deque(maxlen=200)
+        self._lock = threading.Lock()
+        self.url = ""
+        self.mavsdk = None
+        self.system = None
+        self._handles: list[Any] = []
+
+    # ------------------------------------------------------------------ connection
+    @classmethod
+    async def connect(cls, url: str, timeout: float = 10.0, quiet: bool = True) -> MavsdkLink:
+        """Open `url` (MAVSDK form: udpin://0.0.0.0:14540, serial:///dev/ttyAMA0:921600,
+        tcpout://HOST:PORT) and wait up to timeout s for an autopilot. Raises LinkError."""
+        from mavsdk.asyncio import ComponentType, Configuration, Mavsdk, MavsdkConnectionError
+
+        link = cls()
+        link.url = url
+        link._install_log_hook(quiet)
+        cfg = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
+        link.mavsdk = Mavsdk(cfg)
+        try:
+            await link.mavsdk.add_any_connection(url)
+        except MavsdkConnectionError as e:
+            link.close()
+            reason = str(e).split(":")[-1].strip()
+            raise LinkError(f"cannot open {url!r}: {reason}") from None
+        system = await link.mavsdk.first_autopilot(timeout)
+        if system is None:
+            link.close()
+            raise LinkError(f"no autopilot heard on {url} within {timeout:g} s")
+        link.system = system
+        link._make_plugins()
+        link._subscribe()
+        return link
+
+    def _install_log_hook(self, quiet: bool) -> None:
+        """Keep MAVSDK's console chatter out of the dashboard: record it, print nothing."""
+        from mavsdk import LogLevel, log_subscribe
+
+        def hook(level, message, file, line) -> bool:
+            self.mavsdk_log.append((time.perf_counter(), level.name, message))
+            return quiet or level < LogLevel.WARN
+
+        log_subscribe(hook)
+
+    def _make_plugins(self) -> None:
+        from mavsdk.asyncio.plugins.action import ActionAsync
+        from mavsdk.asyncio.plugins.offboard import OffboardAsync
+        from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
+        from mavsdk.plugins.offboard import (
+            ActuatorControl,
+            ActuatorControlGroup,
+            AttitudeRate,
+            OffboardError,
+        )
+
+        self.telemetry = TelemetryAsync(self.system)
+        self.action = ActionAsync(self.system)
+        self.offboard = OffboardAsync(self.system)
+        self._tel = self.telemetry._plugin  # native plugins: callbacks and direct setters
+        self._off = self.offboard._plugin
+        self._ActuatorControl = ActuatorControl
+        self._ActuatorControlGroup = ActuatorControlGroup
+        self._AttitudeRate = AttitudeRate
+        self._OffboardError = OffboardError
+
+    def _subscribe(self) -> None:
+        tel = self._tel
+
+        def on_att(e) -> None:
+            self.attitude.put(Attitude(e.timestamp_us * 1e-6,
+                                       (e.roll_deg * DEG, e.pitch_deg * DEG, e.yaw_deg * DEG)))
+
+        def on_pv(pv) -> None:
+            p, v = pv.position, pv.velocity
+            self.posvel.put(PosVel((p.north_m, p.east_m, p.down_m),
+                                   (v.north_m_s, v.east_m_s, v.down_m_s)))
+
+        def on_rates(w) -> None:
+            self.rates.put((w.roll_rad_s, w.pitch_rad_s, w.yaw_rad_s))
+
+        def on_text(st) -> None:
+            self.status_texts.append((time.perf_counter(), st.type.name, st.text))
+
+        subs = [
+            (tel.subscribe_attitude_euler, on_att),
+            (tel.subscribe_position_velocity_ned, on_pv),
+            (tel.subscribe_attitude_angular_velocity_body, on_rates),
+            (tel.subscribe_armed, lambda a: self.armed.put(bool(a))),
+            (tel.subscribe_in_air, lambda a: self.in_air.put(bool(a))),
+            (tel.subscribe_landed_state, lambda s: self.landed_state.put(s.name)),
+            (tel.subscribe_flight_mode, lambda m: self.flight_mode.put(_MODES.get(m.name,
+                                                                                   m.name))),
+            (tel.subscribe_health, lambda h: self.health.put(h)),
+            (tel.subscribe_status_text, on_text),
+        ]
+        # MAVSDK's callbacks receive (data, user_data)
+        for sub, cb in subs:
+            self._handles.append(sub(lambda d, _ud, cb=cb: cb(d)))
+        sysn = self.system._system
+        self._handles.append(sysn.subscribe_is_connected(
+            lambda c, _ud=None: self.connected.put(bool(c))))
+        self.connected.put(True)
+
+    # ------------------------------------------------------------------ telemetry
+    def listen(self, loop: asyncio.AbstractEventLoop, cb, streams=("attitude", "posvel")) -> None:
+        for name in streams:
+            getattr(self, name).listen(loop, cb)
+
+    async def set_rates(self, hz: float) -> None:
+        """Ask for attitude, angular velocity and local position at hz (SET_MESSAGE_INTERVAL)."""
+        for f in (self.telemetry.set_rate_attitude_euler,
+                  self.telemetry.set_rate_position_velocity_ned):
+            try:
+                await f(hz)
+            except Exception as e:  # noqa: BLE001 - reported, not fatal
+                raise LinkError(f"cannot set telemetry rate to {hz:g} Hz: {e}") from None
+
+    def measurement(self, with_rates: bool = True) -> Measurement | None:
+        """Newest sample as a Measurement (t = vehicle time of the attitude sample, s)."""
+        a, pv = self.attitude.sample, self.posvel.sample
+        if a is None or pv is None:
+            return None
+        r = self.rates.sample
+        return Measurement(a.value.t, np.array(pv.value.position), np.array(a.value.euler),
+                           velocity=np.array(pv.value.velocity),
+                           body_rates=np.array(r.value) if (with_rates and r) else None)
+
+    def value(self, name: str, default: Any = None) -> Any:
+        s = getattr(self, name).sample
+        return default if s is None else s.value
+
+    def position_ok(self) -> bool:
+        h = self.value("health")
+        pv = self.posvel.sample
+        ok = True if h is None else bool(getattr(h, "is_local_position_ok", True))
+        return ok and pv is not None and all(math.isfinite(x) for x in pv.value.position)
+
+    # ------------------------------------------------------------------ setpoints
+    def send_actuator(self, controls) -> None:
+        """Group 0 of SET_ACTUATOR_CONTROL_TARGET: (roll, pitch, yaw in [-1,1], thrust [0,1])."""
+        c = [float(x) for x in controls] + [0.0] * 4
+        ac = self._ActuatorControl([self._ActuatorControlGroup(c),
+                                    self._ActuatorControlGroup([math.nan] * 8)])
+        self._off.set_actuator_control(ac)
+
+    def send_rates(self, body_rates_rad_s, thrust: float) -> None:
+        """SET_ATTITUDE_TARGET body rates (rad/s here, deg/s to MAVSDK) + thrust in [0, 1]."""
+        p, q, r = (float(x) / DEG for x in body_rates_rad_s)
+        self._off.set_attitude_rate(self._AttitudeRate(p, q, r, float(thrust)))
+
+    # ------------------------------------------------------------------ actions
+    async def _act(self, what: str, coro) -> None:
+        try:
+            await coro
+        except Exception as e:  # ActionError / OffboardError carry the MAVSDK result
+            res = getattr(e, "result", None)
+            reason = res.name if res is not None else str(e)
+            raise LinkError(f"{what} failed: {reason}") from None
+
+    async def arm(self) -> None:
+        await self._act("arm", self.action.arm())
+
+    async def disarm(self) -> None:
+        await self._act("disarm", self.action.disarm())
+
+    async def takeoff(self, altitude: float) -> None:
+        await self._act("set takeoff altitude", self.action.set_takeoff_altitude(float(altitude)))
+        await self._act("takeoff", self.action.takeoff())
+
+    async def land(self) -> None:
+        await self._act("land", self.action.land())
+
+    async def hold(self) -> None:
+        await self._act("hold", self.action.hold())
+
+    async def start_offboard(self) -> None:
+        await self._act("offboard start", self.offboard.start())
+
+    async def stop_offboard(self) -> None:
+        """Leave offboard; MAVSDK commands AUTO.LOITER (PX4 Hold)."""
+        await self._act("offboard stop", self.offboard.stop())
+
+    # ------------------------------------------------------------------ teardown
+    def close(self) -> None:
+        try:
+            from mavsdk import log_unsubscribe
+
+            log_unsubscribe()
+        except Exception:  # noqa: BLE001
+            pass
+        if self.mavsdk is not None:
+            self.mavsdk.destroy()
+            self.mavsdk = None

@@ -1,0 +1,85 @@
+"""Unit tests of the app's pure parts: safety limits/monitor, output adapters, unit conversion."""
+
+import math
+
+import numpy as np
+import pytest
+
+from offboard.airframe import load_airframe
+from offboard.config import ConfigError
+from offboard.link.mavsdk_link import DEG, Latest
+from offboard.output import make_output
+from offboard.safety import SafetyMonitor, load_safety
+from offboard.types import Command, Measurement
+
+
+def _cmd(thrust=11.4, torque=(0.0, 0.0, 0.0), rates=(0.1, -0.2, 0.3), est=None):
+    return Command(thrust, np.array(torque), np.zeros(3), np.array(rates), est or {})
+
+
+def test_default_limits_load():
+    lim = load_safety()
+    assert lim.geofence_radius > 2.5  # the 2.5 m circle must fit
+    assert 0 < lim.tilt_limit < math.pi / 2
+    assert lim.prestream_time > 1.0  # PX4 needs > 1 s of setpoints
+
+
+def test_bad_safety_file_one_line(tmp_path):
+    p = tmp_path / "s.yaml"
+    p.write_text("geofence: {radius: 10, altitude_min: 5, altitude_max: 2}\ntilt_limit: 40\n"
+                 "stale: {cycles: 3, hold_time: 0.1}\nlink_lost_time: 2\nland_on_failsafe: true\n")
+    with pytest.raises(ConfigError) as e:
+        load_safety(p)
+    assert "altitude_max" in str(e.value) and "\n" not in str(e.value)
+    p.write_text(p.read_text() + "tilt_limt: 3\n")
+    with pytest.raises(ConfigError, match="altitude_max|tilt_limt"):
+        load_safety(p)
+
+
+def test_monitor_geofence_tilt_nan():
+    mon = SafetyMonitor(load_safety(), home=np.zeros(3))
+    ok = Measurement(0.0, [1.0, 1.0, -5.0], [0.1, 0.1, 0.0])
+    assert mon.check_measurement(ok) is None
+    assert mon.check_measurement(Measurement(0, [20.0, 0, -5], [0, 0, 0])).startswith("geofence")
+    assert "altitude" in mon.check_measurement(Measurement(0, [0, 0, -30.0], [0, 0, 0]))
+    low = Measurement(0, [0, 0, -0.1], [0, 0, 0])
+    assert mon.check_measurement(low, tracking=True).startswith("geofence")
+    assert mon.check_measurement(low, tracking=False) is None
+    assert mon.check_measurement(Measurement(0, [0, 0, -5], [1.0, 0, 0])).startswith("tilt")
+    assert mon.check_measurement(Measurement(0, [np.nan, 0, -5], [0, 0, 0])).startswith("nan")
+    assert mon.check_command(_cmd()) is None
+    assert mon.check_command(_cmd(thrust=np.inf)).startswith("nan")
+    bad = mon.check_command(_cmd(est={"sigma_X": np.array([0.0, np.nan, 0.0])}))
+    assert "sigma_X" in bad
+
+
+def test_actuator_output_round_trip():
+    af = load_airframe("paper_hw")
+    out = make_output("actuator", af)
+    sp = out.convert(_cmd(thrust=af.mass * af.g, torque=(0.05, -0.02, 0.01)))
+    assert sp.shape == (4,)
+    assert 0 < sp[3] < 1 and sp[0] > 0 > sp[1]
+    thrust, tau = out.norm.from_actuator(sp)
+    assert thrust == pytest.approx(af.mass * af.g)
+    assert np.allclose(tau, [0.05, -0.02, 0.01])
+    assert out.neutral()[3] == pytest.approx(sp[3])
+
+
+def test_rates_output_passes_body_rates_and_thrust():
+    af = load_airframe("paper_hw")
+    out = make_output("rates", af)
+    sp = out.convert(_cmd(thrust=af.mass * af.g, rates=(0.1, -0.2, 0.3)))
+    assert np.allclose(sp[:3], [0.1, -0.2, 0.3])
+    assert sp[3] == pytest.approx(af.hover_thrust)
+    with pytest.raises(ValueError):
+        make_output("position", af)
+
+
+def test_latest_keeps_only_newest():
+    slot = Latest("x")
+    assert slot.age() == math.inf
+    for i in range(100):
+        slot.put(i)
+    assert slot.sample.value == 99 and slot.seq == 100
+    assert 0 <= slot.age() < 1.0
+    assert 180 * DEG == pytest.approx(math.pi)
