@@ -1,0 +1,53 @@
+# `offboard reproduce table1`: Section 5 / Table 1 of Lee et al. (continuous-time simulation).
+# Every value the paper does not give is marked ASSUMED with the reason; the paper's results
+# are under `paper:` and are printed beside ours.
+airframe: paper_sim        # Section 5: m = 1 kg, I = diag(0.0093, 0.0107, 0.0195) kg m^2
+gains: paper_sim           # Section 5 gains, eps = (0.18, 1e-3, 1e-4), initial U_R and estimates
+sim: paper_sim             # sigma_X = -3 sin 2t, sigma_Theta = cos t on every axis
+mission: paper_sim         # x_r = [5 sin t, 5 cos t, 5 sin t], psi_d = 0 (absolute frame)
+controllers: [ehgo-rls-di, ehgo-fl, dob-csmc]
+
+# ASSUMED: the input-Jacobian perturbation. The paper says only "the same diagonal matrix is
+# added on each of the input Jacobian". We add D = perturbation * diag(B_d(0)) to the plant's
+# true B_d (B_d(0) = I^-1 at level attitude), i.e. the real torque effectiveness is
+# (1 + perturbation) times what all three controllers assume, on every axis. +0.5 (50 % more
+# effective actuators than modelled) is large enough to matter for a controller with a fixed
+# nominal Jacobian and small enough that the continuous EHGO-FL loop analysis still predicts
+# stability (FL with a fast disturbance estimate is stable for perturbation > -1); the sweep
+# below shows the whole range.
+perturbation: 0.5
+sweep: [-0.9, -0.75, -0.5, 0.0, 0.5, 1.0, 2.0, 4.0]
+
+# ASSUMED: the RMSe window. The paper says "over the experiment time duration" without giving
+# it. We integrate t_end = 20 s and report RMSe over [0, 10] s (the window the headline and
+# the sweep use, about 1.6 periods of the 2 pi s reference, including the initial transient
+# from the printed initial conditions), and also over the extra windows for comparison.
+t_end: 20.0
+window: [0.0, 10.0]
+extra_windows: [[0.0, 5.0], [0.0, 20.0], [5.0, 20.0]]
+sweep_t_end: 10.0
+
+# Section 5 initial conditions as printed: x1 = y1 = z1 = 1, x2 = 0.2, y2 = -0.1, z2 = 0.1,
+# all angles and rates 0 (world velocity NED, Euler rates = body rates at level attitude).
+initial_state:
+  position: [1.0, 1.0, 1.0]
+  velocity: [0.2, -0.1, 0.1]
+  euler: [0.0, 0.0, 0.0]
+  euler_rates: [0.0, 0.0, 0.0]
+
+# Stiff solver (see offboard/repro/continuous.py). The accuracy check (--check-accuracy)
+# re-runs the headline with rtol and atol halved and reports the relative RMSe change.
+solver:
+  method: Radau
+  rtol: 1.0e-6
+  atol: 1.0e-6
+  max_step: 0.05           # s
+  sample_dt: 0.002         # s, output grid for RMSe and plots
+  wall_budget_s: 15.0      # a run that needs longer is stopped and reported as diverged
+  divergence_m: 50.0       # position error that counts as diverged
+
+paper:                     # Table 1 (RMSe, sum of four rms terms)
+  ehgo-rls-di: 3.1233
+  ehgo-fl: 3.7084
+  dob-csmc: degraded       # printed "Degrated", no number
+  improvement_pct: 15.78   # (3.7084 - 3.1233) / 3.7084
