@@ -216,15 +216,16 @@ def _sample(controller, plant, reference, ts, zs, n_p) -> Trajectory:
     )
 
 
+def log_arrays(traj: Trajectory) -> dict[str, np.ndarray]:
+    """The flight-log columns offboard.metrics needs (t, x, y, z, xr, yr, zr, psi, psir)."""
+    return {"t": traj.t, "x": traj.position[:, 0], "y": traj.position[:, 1],
+            "z": traj.position[:, 2], "xr": traj.ref_position[:, 0],
+            "yr": traj.ref_position[:, 1], "zr": traj.ref_position[:, 2],
+            "psi": traj.euler[:, 2], "psir": traj.ref_yaw}
+
+
 def rmse_terms(traj: Trajectory, t0: float, t1: float) -> dict[str, float]:
-    """The paper's RMSe (Section 5) on the uniform output grid restricted to [t0, t1] s:
-    rms(x1 - xr) + rms(y1 - yr) + rms(z1 - zr) + rms(psi_r - psi1), yaw error wrapped."""
-    m = (traj.t >= t0 - 1e-12) & (traj.t <= t1 + 1e-12)
-    if not np.any(m):
-        return {k: float("nan") for k in ("x", "y", "z", "psi", "total")}
-    e = traj.position[m] - traj.ref_position[m]
-    epsi = np.angle(np.exp(1j * (traj.ref_yaw[m] - traj.euler[m, 2])))
-    out = {k: float(np.sqrt(np.mean(e[:, i] ** 2))) for i, k in enumerate("xyz")}
-    out["psi"] = float(np.sqrt(np.mean(epsi**2)))
-    out["total"] = out["x"] + out["y"] + out["z"] + out["psi"]
-    return out
+    """The paper's RMSe (offboard.metrics.rmse) on the uniform output grid over [t0, t1] s."""
+    from offboard.metrics import rmse
+
+    return rmse(log_arrays(traj), t0, t1)

@@ -3,10 +3,9 @@
 Definitions (the paper gives none; both rise-time conventions are reported):
 - rise_0_100: first time the response reaches 1 (underdamped textbook rise time,
   (pi - acos zeta) / omega_d for a second-order system), linear interpolation between samples;
-- rise_10_90: time from first reaching 0.1 to first reaching 0.9;
-- peak: time of the maximum (only if it overshoots 1), overshoot in %;
-- settling: first time after which |y - 1| stays <= band (2 % by default); None if the
-  response is still outside the band at the end of the record.
+- rise_10_90, peak (time of the maximum, only if it overshoots 1), overshoot %, settling
+  (|y - 1| stays <= band after it, 2 % by default; None if still outside at the end): as
+  offboard.metrics.step_response defines them.
 """
 
 from __future__ import annotations
@@ -29,32 +28,26 @@ def _cross(t: np.ndarray, y: np.ndarray, level: float) -> float | None:
 
 def step_metrics(t, y, band: float = 0.02) -> dict[str, float | None]:
     """Rise (0-100 % and 10-90 %), peak time, overshoot % and settling time (s) of a
-    response y(t) normalized so that its start is 0 and its target is 1."""
+    response y(t) normalized so that its start is 0 and its target is 1. The 10-90 % rise,
+    peak and settling times are offboard.metrics.step_response (one definition in the
+    project); only the 0-100 % rise time is added here. Times never reached are None."""
+    from offboard.metrics import step_response
+
     t = np.asarray(t, dtype=float)
     y = np.asarray(y, dtype=float)
+    none = {"rise_0_100": None, "rise_10_90": None, "peak": None, "overshoot_pct": None,
+            "settling": None}
     if t.size < 2 or not np.all(np.isfinite(y)):
-        return {"rise_0_100": None, "rise_10_90": None, "peak": None, "overshoot_pct": None,
-                "settling": None}
-    r100 = _cross(t, y, 1.0)
-    r10, r90 = _cross(t, y, 0.1), _cross(t, y, 0.9)
-    k = int(np.argmax(y))
-    peak = float(t[k]) if y[k] > 1.0 else None
-    over = float(100.0 * (y[k] - 1.0)) if y[k] > 1.0 else 0.0
-    outside = np.nonzero(np.abs(y - 1.0) > band)[0]
-    if outside.size == 0:
-        settle = float(t[0])
-    elif outside[-1] == t.size - 1:
-        settle = None
-    else:
-        j = int(outside[-1])
-        # interpolate the last exit from the band
-        lvl = 1.0 + band if y[j] > 1.0 else 1.0 - band
-        y0, y1 = y[j], y[j + 1]
-        frac = (lvl - y0) / (y1 - y0) if y1 != y0 else 1.0
-        settle = float(t[j] + frac * (t[j + 1] - t[j]))
-    return {"rise_0_100": r100,
-            "rise_10_90": (r90 - r10) if r10 is not None and r90 is not None else None,
-            "peak": peak, "overshoot_pct": over, "settling": settle}
+        return none
+    m = step_response(t, y, y0=0.0, y_final=1.0, t_step=float(t[0]), band=band)
+
+    def opt(v: float) -> float | None:
+        return None if not math.isfinite(v) else float(v)
+
+    over = m.overshoot > 0
+    return {"rise_0_100": _cross(t, y, 1.0), "rise_10_90": opt(m.rise_time),
+            "peak": opt(m.peak_time) if over else None, "overshoot_pct": float(m.overshoot),
+            "settling": opt(m.settling_time)}
 
 
 def second_order(k1: float, k2: float, t_end: float = 5.0, dt: float = 1e-4,
