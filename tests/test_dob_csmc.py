@@ -1,0 +1,216 @@
+"""DOB-CSMC baseline: hover, step, disturbance observer, Section 5 tracking, continuous form,
+and config validation. The plant here is the nominal Euler-angle model (offboard.model)
+integrated with RK4 at 1 kHz, plus the disturbances and an optional input-Jacobian factor."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from offboard import model
+from offboard.airframe import load_airframe
+from offboard.config import ConfigError
+from offboard.control.dob_csmc import DEFAULT_GAINS, build, load_gains
+from offboard.types import Measurement, Reference
+
+HW = load_airframe("paper_hw")
+SIM = load_airframe("paper_sim")
+ZERO = np.zeros(3)
+
+
+def plant_rhs(af, s, u1, tau, sx=ZERO, st=ZERO, jac=1.0):
+    """s = (position NED, velocity, Euler, Euler rates); the paper's (2) with disturbances."""
+    acc = model.translational_accel(s[6:9], u1, af.mass, af.g) + sx
+    ra = (model.rotational_drift(s[6:9], s[9:12], af.inertia)
+          + jac * model.input_jacobian(s[6:9], af.inertia) @ tau + st)
+    return np.concatenate([s[3:6], acc, s[9:12], ra])
+
+
+def fly(af, ref_fn, t_end, x0, sx=lambda t: ZERO, st=lambda t: ZERO, jac=1.0, dt=0.004):
+    ctl = build(af, None, dt)
+    s = np.asarray(x0, dtype=float)
+    ctl.reset(Measurement(0.0, s[:3], s[6:9]), ref_fn(0.0))
+    ts, states, cmds = [], [], []
+    h = dt / 4
+    for k in range(int(round(t_end / dt))):
+        t = k * dt
+        cmd = ctl.update(Measurement(t, s[:3], s[6:9]), ref_fn(t))
+        for j in range(4):
+            tt = t + j * h
+
+            def f(tq, x, cmd=cmd):
+                return plant_rhs(af, x, cmd.thrust, cmd.torque, sx(tq), st(tq), jac)
+
+            k1 = f(tt, s)
+            k2 = f(tt + h / 2, s + h / 2 * k1)
+            k3 = f(tt + h / 2, s + h / 2 * k2)
+            k4 = f(tt + h, s + h * k3)
+            s = s + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        ts.append(t + dt)
+        states.append(s.copy())
+        cmds.append(cmd)
+    return np.array(ts), np.array(states), cmds
+
+
+def start(pos, euler=(0, 0, 0)):
+    return np.r_[pos, ZERO, euler, ZERO]
+
+
+def test_default_gains_load():
+    g = load_gains(None, 0.004)
+    assert g.translational.bandwidth * 0.004 < 1
+    assert g.rotational.lam[0] > g.translational.lam[0]  # rotational loop is the faster one
+    assert DEFAULT_GAINS.is_file()
+
+
+def test_hover_equilibrium_and_hold():
+    ref = Reference([0.0, 0.0, -2.0])
+    ts, xs, cmds = fly(HW, lambda t: ref, 6.0, start([0.3, -0.2, -1.7]))
+    assert np.abs(xs[-1, :3] - ref.position).max() < 0.01
+    assert np.abs(xs[-1, 6:9]).max() < 1e-3
+    assert cmds[-1].thrust == pytest.approx(HW.mass * HW.g, rel=1e-3)
+    assert np.abs(cmds[-1].torque).max() < 1e-4
+    assert np.abs(cmds[-1].body_rates).max() < 1e-3
+
+
+def test_step_response_settles_without_large_overshoot():
+    ref = Reference([1.0, 0.0, -2.0])
+    ts, xs, _ = fly(HW, lambda t: ref, 8.0, start([0.0, 0.0, -2.0]))
+    x = xs[:, 0]
+    assert x.max() < 1.10                      # overshoot < 10 %
+    settled = np.abs(x - 1.0) < 0.02
+    assert settled[ts > 4.0].all()             # within 2 cm after 4 s
+    assert np.abs(xs[:, 1:3] - [0.0, -2.0]).max() < 0.05  # other axes barely move
+
+
+def test_yaw_step_takes_the_short_way():
+    # Start at psi = 3.0, reference -3.0: the short way is +0.28 rad through pi.
+    ref = Reference([0.0, 0.0, -2.0], yaw=-3.0)
+    ts, xs, _ = fly(HW, lambda t: ref, 4.0, start([0.0, 0.0, -2.0], (0, 0, 3.0)))
+    assert xs[:, 8].max() > 3.0                  # moved up through pi
+    assert abs(model.wrap_angle(xs[-1, 8] + 3.0)) < 0.01
+
+
+def test_disturbance_observer_converges_to_constant():
+    sx, st = np.array([1.0, -0.5, 0.8]), np.array([2.0, -1.0, 0.5])
+    ref = Reference([0.0, 0.0, -2.0])
+    ts, xs, cmds = fly(HW, lambda t: ref, 6.0, start([0.0, 0.0, -2.0]),
+                       sx=lambda t: sx, st=lambda t: st)
+    est = cmds[-1].estimates
+    assert np.allclose(est["sigma_X"], sx, atol=1e-3)
+    assert np.allclose(est["sigma_Theta"], st, atol=1e-3)
+    assert np.abs(xs[-1, :3] - ref.position).max() < 1e-3  # disturbance rejected
+    # velocity estimate is the observer's own (no velocity was measured)
+    assert np.allclose(est["X_hat"][[1, 3, 5]], xs[-1, 3:6], atol=1e-3)
+
+
+def section5_ref(t):
+    s, c = np.sin(t), np.cos(t)
+    return Reference([5 * s, 5 * c, 5 * s], [5 * c, -5 * s, 5 * c], [-5 * s, -5 * c, -5 * s])
+
+
+def test_tracks_section5_reference_with_paper_disturbances():
+    ts, xs, _ = fly(SIM, section5_ref, 12.0, np.r_[1, 1, 1, 0.2, -0.1, 0.1, np.zeros(6)],
+                    sx=lambda t: -3 * np.sin(2 * t) * np.ones(3),
+                    st=lambda t: np.cos(t) * np.ones(3))
+    refs = np.array([section5_ref(t).position for t in ts])
+    late = ts > 5.0
+    rms = np.sqrt(np.mean((xs[late, :3] - refs[late]) ** 2, axis=0))
+    assert rms.sum() < 1.2, rms  # measured 0.82 (x, y, z summed) with the default gains
+    assert np.all(np.isfinite(xs))
+
+
+def test_continuous_form_converges_with_stiff_solver():
+    """derivative() integrated together with the plant by Radau: the same law as update()."""
+    ctl = build(HW, None, 0.004)
+    sx, st = np.array([0.5, 0.0, -0.4]), np.array([0.0, 1.0, 0.0])
+    ref = Reference([0.5, 0.0, -2.0])
+    s0 = start([0.0, 0.0, -2.0])
+    ctl.reset(Measurement(0.0, s0[:3], s0[6:9]), ref)
+    xc0 = ctl.initial_state()
+    assert xc0.shape == (18,)
+
+    def rhs(t, z):
+        s, xc = z[:12], z[12:]
+        dxc, cmd = ctl.derivative(t, xc, Measurement(t, s[:3], s[6:9]), ref)
+        return np.concatenate([plant_rhs(HW, s, cmd.thrust, cmd.torque, sx, st), dxc])
+
+    sol = solve_ivp(rhs, (0.0, 6.0), np.r_[s0, xc0], method="Radau", rtol=1e-6, atol=1e-8)
+    assert sol.success
+    zf = sol.y[:, -1]
+    assert np.abs(zf[:3] - ref.position).max() < 0.01
+    assert np.allclose(zf[12:21].reshape(3, 3)[:, 2], sx, atol=1e-3)
+    assert np.allclose(zf[21:].reshape(3, 3)[:, 2], st, atol=1e-3)
+
+
+def test_discrete_update_is_euler_step_of_derivative():
+    ctl = build(HW, None, 0.004)
+    ref = Reference([0.2, -0.1, -2.0], yaw=0.1)
+    m0 = Measurement(0.0, [0.0, 0.0, -2.0], [0.0, 0.0, 0.0])
+    ctl.reset(m0, ref)
+    ctl.update(m0, ref)                 # h = 0: law only, stores the applied input
+    x_prev = ctl.initial_state()
+    u_prev = ctl._u1, ctl._tau.copy()
+    m1 = Measurement(0.004, [0.01, 0.0, -2.0], [0.01, -0.02, 0.0])
+    expect = x_prev + 0.004 * ctl._observer_rhs(x_prev, m1, *u_prev)
+    cmd = ctl.update(m1, ref)
+    assert np.allclose(ctl.initial_state(), expect)
+    _, cmd_c = ctl.derivative(0.004, ctl.initial_state(), m1, ref)
+    assert cmd_c.thrust == pytest.approx(cmd.thrust)
+    assert np.allclose(cmd_c.torque, cmd.torque)
+
+
+def test_input_jacobian_perturbation_degrades_gracefully():
+    """Moderate perturbation (x2) is absorbed by the DOB; the paper calls DOB-CSMC degraded."""
+    ref = Reference([0.5, 0.5, -2.0])
+    _, xs, _ = fly(HW, lambda t: ref, 5.0, start([0.0, 0.0, -2.0]), jac=2.0)
+    assert np.abs(xs[-1, :3] - ref.position).max() < 0.01
+
+
+# -- configuration errors: one line naming file, key and rule ---------------------------------
+
+GOOD = DEFAULT_GAINS.read_text()
+
+
+def _bad(tmp_path: Path, text: str) -> str:
+    p = tmp_path / "bad.yaml"
+    p.write_text(text)
+    with pytest.raises(ConfigError) as ei:
+        load_gains(p, 0.004)
+    msg = str(ei.value)
+    assert "\n" not in msg and str(p) in msg
+    return msg
+
+
+def test_rejects_unknown_key(tmp_path):
+    msg = _bad(tmp_path, GOOD.replace("translational:\n", "translational:\n  lamda: 2.0\n", 1))
+    assert "translational.lamda" in msg and "unknown key" in msg
+
+
+def test_rejects_missing_key(tmp_path):
+    msg = _bad(tmp_path, GOOD.replace("  observer_bandwidth: 60.0", "  # removed", 1))
+    assert "rotational.observer_bandwidth" in msg and "missing" in msg
+
+
+def test_rejects_non_positive_and_wrong_type(tmp_path):
+    msg = _bad(tmp_path, GOOD.replace("lambda: 2.0", "lambda: -2.0", 1))
+    assert "translational.lambda[0]" in msg and "> 0" in msg
+    msg = _bad(tmp_path, GOOD.replace("phi: [1.0, 1.0, 1.0]", "phi: [1.0, a, 1.0]", 1))
+    assert "rotational.phi[1]" in msg
+    msg = _bad(tmp_path, GOOD.replace("eta: 1.0", "eta: [1.0, 1.0]", 1))
+    assert "translational.eta" in msg and "list of 3" in msg
+
+
+def test_rejects_observer_unstable_at_period(tmp_path):
+    msg = _bad(tmp_path, GOOD.replace("observer_bandwidth: 60.0", "observer_bandwidth: 400", 1))
+    assert "rotational.observer_bandwidth" in msg and "T = 0.004" in msg
+    # the same file is fine for a faster control period
+    p = tmp_path / "bad.yaml"
+    assert load_gains(p, 0.001).rotational.bandwidth == 400
+
+
+def test_build_by_bare_name_and_bad_path():
+    assert build(HW, "dob-csmc", 0.004).name == "dob-csmc"
+    with pytest.raises(ConfigError, match="file not found"):
+        build(HW, "no-such-gains", 0.004)
