@@ -83,3 +83,32 @@ def test_latest_keeps_only_newest():
     assert slot.sample.value == 99 and slot.seq == 100
     assert 0 <= slot.age() < 1.0
     assert 180 * DEG == pytest.approx(math.pi)
+
+
+def test_tlog_reencodes_json_messages_readable_by_pymavlink(tmp_path):
+    from pymavlink import mavutil
+
+    from offboard.tlog import TlogWriter
+
+    w = TlogWriter(tmp_path / "x.tlog")
+    w._q.append((1000.0, "ATTITUDE", 1, 1, '{"time_boot_ms": 1234, "roll": 0.1, "pitch": -0.2,'
+                 ' "yaw": 0.3, "rollspeed": 0, "pitchspeed": 0, "yawspeed": 0}'))
+    w._q.append((1000.1, "STATUSTEXT", 1, 1, '{"severity": 4, "text": "Failsafe: offboard lost",'
+                 ' "id": 0, "chunk_seq": 0}'))
+    w._q.append((1000.2, "SET_ACTUATOR_CONTROL_TARGET", 245, 190,
+                 '{"time_usec": 5, "group_mlx": 0, "target_system": 1, "target_component": 1,'
+                 ' "controls": [0.1, 0.2, 0.3, 0.5, 0, 0, 0, 0]}'))
+    w._q.append((1000.3, "NOT_A_MESSAGE", 1, 1, "{}"))
+    w._thread.start()
+    w.close()
+    assert w.written == 3 and w.skipped == 1
+    m = mavutil.mavlink_connection(str(tmp_path / "x.tlog"))
+    msgs = []
+    while (msg := m.recv_match()) is not None:
+        msgs.append(msg)
+    assert [x.get_type() for x in msgs] == ["ATTITUDE", "STATUSTEXT",
+                                            "SET_ACTUATOR_CONTROL_TARGET"]
+    assert msgs[0].time_boot_ms == 1234 and abs(msgs[0].pitch + 0.2) < 1e-6
+    assert msgs[1].text == "Failsafe: offboard lost"
+    assert abs(msgs[2].controls[3] - 0.5) < 1e-6 and msgs[2].get_srcSystem() == 245
+    assert abs(msgs[0]._timestamp - 1000.0) < 1e-3

@@ -1,0 +1,365 @@
+"""`offboard fly`: fly a mission on a MAVLink vehicle through MAVSDK.
+
+Sequence (each step is an event with its time, in events.txt, the dashboard and stderr):
+connect -> wait for a healthy position estimate -> telemetry at 250 Hz -> arm -> take off to
+mission.start_altitude (action plugin) -> wait until there -> pre-stream setpoints (> 1 s, the
+controller already running on a hold reference) -> start offboard -> run the mission
+(mission.with_origin(position where tracking starts, yaw 0)) -> stop offboard (-> Hold) ->
+land -> disarm. Failsafes: see offboard/safety.py.
+
+Exit codes: 0 mission complete, 1 failsafe (the vehicle was left in Hold / landed), 3 link lost
+(the autopilot's own failsafe owns the vehicle), 130 interrupted by SIGINT/SIGTERM, 2 usage or
+configuration error (one line, no traceback).
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import math
+import sys
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from offboard.config import REPO_ROOT, ConfigError
+from offboard.output import OUTPUTS, make_output
+
+CONTROLLERS = ("ehgo-rls-di", "ehgo-fl", "dob-csmc", "pid")
+TELEMETRY_HZ = 250.0
+
+
+@dataclass
+class FlyOptions:
+    """Everything one flight needs. Paths or bare names (resolved in config/ and missions/)."""
+
+    url: str
+    mission: str = "hold_circle_hold"
+    controller: str = "ehgo-rls-di"
+    output: str = "actuator"
+    airframe: str = "paper_hw"
+    gains: str | None = None
+    safety: str = "default"
+    log_dir: str | None = None
+    dashboard: bool = False
+    connect_timeout: float = 10.0
+    inject_nan_at: float | None = None
+    echo_events: bool = True  # print events to stderr (off when the dashboard shows them)
+    title: str = ""
+
+
+@dataclass
+class FlightResult:
+    end: str  # complete | failsafe | link_lost | interrupted | error
+    failsafe: str | None
+    rmse: dict | None
+    timing: dict
+    log: str
+    events: list[tuple[float, str]] = field(default_factory=list)
+    tlog: str | None = None
+    track_time: float = 0.0
+
+    def summary_json(self) -> dict:
+        t = self.timing
+        return {"rmse": self.rmse,
+                "timing": {"period_err_p99_ms": t.get("period_err_p99_ms"),
+                           "latency_p99_ms": t.get("latency_p99_ms"),
+                           "overruns": t.get("overruns")},
+                "failsafe": self.failsafe, "log": self.log}
+
+
+class Events:
+    """Timestamped flight steps: kept, written to events.txt, echoed to stderr if asked."""
+
+    def __init__(self, path: Path | None, echo: bool) -> None:
+        self.t0 = time.perf_counter()
+        self.items: list[tuple[float, str]] = []
+        self.echo = echo
+        self._f = open(path, "w") if path else None  # noqa: SIM115 - closed in close()
+        self.listeners: list = []
+
+    def __call__(self, msg: str) -> None:
+        t = time.perf_counter() - self.t0
+        self.items.append((t, msg))
+        line = f"[{t:8.3f} s] {msg}"
+        if self._f:
+            self._f.write(line + "\n")
+            self._f.flush()
+        if self.echo:
+            print(line, file=sys.stderr, flush=True)
+        for cb in self.listeners:
+            cb(t, msg)
+
+    def close(self) -> None:
+        if self._f:
+            self._f.close()
+            self._f = None
+
+
+def new_run_dir(base: str | Path | None = None, tag: str = "") -> Path:
+    """runs/<UTC timestamp>[-tag]/ (or base as given), created."""
+    if base is not None:
+        p = Path(base)
+    else:
+        stamp = time.strftime("%Y%m%d-%H%M%S", time.gmtime())
+        p = REPO_ROOT / "runs" / (stamp + (f"-{tag}" if tag else ""))
+        i = 1
+        while p.exists():
+            p = p.with_name(f"{p.name.split('.')[0]}.{i}")
+            i += 1
+    p.mkdir(parents=True, exist_ok=True)
+    return p
+
+
+def prepare(opts: FlyOptions):
+    """Load and validate every input before touching the vehicle (ConfigError on bad input)."""
+    from offboard.airframe import load_airframe
+    from offboard.control import build_controller
+    from offboard.mission import load_mission
+    from offboard.safety import load_safety
+
+    if opts.controller not in CONTROLLERS:
+        raise ConfigError(f"--controller: expected one of {', '.join(CONTROLLERS)}, "
+                          f"got {opts.controller!r}")
+    if opts.output not in OUTPUTS:
+        raise ConfigError(f"--output: expected one of {', '.join(OUTPUTS)}, got {opts.output!r}")
+    airframe = load_airframe(opts.airframe)
+    mission = load_mission(opts.mission)
+    controller = build_controller(opts.controller, airframe, opts.gains, dt=0.004)
+    limits = load_safety(opts.safety)
+    return airframe, mission, controller, limits
+
+
+async def _wait_for(pred, timeout: float, what: str, poll: float = 0.02) -> None:
+    from offboard.link.mavsdk_link import LinkError
+
+    t_end = time.perf_counter() + timeout
+    while not pred():
+        if time.perf_counter() > t_end:
+            raise LinkError(f"timed out after {timeout:g} s waiting for {what}")
+        await asyncio.sleep(poll)
+
+
+def _altitude(link, home) -> float:
+    pv = link.posvel.sample
+    return math.nan if pv is None else -(pv.value.position[2] - home[2])
+
+
+async def fly(opts: FlyOptions, on_state=None, events: Events | None = None) -> FlightResult:
+    """One complete flight. Raises ConfigError / LinkError before takeoff on bad input or
+    no vehicle; after takeoff every problem ends in a failsafe and a FlightResult."""
+    from offboard.link.mavsdk_link import LinkError, MavsdkLink
+    from offboard.log import FlightLog
+    from offboard.runtime import ControlLoop
+    from offboard.tlog import TlogWriter
+
+    airframe, mission, controller, limits = prepare(opts)
+    out = make_output(opts.output, airframe)
+    run_dir = new_run_dir(opts.log_dir)
+    log_path = run_dir / "flight.csv"
+    ev = events or Events(run_dir / "events.txt", opts.echo_events)
+    ev(f"{opts.title or 'fly'}: {controller.name} / {opts.output} output / mission "
+       f"{mission.name} ({mission.duration:.0f} s) -> {run_dir}")
+
+    ev(f"connecting to {opts.url}")
+    link = await MavsdkLink.connect(opts.url, opts.connect_timeout)
+    tlog = None
+    loop_result = None
+    end, failsafe = "error", None
+    aloop = asyncio.get_running_loop()
+    try:
+        ev("connected: autopilot found")
+        tlog = TlogWriter.attach(link, run_dir / "flight.tlog")
+        await link.set_rates(TELEMETRY_HZ)
+        ev(f"telemetry: attitude + local position requested at {TELEMETRY_HZ:g} Hz")
+        await _wait_for(link.position_ok, 20.0, "a healthy local position estimate")
+        home = np.array(link.posvel.sample.value.position)
+        ev(f"position estimate healthy: home NED {np.round(home, 2).tolist()}")
+
+        if link.value("in_air", False):
+            raise LinkError("vehicle is already in the air; land it first")
+        await link.arm()
+        await _wait_for(lambda: link.value("armed", False), 5.0, "armed state")
+        ev("armed")
+        alt = float(mission.start_altitude)
+        await link.takeoff(alt)
+        ev(f"takeoff to {alt:g} m")
+        await _wait_for(lambda: _altitude(link, home) > alt - 0.15, limits.takeoff_timeout,
+                        f"takeoff to {alt:g} m")
+        await _wait_for(lambda: abs(np.linalg.norm(link.posvel.sample.value.velocity)) < 0.15,
+                        10.0, "the vehicle to settle after takeoff")
+        await asyncio.sleep(0.5)
+        origin = np.array(link.posvel.sample.value.position)
+        ev(f"at {_altitude(link, home):.2f} m, tracking origin NED {np.round(origin, 2).tolist()}")
+        if getattr(mission, "frame", "relative") == "relative":
+            mission = mission.with_origin(origin, 0.0)
+
+        extra = ["t_vehicle", *out.columns, "period_ms", "compute_ms", "latency_ms", "phase",
+                 "failsafe"]
+        meta = {"controller": controller.name, "mission": mission.name, "output": out.name,
+                "airframe": airframe.name, "url": opts.url, "gains": opts.gains or "default",
+                "rmse_window": "phase == tracking (offboard active, mission time 0..duration)"}
+        with FlightLog(log_path, extra_columns=extra, meta=meta) as log:
+            cl = ControlLoop(link, controller, mission, out, limits, home, log=log,
+                             on_event=ev, on_state=on_state,
+                             inject_nan_at=opts.inject_nan_at)
+            cl.install_signals(aloop)
+            try:
+                loop_result = await cl.run()
+            finally:
+                cl.remove_signals(aloop)
+            end, failsafe = loop_result.end, loop_result.failsafe
+            if cl.signal:
+                end = "interrupted"
+        if end == "link_lost":
+            ev("link lost: exiting; the autopilot's failsafe (COM_OBL_RC_ACT) is in charge")
+        elif end == "complete" or end == "interrupted" or limits.land_on_failsafe:
+            await _land_and_disarm(link, limits, ev)
+        else:
+            ev("failsafe: vehicle left in Hold (land_on_failsafe: false)")
+    except LinkError as e:
+        if loop_result is None and not link.value("in_air", False):
+            raise
+        ev(f"error: {e}")
+        failsafe = failsafe or f"error: {e}"
+    finally:
+        if tlog is not None:
+            tlog.close()
+        link.close()
+    rmse = _rmse(log_path) if log_path.exists() else None
+    timing = loop_result.timing if loop_result else {}
+    if timing:
+        ev("timing: period error p50/p99/max {period_err_p50_ms}/{period_err_p99_ms}/"
+           "{period_err_max_ms} ms, overruns {overruns}, latency p50/p99 {latency_p50_ms}/"
+           "{latency_p99_ms} ms, compute p99 {compute_p99_ms} ms, {cycles} cycles".format(**timing))
+    res = FlightResult(end, failsafe, rmse, timing, str(log_path), list(ev.items),
+                       str(tlog.path) if tlog else None,
+                       loop_result.track_time if loop_result else 0.0)
+    (run_dir / "result.json").write_text(json.dumps(
+        {**res.summary_json(), "end": end, "timing_full": timing,
+         "options": asdict(opts)}, indent=1))
+    if events is None:
+        ev.close()
+    return res
+
+
+async def _land_and_disarm(link, limits, ev) -> None:
+    from offboard.link.mavsdk_link import LinkError
+
+    try:
+        await link.land()
+        ev("landing")
+        await _wait_for(lambda: link.value("landed_state") == "ON_GROUND"
+                        or not link.value("armed", True), limits.land_timeout, "landing")
+        ev("landed")
+        if link.value("armed", False):
+            try:
+                await _wait_for(lambda: not link.value("armed", True), 3.0, "auto-disarm")
+            except LinkError:
+                await link.disarm()
+        ev("disarmed")
+    except LinkError as e:
+        ev(f"land/disarm: {e}")
+
+
+def _rmse(log_path: Path) -> dict | None:
+    """The paper's RMSe over the tracking window (t >= 0 in the log: offboard active)."""
+    from offboard.log import read_log
+    from offboard.metrics import rmse
+
+    data = read_log(log_path)
+    if "phase" not in data:
+        return None
+    sel = data["phase"] == "tracking"
+    if not np.any(sel):
+        return None
+    tracked = {k: v[sel] for k, v in data.items()}
+    return {k: round(float(v), 4) for k, v in rmse(tracked).items()}
+
+
+# ---------------------------------------------------------------------- CLI
+def add_common(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--airframe", default="paper_hw", help="airframe YAML (default paper_hw)")
+    p.add_argument("--gains", default=None, help="gains YAML (default: the controller's own)")
+    p.add_argument("--safety", default="default", help="safety limits YAML in config/app/")
+    p.add_argument("--log", dest="log_dir", default=None, metavar="DIR",
+                   help="directory for flight.csv, flight.tlog, events.txt (default runs/<time>)")
+    p.add_argument("--no-dashboard", action="store_true", help="plain event lines instead")
+    p.add_argument("--json", action="store_true", help="print one JSON object at the end")
+    # test hook (hidden): inject NaN into the controller's thrust at mission time T s
+    p.add_argument("--inject-nan", type=float, default=None, help=argparse.SUPPRESS)
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--connect", required=True, metavar="URL",
+                   help="MAVSDK URL: udpin://0.0.0.0:14540, serial:///dev/ttyAMA0:921600, "
+                        "tcpout://HOST:PORT")
+    p.add_argument("--mission", required=True, help="mission YAML or bundled name")
+    p.add_argument("--controller", default="ehgo-rls-di", choices=CONTROLLERS)
+    p.add_argument("--output", default="actuator", choices=OUTPUTS,
+                   help="actuator: normalized torques (bundled vehicle, PX4 <= 1.13); "
+                        "rates: body rates + thrust (current PX4)")
+    p.add_argument("--timeout", type=float, default=10.0, help="connect timeout, s")
+    add_common(p)
+
+
+def use_dashboard(args) -> bool:
+    return not args.no_dashboard and not args.json and sys.stdout.isatty()
+
+
+def print_result(res: FlightResult, as_json: bool, title: str = "") -> None:
+    if as_json:
+        print(json.dumps(res.summary_json()))
+        return
+    from offboard.report import print_rmse_table, print_timing
+
+    print_rmse_table(res.rmse, title=title or "RMSe (tracking window)")
+    print_timing(res.timing)
+    if res.failsafe:
+        print(f"failsafe: {res.failsafe}")
+    print(f"log: {res.log}")
+
+
+def exit_code(res: FlightResult) -> int:
+    return {"complete": 0, "failsafe": 1, "link_lost": 3, "interrupted": 130}.get(res.end, 1)
+
+
+def run_flight(opts: FlyOptions, dashboard: bool):
+    """Run fly() under asyncio, with the dashboard process if asked."""
+    from offboard.cli import UserError
+    from offboard.link.mavsdk_link import LinkError
+
+    async def main():
+        if not dashboard:
+            return await fly(opts)
+        from offboard.dashboard import Dashboard
+
+        with Dashboard(title=opts.title or f"offboard fly {opts.controller}") as dash:
+            run_dir = new_run_dir(opts.log_dir)
+            opts.log_dir = str(run_dir)
+            ev = Events(run_dir / "events.txt", echo=False)
+            ev.listeners.append(dash.event)
+            try:
+                return await fly(opts, on_state=dash.update, events=ev)
+            finally:
+                ev.close()
+
+    try:
+        return asyncio.run(main())
+    except LinkError as e:
+        raise UserError(str(e)) from None
+
+
+def run(args) -> int:
+    opts = FlyOptions(url=args.connect, mission=args.mission, controller=args.controller,
+                      output=args.output, airframe=args.airframe, gains=args.gains,
+                      safety=args.safety, log_dir=args.log_dir, connect_timeout=args.timeout,
+                      inject_nan_at=args.inject_nan)
+    dash = use_dashboard(args)
+    opts.echo_events = not dash
+    res = run_flight(opts, dash)
+    print_result(res, args.json)
+    return exit_code(res)

@@ -1,0 +1,358 @@
+"""The 250 Hz offboard control loop (asyncio).
+
+One cycle, driven by the newest telemetry sample (never a queued stale one):
+
+    wait for a new ATTITUDE + LOCAL_POSITION_NED sample (or a timeout)
+      -> Measurement (vehicle time of the sample)        link.measurement()
+      -> Reference at mission time                        mission.reference(t - t_track)
+      -> controller.update(meas, ref) -> Command          the pure controller core
+      -> safety checks (telemetry, command)               offboard.safety
+      -> setpoint = output.convert(cmd); send it          offboard.output -> MAVSDK
+      -> timing + log row + dashboard state
+
+Phases: "prestream" (controller runs on a hold reference at the tracking origin, setpoints
+stream for limits.prestream_time so PX4 accepts offboard, and the high-gain observer's peaking
+is over before it flies), "tracking" (mission time runs from the moment offboard was accepted),
+"stopping" (offboard stop requested, setpoints keep streaming until the autopilot has left
+OFFBOARD). A failsafe moves to "stopping" with its reason; link loss ends the loop at once.
+
+Timing per cycle (perf_counter, s): period = interval between consecutive setpoint sends,
+compute = send time - wake time, latency = send time - arrival of the ATTITUDE sample used.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import math
+import os
+import signal
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from offboard.safety import SafetyLimits, SafetyMonitor
+from offboard.types import Command, Measurement, Reference
+
+PERIOD = 0.004  # s, the control period (250 Hz)
+#: Test hook: mission time (s) after which NaN is injected into the controller's thrust.
+INJECT_NAN_ENV = "OFFBOARD_INJECT_NAN"
+
+
+@dataclass
+class TimingStats:
+    """Per-cycle timing (s) of the cycles that sent a fresh setpoint."""
+
+    period: list[float] = field(default_factory=list)
+    compute: list[float] = field(default_factory=list)
+    latency: list[float] = field(default_factory=list)
+    stale_cycles: int = 0
+
+    def add(self, period: float, compute: float, latency: float) -> None:
+        if math.isfinite(period):
+            self.period.append(period)
+        self.compute.append(compute)
+        self.latency.append(latency)
+
+    def summary(self, nominal: float = PERIOD) -> dict[str, float | int]:
+        """p50 / p99 / max |period - nominal|, overruns (period > 2 nominal), latency, ms."""
+        per = np.asarray(self.period)
+        err = np.abs(per - nominal) * 1e3 if per.size else np.zeros(1)
+        lat = np.asarray(self.latency or [0.0]) * 1e3
+        comp = np.asarray(self.compute or [0.0]) * 1e3
+
+        def r(x: float) -> float:
+            return round(float(x), 3)
+
+        return {
+            "cycles": len(self.compute),
+            "period_mean_ms": r(per.mean() * 1e3) if per.size else 0.0,
+            "period_err_p50_ms": r(np.percentile(err, 50)),
+            "period_err_p99_ms": r(np.percentile(err, 99)),
+            "period_err_max_ms": r(err.max()),
+            "overruns": int(np.sum(per > 2 * nominal)),
+            "latency_p50_ms": r(np.percentile(lat, 50)),
+            "latency_p99_ms": r(np.percentile(lat, 99)),
+            "latency_max_ms": r(lat.max()),
+            "compute_p99_ms": r(np.percentile(comp, 99)),
+            "stale_cycles": self.stale_cycles,
+        }
+
+
+@dataclass
+class LoopResult:
+    """How the loop ended: "complete", "failsafe", or "link_lost" (then failsafe says why)."""
+
+    end: str
+    failsafe: str | None
+    timing: dict
+    track_start: float | None  # vehicle time s when tracking started
+    track_time: float  # s of mission flown
+    last_position: np.ndarray | None = None
+
+
+class Trigger:
+    """Wakes the loop when both position and attitude delivered a new sample since the last
+    cycle, or `grace` s after the first of them (the vehicle sends them back to back)."""
+
+    def __init__(self, link, loop: asyncio.AbstractEventLoop, grace: float = 0.0008) -> None:
+        self.link = link
+        self.loop = loop
+        self.grace = grace
+        self._fut: asyncio.Future | None = None
+        self._seen = (link.attitude.seq, link.posvel.seq)
+        link.listen(loop, self._notify)
+
+    def _notify(self, _name: str) -> None:
+        if self._fut is not None and not self._fut.done():
+            self._fut.set_result(None)
+
+    async def _sleep_until_notify(self, timeout: float) -> None:
+        fut = self.loop.create_future()
+        self._fut = fut
+        h = self.loop.call_later(max(timeout, 0.0), lambda: fut.done() or fut.set_result(None))
+        try:
+            await fut
+        finally:
+            h.cancel()
+            self._fut = None
+
+    async def wait(self, timeout: float) -> bool:
+        """True when a new attitude sample is there (position fresh or grace over);
+        False on timeout (telemetry stale)."""
+        t_end = time.perf_counter() + timeout
+        first: float | None = None
+        while True:
+            a, p = self.link.attitude.seq, self.link.posvel.seq
+            new_a, new_p = a != self._seen[0], p != self._seen[1]
+            now = time.perf_counter()
+            if new_a and (new_p or (first is not None and now - first >= self.grace)):
+                self._seen = (a, p)
+                return True
+            if (new_a or new_p) and first is None:
+                first = now
+            limit = t_end if first is None else min(t_end, first + self.grace)
+            if now >= limit:
+                if new_a:
+                    self._seen = (a, p)
+                    return True
+                return False
+            await self._sleep_until_notify(limit - now)
+
+
+class ControlLoop:
+    """The 250 Hz loop of one flight. `run()` is the data path, top to bottom."""
+
+    def __init__(self, link, controller, mission, output, limits: SafetyLimits,
+                 home: np.ndarray, log=None, on_event: Callable[[str], None] | None = None,
+                 on_state: Callable[[dict], None] | None = None,
+                 inject_nan_at: float | None = None) -> None:
+        self.link = link
+        self.controller = controller
+        self.mission = mission
+        self.output = output
+        self.limits = limits
+        self.monitor = SafetyMonitor(limits, home)
+        self.log = log
+        self.on_event = on_event or (lambda msg: None)
+        self.on_state = on_state
+        env = os.environ.get(INJECT_NAN_ENV)
+        self.inject_nan_at = inject_nan_at if inject_nan_at is not None else (
+            float(env) if env else None)
+        self.timing = TimingStats()
+        self.signal: str | None = None
+        self.sq_err = np.zeros(4)  # running sums for the dashboard's RMSe
+        self.n_err = 0
+        self._t_pre: float | None = None
+        self._t_track: float | None = None
+
+    # ------------------------------------------------------------------ signals
+    def install_signals(self, loop: asyncio.AbstractEventLoop) -> None:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            try:
+                loop.add_signal_handler(sig, self._on_signal, sig.name)
+            except (NotImplementedError, RuntimeError, ValueError):
+                pass
+
+    def remove_signals(self, loop: asyncio.AbstractEventLoop) -> None:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            try:
+                loop.remove_signal_handler(sig)
+            except (NotImplementedError, RuntimeError, ValueError):
+                pass
+
+    def _on_signal(self, name: str) -> None:
+        self.signal = name
+
+    # ------------------------------------------------------------------ the loop
+    async def run(self) -> LoopResult:
+        loop = asyncio.get_running_loop()
+        link, lim, out = self.link, self.limits, self.output
+        trigger = Trigger(link, loop)
+        phase = "prestream"
+        t_phase = time.perf_counter()
+        offboard_task: asyncio.Task | None = None
+        stop_task: asyncio.Task | None = None
+        t_track: float | None = None  # vehicle time at tracking start
+        t_mission = 0.0
+        failsafe: str | None = None
+        last_sp = out.neutral()  # last safe setpoint (finite, sent)
+        last_send = math.nan
+        stale_since: float | None = None
+        meas: Measurement | None = link.measurement()
+        if meas is None:
+            raise RuntimeError("ControlLoop.run: no telemetry yet")
+        ref = self.mission.reference(0.0)
+        self.controller.reset(meas, ref)
+        self.on_event("prestream: controller running, streaming setpoints")
+
+        def to_stopping(reason: str | None) -> None:
+            nonlocal phase, failsafe, stop_task
+            if reason is not None and failsafe is None:
+                failsafe = reason
+                self.on_event(f"FAILSAFE {reason}: leaving offboard (-> Hold)")
+            if phase != "stopping":
+                phase = "stopping"
+                stop_task = loop.create_task(link.stop_offboard())
+
+        while True:
+            # 1. newest telemetry (or a timeout when it is stale)
+            fresh = await trigger.wait(PERIOD * 1.5)
+            t_wake = time.perf_counter()
+            if self.signal and failsafe is None:
+                to_stopping(f"interrupted ({self.signal})")
+            att = link.attitude.sample
+            tel_age = link.attitude.age(t_wake)
+            if tel_age > lim.link_lost_time:
+                failsafe = failsafe or f"link lost: no telemetry for {tel_age:.1f} s"
+                self.on_event(f"LINK LOST: no telemetry for {tel_age:.1f} s; the autopilot's "
+                              "offboard-loss failsafe owns the vehicle")
+                return self._result("link_lost", failsafe, t_track, t_mission, meas)
+
+            # 2. stale telemetry: re-send the last safe setpoint, then leave offboard
+            if not fresh or tel_age > lim.stale_cycles * PERIOD:
+                self.timing.stale_cycles += 1
+                stale_since = stale_since or t_wake
+                out.send(link, last_sp)
+                last_send = time.perf_counter()
+                if (phase != "stopping" and t_wake - stale_since > lim.stale_hold_time):
+                    to_stopping(f"stale telemetry: no new sample for {tel_age * 1e3:.0f} ms")
+                if stop_task is not None and stop_task.done():
+                    break
+                continue
+            stale_since = None
+
+            # 3. measurement and reference at mission time
+            meas = link.measurement()
+            if phase == "prestream" and offboard_task is None and \
+                    t_wake - t_phase >= lim.prestream_time:
+                offboard_task = loop.create_task(link.start_offboard())
+                self.on_event("offboard start requested")
+            if phase == "prestream" and offboard_task is not None and offboard_task.done():
+                if offboard_task.exception() is not None:
+                    failsafe = f"offboard rejected: {offboard_task.exception()}"
+                    self.on_event(failsafe)
+                    return self._result("failsafe", failsafe, t_track, t_mission, meas)
+                phase, t_track = "tracking", meas.t
+                self._t_track = t_track
+                self.on_event("OFFBOARD active: tracking the mission")
+            if phase == "tracking":
+                t_mission = meas.t - t_track
+                if t_mission >= self.mission.duration:
+                    t_mission = self.mission.duration
+                    self.on_event(f"mission complete ({t_mission:.1f} s)")
+                    to_stopping(None)
+            ref = self.mission.reference(t_mission)
+
+            # 4. controller (pure) and the test hook
+            cmd = self.controller.update(meas, ref)
+            if self.inject_nan_at is not None and phase == "tracking" and \
+                    t_mission >= self.inject_nan_at:
+                cmd.thrust = math.nan
+
+            # 5. safety, then the setpoint
+            reason = self.monitor.check_measurement(meas, tracking=phase == "tracking")
+            sp = out.convert(cmd)
+            reason = reason or self.monitor.check_command(cmd, sp)
+            if reason is not None and phase != "stopping":
+                to_stopping(reason)
+            if reason is None or not reason.startswith("nan"):
+                if np.all(np.isfinite(sp)):
+                    last_sp = sp
+            out.send(link, last_sp)
+            t_sent = time.perf_counter()
+            period = t_sent - last_send
+            last_send = t_sent
+            self.timing.add(period, t_sent - t_wake, t_sent - att.t_arrival)
+
+            # 6. log + dashboard
+            self._record(meas, ref, cmd, last_sp, phase, t_mission, failsafe, period,
+                         t_sent - t_wake, t_sent - att.t_arrival)
+            if stop_task is not None and stop_task.done():
+                if stop_task.exception() is not None:
+                    self.on_event(f"offboard stop failed: {stop_task.exception()}")
+                else:
+                    self.on_event("offboard stopped: vehicle in Hold")
+                break
+        end = "failsafe" if failsafe else "complete"
+        return self._result(end, failsafe, t_track, t_mission, meas)
+
+    # ------------------------------------------------------------------ helpers
+    def _result(self, end, failsafe, t_track, t_mission, meas) -> LoopResult:
+        pos = None if meas is None else np.array(meas.position)
+        return LoopResult(end, failsafe, self.timing.summary(), t_track, t_mission, pos)
+
+    def _log_time(self, meas: Measurement, phase: str, t_mission: float) -> float:
+        """Log time s: mission time while tracking; before, negative time to the planned
+        offboard start; after (stopping), mission time continues past the duration."""
+        if phase == "prestream":
+            if self._t_pre is None:
+                self._t_pre = meas.t
+            return meas.t - self._t_pre - self.limits.prestream_time
+        if phase == "stopping" and self._t_track is not None:
+            return meas.t - self._t_track
+        return t_mission
+
+    def _record(self, meas: Measurement, ref: Reference, cmd: Command, sp: np.ndarray,
+                phase: str, t_mission: float, failsafe: str | None, period: float,
+                compute: float, latency: float) -> None:
+        tracking = phase == "tracking"
+        e = np.array([*(meas.position - ref.position),
+                      (meas.euler[2] - ref.yaw + math.pi) % (2 * math.pi) - math.pi])
+        if tracking and np.all(np.isfinite(e)):
+            self.sq_err += e * e
+            self.n_err += 1
+        segment = self.mission.segment_at(t_mission) if tracking else phase
+        if self.log is not None:
+            row = {
+                "t": self._log_time(meas, phase, t_mission),
+                "x": meas.position[0], "y": meas.position[1], "z": meas.position[2],
+                "xr": ref.position[0], "yr": ref.position[1], "zr": ref.position[2],
+                "vxr": ref.velocity[0], "vyr": ref.velocity[1], "vzr": ref.velocity[2],
+                "phi": meas.euler[0], "theta": meas.euler[1], "psi": meas.euler[2],
+                "psir": ref.yaw, "thrust": cmd.thrust,
+                "tau_x": cmd.torque[0], "tau_y": cmd.torque[1], "tau_z": cmd.torque[2],
+                "phi_v": cmd.attitude[0], "theta_v": cmd.attitude[1],
+                "p_sp": cmd.body_rates[0], "q_sp": cmd.body_rates[1], "r_sp": cmd.body_rates[2],
+                "segment": segment,
+                "t_vehicle": meas.t,
+                **{c: float(v) for c, v in zip(self.output.columns, sp, strict=True)},
+                "period_ms": period * 1e3 if math.isfinite(period) else 0.0,
+                "compute_ms": compute * 1e3, "latency_ms": latency * 1e3,
+                "phase": phase, "failsafe": failsafe or "",
+            }
+            self.log.write_row(row)
+        if self.on_state is not None:
+            self.on_state({
+                "phase": phase, "segment": segment, "t": t_mission,
+                "duration": self.mission.duration,
+                "pos": meas.position.tolist(), "ref": ref.position.tolist(),
+                "psi": float(meas.euler[2]), "psir": float(ref.yaw),
+                "rmse": (np.sqrt(self.sq_err / self.n_err).tolist() if self.n_err else None),
+                "thrust": float(cmd.thrust), "torque": cmd.torque.tolist(),
+                "period_ms": period * 1e3 if math.isfinite(period) else 0.0,
+                "latency_ms": latency * 1e3, "failsafe": failsafe,
+                "mode": self.link.value("flight_mode", "?"),
+                "link_age_ms": self.link.attitude.age() * 1e3,
+            })

@@ -1,0 +1,158 @@
+"""Raw MAVLink traffic of a flight as a .tlog (pymavlink's mavlogdump / MAVProxy read it).
+
+Method: MAVSDK 4's C core can intercept every message it receives and every message it sends
+(`mavsdk_subscribe_incoming_messages_json` / `..._outgoing_messages_json`, in libcmavsdk but
+not wrapped by the Python binding, so it is called here through ctypes). Each message arrives
+as (name, system id, component id, fields as JSON). The callback only appends a tuple to a
+deque (it runs on MAVSDK's threads, and for outgoing setpoints on the control loop itself);
+a writer thread re-encodes the messages with pymavlink's common dialect (MAVLink 2) and
+appends `8-byte big-endian unix time in us + packet` records, the .tlog format.
+
+So the file holds both directions (telemetry, acks, our setpoints and commands), with the
+original field values; the bytes are a faithful re-encoding (sequence numbers are per-sender
+counters of the re-encoder, not the originals; signing, if any, is not kept). Messages
+pymavlink's common dialect does not know are counted and skipped.
+
+The writer encodes in small chunks and sleeps between them so it never holds the GIL for long
+next to the 250 Hz loop.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import json
+import threading
+import time
+from collections import deque
+from pathlib import Path
+
+
+class TlogWriter:
+    """Collects MAVSDK's in/out traffic and writes it to `path`. Use attach() / close()."""
+
+    def __init__(self, path: str | Path) -> None:
+        from pymavlink.dialects.v20 import common as mavlink2
+
+        self.path = Path(path)
+        self._m = mavlink2
+        self._f = open(self.path, "wb")  # noqa: SIM115 - closed in close()
+        self._q: deque = deque()
+        self._encoders: dict[tuple[int, int], object] = {}
+        self._classes: dict[str, type | None] = {}
+        self.written = 0
+        self.skipped = 0
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="tlog-writer", daemon=True)
+        self._unsub: list = []
+        self._cb_refs: list = []
+
+    # ------------------------------------------------------------------ capture
+    @classmethod
+    def attach(cls, link, path: str | Path) -> TlogWriter:
+        """Start capturing the traffic of a connected MavsdkLink."""
+        from mavsdk.cmavsdk_loader import _cmavsdk_lib as lib
+        from mavsdk.types import InterceptJsonCallback, MavsdkMessage
+
+        w = cls(path)
+        handle = link.mavsdk._mavsdk._handle
+        own = (link.mavsdk._mavsdk, )  # keep the instance referenced while subscribed
+        for direction in ("incoming", "outgoing"):
+            sub = getattr(lib, f"mavsdk_subscribe_{direction}_messages_json")
+            unsub = getattr(lib, f"mavsdk_unsubscribe_{direction}_messages_json")
+            sub.argtypes = [ctypes.c_void_p, InterceptJsonCallback, ctypes.c_void_p]
+            sub.restype = ctypes.c_void_p
+            unsub.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
+            unsub.restype = None
+            q = w._q
+
+            def on_msg(m: MavsdkMessage, _ud, q=q) -> int:
+                q.append((time.time(), m.message_name, m.system_id, m.component_id,
+                          m.fields_json))
+                return 1  # 1 = let the message through (0 would drop it)
+
+            cb = InterceptJsonCallback(on_msg)
+            w._cb_refs.append(cb)
+            h = sub(handle, cb, None)
+            w._unsub.append((unsub, handle, h, own))
+        w._thread.start()
+        return w
+
+    # ------------------------------------------------------------------ encoding
+    def _cls(self, name: str):
+        if name not in self._classes:
+            self._classes[name] = getattr(self._m, f"MAVLink_{name.lower()}_message", None)
+        return self._classes[name]
+
+    def _encoder(self, sysid: int, compid: int):
+        key = (sysid, compid)
+        enc = self._encoders.get(key)
+        if enc is None:
+            enc = self._m.MAVLink(None, srcSystem=sysid, srcComponent=compid)
+            self._encoders[key] = enc
+        return enc
+
+    def encode(self, name: str, sysid: int, compid: int, fields_json: str) -> bytes | None:
+        """One message -> MAVLink 2 packet bytes (None if unknown to the common dialect)."""
+        cls = self._cls(name)
+        if cls is None:
+            return None
+        fields = json.loads(fields_json) if fields_json else {}
+        kwargs = {}
+        lengths = dict(zip(cls.ordered_fieldnames, cls.array_lengths, strict=True))
+        for fname, ftype in zip(cls.fieldnames, cls.fieldtypes, strict=True):
+            alen = lengths[fname]
+            v = fields.get(fname)
+            if ftype == "char":
+                kwargs[fname] = (v or "").encode("utf-8", "replace")[: max(alen, 1)]
+            elif alen:
+                seq = list(v) if isinstance(v, (list, tuple)) else []
+                seq = (seq + [0] * alen)[:alen]
+                kwargs[fname] = [float(x) if ftype in ("float", "double") else int(x)
+                                 for x in seq]
+            elif v is None:
+                kwargs[fname] = 0
+            else:
+                kwargs[fname] = float(v) if ftype in ("float", "double") else int(v)
+        msg = cls(**kwargs)
+        return msg.pack(self._encoder(sysid or 0, compid or 0))
+
+    def _drain(self, max_items: int | None = None) -> None:
+        n = 0
+        while self._q and (max_items is None or n < max_items):
+            t, name, sysid, compid, fj = self._q.popleft()
+            n += 1
+            try:
+                pkt = self.encode(name, sysid, compid, fj)
+            except Exception:  # noqa: BLE001 - a message we cannot re-encode is skipped
+                pkt = None
+            if pkt is None:
+                self.skipped += 1
+                continue
+            self._f.write(int(t * 1e6).to_bytes(8, "big") + pkt)
+            self.written += 1
+
+    def _run(self) -> None:
+        last_flush = time.monotonic()
+        while not self._stop.is_set():
+            while self._q and not self._stop.is_set():
+                self._drain(16)
+                time.sleep(0.0005)  # give the GIL back to the control loop
+            if time.monotonic() - last_flush > 1.0:
+                self._f.flush()
+                last_flush = time.monotonic()
+            self._stop.wait(0.1)
+
+    def close(self) -> None:
+        """Stop capturing, write what is queued, close the file. Idempotent."""
+        for unsub, handle, h, _own in self._unsub:
+            try:
+                unsub(handle, h)
+            except Exception:  # noqa: BLE001
+                pass
+        self._unsub.clear()
+        self._stop.set()
+        if self._thread.is_alive():
+            self._thread.join(timeout=5.0)
+        if not self._f.closed:
+            self._drain()
+            self._f.close()
