@@ -159,6 +159,15 @@ class WindField:
             return self.mean.copy()
         return self.mean + self.gust(t)
 
+    def sample_grid(self, t_end: float) -> tuple[np.ndarray, np.ndarray]:
+        """The raw gust samples from 0 to t_end: times (n,) s and gusts (n, 3) NED m/s."""
+        n = int(math.floor(t_end / self.sample_dt)) + 1
+        if not self.gusts:
+            return np.arange(n) * self.sample_dt, np.zeros((n, 3))
+        while len(self._samples) < n:
+            self._samples.append(self._draw())
+        return np.arange(n) * self.sample_dt, np.array(self._samples[:n])
+
     def gust_series(self, t: np.ndarray) -> np.ndarray:
         """Gusts at many times, (n, 3) NED m/s (for plots and statistics)."""
         return np.array([self.gust(float(x)) for x in t])
