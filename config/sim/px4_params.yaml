@@ -1,0 +1,74 @@
+# PX4 parameters the bundled vehicle exposes (MAVLink parameter protocol) and its autopilot
+# (sim/autopilot.py) reads. Names, meanings, units and defaults follow PX4 v1.14; where the
+# default differs from PX4's, the line says why. Loaded by sim/params.py (PARAM_SET checks
+# type and [min, max]); MPC_THR_HOVER is replaced by the airframe's hover thrust m g / (4 f_max).
+source: "PX4 v1.14 parameter reference (commander, navigator, mc_pos_control, mc_att_control, mc_rate_control, land_detector)"
+params:
+  # --- commander: offboard, failsafe, arming
+  COM_OF_LOSS_T: {default: 1.0, type: float, min: 0.0, max: 60.0, unit: s,
+                  description: "offboard setpoints missing this long -> offboard-loss failsafe"}
+  COM_OBL_RC_ACT: {default: 4, type: int, min: 0, max: 7,
+                   description: "offboard loss action: 0 position, 1 altitude, 2 manual, 3 return, 4 land, 5 hold, 6 terminate, 7 disarm. PX4 default 0 (position mode needs RC sticks; this vehicle has none, so 0-3 fly as hold-then-land); 4 here so the default is hold, then land"}
+  COM_FAIL_ACT_T: {default: 5.0, type: float, min: 0.0, max: 25.0, unit: s,
+                   description: "failsafe hold before the action (land) starts"}
+  COM_DISARM_LAND: {default: 2.0, type: float, min: -1.0, max: 20.0, unit: s,
+                    description: "auto-disarm this long after landing (<= 0 disables)"}
+  COM_DISARM_PRFLT: {default: 10.0, type: float, min: -1.0, max: 30.0, unit: s,
+                     description: "auto-disarm if armed on the ground without taking off (<= 0 disables)"}
+  # --- navigator: takeoff and land
+  MIS_TAKEOFF_ALT: {default: 2.5, type: float, min: 0.0, max: 100.0, unit: m,
+                    description: "takeoff altitude above home"}
+  NAV_MC_ALT_RAD: {default: 0.8, type: float, min: 0.05, max: 10.0, unit: m,
+                   description: "altitude acceptance: takeoff is complete within this of its altitude"}
+  MPC_TKO_SPEED: {default: 1.5, type: float, min: 1.0, max: 5.0, unit: m/s,
+                  description: "takeoff climb speed"}
+  MPC_LAND_SPEED: {default: 0.7, type: float, min: 0.6, max: 3.0, unit: m/s,
+                   description: "landing descent speed"}
+  LNDMC_TRIG_TIME: {default: 1.0, type: float, min: 0.1, max: 10.0, unit: s,
+                    description: "ground contact this long -> landed"}
+  # --- multicopter position control (normalised thrust, accelerations in m/s^2)
+  MPC_THR_HOVER: {default: 0.5, type: float, min: 0.1, max: 0.8,
+                  description: "hover thrust, normalised (seeded from the airframe)"}
+  MPC_THR_MIN: {default: 0.12, type: float, min: 0.05, max: 1.0, description: "minimum collective thrust in flight"}
+  MPC_THR_MAX: {default: 1.0, type: float, min: 0.0, max: 1.0, description: "maximum collective thrust"}
+  MPC_THR_XY_MARG: {default: 0.3, type: float, min: 0.0, max: 0.5, description: "horizontal thrust margin"}
+  MPC_TILTMAX_AIR: {default: 45.0, type: float, min: 20.0, max: 89.0, unit: deg, description: "maximum tilt"}
+  MPC_XY_P: {default: 0.95, type: float, min: 0.0, max: 2.0, unit: 1/s, description: "horizontal position P"}
+  MPC_Z_P: {default: 1.0, type: float, min: 0.0, max: 1.5, unit: 1/s, description: "vertical position P"}
+  MPC_XY_VEL_P_ACC: {default: 1.8, type: float, min: 1.2, max: 5.0, description: "horizontal velocity P"}
+  MPC_XY_VEL_I_ACC: {default: 0.4, type: float, min: 0.0, max: 60.0, description: "horizontal velocity I"}
+  MPC_XY_VEL_D_ACC: {default: 0.2, type: float, min: 0.1, max: 2.0, description: "horizontal velocity D"}
+  MPC_Z_VEL_P_ACC: {default: 4.0, type: float, min: 2.0, max: 15.0, description: "vertical velocity P"}
+  MPC_Z_VEL_I_ACC: {default: 2.0, type: float, min: 0.2, max: 3.0, description: "vertical velocity I"}
+  MPC_Z_VEL_D_ACC: {default: 0.0, type: float, min: 0.0, max: 2.0, description: "vertical velocity D"}
+  MPC_XY_VEL_MAX: {default: 12.0, type: float, min: 0.0, max: 20.0, unit: m/s, description: "horizontal speed limit"}
+  MPC_Z_VEL_MAX_UP: {default: 3.0, type: float, min: 0.5, max: 8.0, unit: m/s, description: "climb speed limit"}
+  MPC_Z_VEL_MAX_DN: {default: 1.5, type: float, min: 0.5, max: 4.0, unit: m/s, description: "descent speed limit"}
+  # --- multicopter attitude control
+  MC_ROLL_P: {default: 6.5, type: float, min: 0.0, max: 12.0, unit: 1/s, description: "roll attitude P"}
+  MC_PITCH_P: {default: 6.5, type: float, min: 0.0, max: 12.0, unit: 1/s, description: "pitch attitude P"}
+  MC_YAW_P: {default: 2.8, type: float, min: 0.0, max: 5.0, unit: 1/s, description: "yaw attitude P"}
+  MC_YAW_WEIGHT: {default: 0.4, type: float, min: 0.0, max: 1.0, description: "yaw weight against roll/pitch"}
+  MC_ROLLRATE_MAX: {default: 220.0, type: float, min: 0.0, max: 1800.0, unit: deg/s, description: "roll rate limit"}
+  MC_PITCHRATE_MAX: {default: 220.0, type: float, min: 0.0, max: 1800.0, unit: deg/s, description: "pitch rate limit"}
+  MC_YAWRATE_MAX: {default: 200.0, type: float, min: 0.0, max: 1800.0, unit: deg/s, description: "yaw rate limit"}
+  # --- multicopter rate control (PX4-normalised torque per rad/s; 1 unit = the airframe's
+  #     largest torque at hover, offboard.allocation.Normalizer)
+  MC_ROLLRATE_P: {default: 0.15, type: float, min: 0.01, max: 0.5, description: "roll rate P"}
+  MC_ROLLRATE_I: {default: 0.2, type: float, min: 0.0, max: 10.0, description: "roll rate I"}
+  MC_ROLLRATE_D: {default: 0.003, type: float, min: 0.0, max: 0.01, description: "roll rate D"}
+  MC_ROLLRATE_FF: {default: 0.0, type: float, min: 0.0, max: 1.0, description: "roll rate feedforward"}
+  MC_ROLLRATE_K: {default: 1.0, type: float, min: 0.01, max: 5.0, description: "roll rate gain multiplier"}
+  MC_RR_INT_LIM: {default: 0.3, type: float, min: 0.0, max: 1.0, description: "roll rate integrator limit"}
+  MC_PITCHRATE_P: {default: 0.15, type: float, min: 0.01, max: 0.6, description: "pitch rate P"}
+  MC_PITCHRATE_I: {default: 0.2, type: float, min: 0.0, max: 10.0, description: "pitch rate I"}
+  MC_PITCHRATE_D: {default: 0.003, type: float, min: 0.0, max: 0.01, description: "pitch rate D"}
+  MC_PITCHRATE_FF: {default: 0.0, type: float, min: 0.0, max: 1.0, description: "pitch rate feedforward"}
+  MC_PITCHRATE_K: {default: 1.0, type: float, min: 0.01, max: 5.0, description: "pitch rate gain multiplier"}
+  MC_PR_INT_LIM: {default: 0.3, type: float, min: 0.0, max: 1.0, description: "pitch rate integrator limit"}
+  MC_YAWRATE_P: {default: 0.2, type: float, min: 0.0, max: 0.6, description: "yaw rate P"}
+  MC_YAWRATE_I: {default: 0.1, type: float, min: 0.0, max: 10.0, description: "yaw rate I"}
+  MC_YAWRATE_D: {default: 0.0, type: float, min: 0.0, max: 0.01, description: "yaw rate D"}
+  MC_YAWRATE_FF: {default: 0.0, type: float, min: 0.0, max: 1.0, description: "yaw rate feedforward"}
+  MC_YAWRATE_K: {default: 1.0, type: float, min: 0.01, max: 5.0, description: "yaw rate gain multiplier"}
+  MC_YR_INT_LIM: {default: 0.3, type: float, min: 0.0, max: 1.0, description: "yaw rate integrator limit"}

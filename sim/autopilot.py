@@ -1,0 +1,634 @@
+"""The bundled vehicle's PX4-like autopilot logic: arming, modes, offboard, failsafe, loops.
+
+Pure logic, stepped by the vehicle (sim/vehicle.py): no sockets, no clock; every call gets
+`now` (s, sim time). Behaviour follows PX4 v1.14 (commander, navigator takeoff/land,
+land_detector, mc_pos_control, mc_att_control, mc_rate_control), read from its source and
+docs; the code is our own. The inner loops are offboard/control/cascade.py, the same
+implementation the "pid" baseline uses. Parameters use PX4 names (config/sim/px4_params.yaml).
+
+What a client sees, and why:
+- arm(): DENIED when not landed (PX4 "Arming denied: not landed"), TEMPORARILY_REJECTED when a
+  preflight check fails (OFFBOARD without a setpoint stream, AUTO.LAND), ACCEPTED when already
+  armed on the ground. disarm(): DENIED in flight unless forced (MAVLink param2 = 21196).
+  Auto-disarm: COM_DISARM_LAND s after landing, COM_DISARM_PRFLT s if it never took off.
+- set_mode(): unknown / unimplemented modes -> UNSUPPORTED; OFFBOARD -> TEMPORARILY_REJECTED
+  unless setpoints have arrived at >= 2 Hz for more than 1 s (PX4's proof of life).
+- Offboard loss: no valid setpoint for COM_OF_LOSS_T s while in OFFBOARD -> failsafe by
+  COM_OBL_RC_ACT. PX4 v1.14 enum: 0 Position, 1 Altitude, 2 Manual, 3 Return, 4 Land, 5 Hold,
+  6 Terminate, 7 Disarm. PX4 first holds for COM_FAIL_ACT_T s, then runs the action. This
+  vehicle has no RC sticks and no return: 0-2 (manual modes, which need sticks PX4 would then
+  lose too) and 3 (return) are flown as hold-then-land at the current position; 4 is
+  hold-then-land; 5 holds; 6 and 7 cut the motors. The failsafe latches: it ends when a client
+  sets a mode (or lands/disarms), as PX4's "once the action started" behaviour.
+- Landed state (EXTENDED_SYS_STATE): ground contact for LNDMC_TRIG_TIME s means landed; lift-off
+  clears it at once. Armed and landed in a hold mode, the motors idle (no thrust).
+Setpoints with NaN / inf or absurd values are rejected (counted in `stats`, never flown and
+not counted as proof of life); slightly out-of-range ones are clamped (counted).
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from offboard.airframe import Airframe
+from offboard.allocation import Mixer, Normalizer
+from offboard.control.cascade import (
+    AttitudeController,
+    PositionController,
+    RateController,
+    gains_from_params,
+    quat_normalize,
+    quat_to_euler,
+    thrust_to_attitude,
+)
+
+MODES = ("POSCTL", "OFFBOARD", "AUTO.TAKEOFF", "AUTO.LOITER", "AUTO.LAND")
+#: MAVLink "force" magic number for arm/disarm (param2 of MAV_CMD_COMPONENT_ARM_DISARM).
+FORCE_MAGIC = 21196
+#: PX4's offboard proof of life (fixed in PX4, not parameters): >= 2 Hz for more than 1 s.
+OFFBOARD_MIN_RATE_HZ = 2.0
+OFFBOARD_PROOF_S = 1.0
+
+# MAV_SEVERITY
+EMERGENCY, ALERT, CRITICAL, ERROR, WARNING, NOTICE, INFO = range(7)
+
+
+class CommandResult(enum.IntEnum):
+    """MAV_RESULT values a COMMAND_ACK carries."""
+
+    ACCEPTED = 0
+    TEMPORARILY_REJECTED = 1
+    DENIED = 2
+    UNSUPPORTED = 3
+    FAILED = 4
+
+
+class LandedState(enum.IntEnum):
+    """MAV_LANDED_STATE for EXTENDED_SYS_STATE."""
+
+    UNDEFINED = 0
+    ON_GROUND = 1
+    IN_AIR = 2
+    TAKEOFF = 3
+    LANDING = 4
+
+
+# --------------------------------------------------------------------------------------------
+# Offboard setpoints (already decoded from MAVLink, SI units, NED / FRD)
+
+
+@dataclass
+class RatesSetpoint:
+    """Body rates (p, q, r) rad/s FRD and normalised collective thrust 0..1."""
+
+    rates: np.ndarray
+    thrust: float
+
+
+@dataclass
+class AttitudeSetpoint:
+    """Attitude q (w, x, y, z) body -> NED, thrust 0..1, optional body-rate feedforward rad/s."""
+
+    q: np.ndarray
+    thrust: float
+    body_rates: np.ndarray | None = None
+
+
+@dataclass
+class ActuatorSetpoint:
+    """Normalised controls (roll, pitch, yaw in [-1, 1], thrust in [0, 1]) -> Normalizer."""
+
+    controls: np.ndarray
+
+
+@dataclass
+class PositionSetpoint:
+    """Position m and/or velocity m/s (NED), yaw rad (None: keep the current heading)."""
+
+    position: np.ndarray | None = None
+    velocity: np.ndarray | None = None
+    yaw: float | None = None
+
+
+@dataclass
+class VehicleState:
+    """Truth (or estimate) the autopilot flies on: NED m, m/s; q (w, x, y, z); FRD rad/s."""
+
+    position: np.ndarray
+    velocity: np.ndarray
+    quaternion: np.ndarray
+    body_rates: np.ndarray
+    on_ground: bool
+
+
+@dataclass
+class RotorCommand:
+    """Autopilot output. rotor_thrust (4,) N per rotor (Mixer, saturated); thrust N and
+    torque (3,) N m: the wrench those rotors produce (use either, not both)."""
+
+    rotor_thrust: np.ndarray
+    thrust: float
+    torque: np.ndarray
+
+
+@dataclass
+class AttitudeTarget:
+    """What the loops aim at this step (ATTITUDE_TARGET): q (w, x, y, z), rates rad/s, 0..1."""
+
+    q: np.ndarray = field(default_factory=lambda: np.array([1.0, 0.0, 0.0, 0.0]))
+    body_rates: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    thrust: float = 0.0
+
+
+# Absurdity limits for offboard setpoints: beyond them a setpoint is rejected, inside the small
+# band beyond the legal range it is clamped.
+_THRUST_CLAMP_BAND = 0.05  # thrust in [-0.05, 1.05] is clamped to [0, 1]
+_CONTROL_CLAMP_BAND = 0.05  # torque controls within 1.05 are clamped to [-1, 1]
+_RATE_ABSURD = 50.0  # rad/s
+_POS_ABSURD = 1.0e4  # m
+_VEL_ABSURD = 100.0  # m/s
+
+
+class Autopilot:
+    """PX4-like vehicle logic. See the module docstring for the behaviour.
+
+    Autopilot(airframe, params): params is a live dict of PX4 names -> values (the vehicle's
+    parameter store); names missing from it take the defaults of config/sim/px4_params.yaml.
+    Read-only views for telemetry: mode, armed, landed, landed_state, home, failsafe,
+    attitude_target, stats.
+    """
+
+    def __init__(self, airframe: Airframe, params: dict[str, float] | None = None) -> None:
+        self.airframe = airframe
+        self.params: dict[str, float] = {} if params is None else params
+        self._defaults = _default_params(airframe)
+        self.mixer = Mixer(airframe)
+        self.normalizer = Normalizer(airframe)
+        self.max_thrust = airframe.max_total_thrust
+        self._gain_key: tuple | None = None
+        self._gains_checked = -math.inf
+        self._build_loops()
+
+        self.mode = "POSCTL"
+        self.armed = False
+        self.landed = True
+        self.home: np.ndarray | None = None
+        self.failsafe: str | None = None
+        self.attitude_target = AttitudeTarget()
+        self.stats: dict[str, int] = {"setpoints": 0, "rejected": 0, "rejected_nonfinite": 0,
+                                      "rejected_range": 0, "clamped": 0}
+        self._texts: list[tuple[int, str]] = []
+        self._state: VehicleState | None = None
+        self._last_t: float | None = None
+        # offboard stream
+        self._sp: object | None = None
+        self._sp_t = -math.inf
+        self._stream_start = math.inf
+        self._sp_yaw: float | None = None  # heading held when a PositionSetpoint has no yaw
+        # mode internals
+        self._hold_pos: np.ndarray | None = None
+        self._hold_yaw = 0.0
+        self._tko_target: np.ndarray | None = None
+        self._tko_z_sp = 0.0
+        self._t_armed = -math.inf
+        self._taken_off = False
+        self._ground_since: float | None = None
+        self._landed_since = 0.0
+        self._fs_t0 = 0.0
+        self._fs_land_pending = False
+
+    # ---------------------------------------------------------------------------- parameters
+    def param(self, name: str) -> float:
+        """Current value of a PX4 parameter (live dict first, then the default table)."""
+        v = self.params.get(name)
+        return float(self._defaults[name] if v is None else v)
+
+    def _build_loops(self) -> None:
+        names = [n for n in self._defaults if n.startswith(("MPC_", "MC_"))]
+        key = tuple(self.param(n) for n in names)
+        if key == self._gain_key:
+            return
+        merged = {n: self.param(n) for n in names}
+        pos, att, rate = gains_from_params(merged)
+        if self._gain_key is None:
+            self.pos_ctl = PositionController(pos, self.airframe.g)
+            self.att_ctl = AttitudeController(att)
+            self.rate_ctl = RateController(rate, self.normalizer.torque_scale)
+        else:  # PARAM_SET changed a gain: keep the loops' state, swap the gains
+            self.pos_ctl.gains = pos
+            self.att_ctl.gains = att
+            self.rate_ctl.gains = rate
+        self._gain_key = key
+
+    # ------------------------------------------------------------------------------ commands
+    def arm(self, now: float, force: bool = False) -> CommandResult:
+        if not force and not self.landed:
+            self._text(CRITICAL, "Arming denied: already armed" if self.armed
+                       else "Arming denied: not landed")
+            return CommandResult.DENIED
+        if self.armed:
+            return CommandResult.ACCEPTED
+        if not force:
+            if self.mode == "OFFBOARD" and not self.offboard_available(now):
+                self._text(CRITICAL, "Arming denied: offboard signal lost")
+                return CommandResult.TEMPORARILY_REJECTED
+            if self.mode == "AUTO.LAND":
+                self._text(CRITICAL, "Arming denied: not possible in Land mode")
+                return CommandResult.TEMPORARILY_REJECTED
+        self.armed = True
+        self._t_armed = now
+        self._taken_off = False
+        self._landed_since = now
+        if self._state is not None:
+            self.home = self._state.position.copy()
+            self._hold_pos = self._state.position.copy()
+            self._hold_yaw = float(quat_to_euler(self._state.quaternion)[2])
+        self._reset_loops()
+        self._text(INFO, "Armed by external command")
+        return CommandResult.ACCEPTED
+
+    def disarm(self, now: float, force: bool = False) -> CommandResult:
+        if not self.armed:
+            return CommandResult.ACCEPTED
+        if not force and not self.landed:
+            self._text(CRITICAL, "Disarming denied: not landed")
+            return CommandResult.DENIED
+        self._disarm("Disarmed by external command")
+        return CommandResult.ACCEPTED
+
+    def set_mode(self, now: float, mode: str) -> CommandResult:
+        if mode not in MODES:
+            self._text(CRITICAL, f"Mode {mode} not supported by this vehicle")
+            return CommandResult.UNSUPPORTED
+        if mode == "OFFBOARD" and not self.offboard_available(now):
+            self._text(CRITICAL, "Switching to Offboard is currently not available")
+            return CommandResult.TEMPORARILY_REJECTED
+        if mode == "AUTO.TAKEOFF":
+            return self.takeoff(now)
+        if mode == "AUTO.LAND":
+            return self.land(now)
+        self._enter(mode)
+        return CommandResult.ACCEPTED
+
+    def takeoff(self, now: float, altitude: float | None = None) -> CommandResult:
+        """Climb to `altitude` m above home (default MIS_TAKEOFF_ALT) at MPC_TKO_SPEED, then
+        AUTO.LOITER. Accepted while disarmed too (PX4 switches mode; the climb starts on arm)."""
+        if altitude is None or not math.isfinite(altitude):
+            altitude = self.param("MIS_TAKEOFF_ALT")
+        if altitude <= 0:
+            return CommandResult.DENIED
+        self._enter("AUTO.TAKEOFF")
+        st = self._state
+        base = (self.home if self.home is not None and self.armed
+                else st.position if st is not None else np.zeros(3))
+        here = st.position if st is not None else base
+        self._tko_target = np.array([here[0], here[1], base[2] - float(altitude)])
+        if st is not None and not self.landed:
+            # already flying: climb (never descend) to the takeoff altitude
+            self._tko_target[2] = min(self._tko_target[2], here[2])
+        self._tko_z_sp = here[2]
+        return CommandResult.ACCEPTED
+
+    def land(self, now: float) -> CommandResult:
+        self._enter("AUTO.LAND")
+        return CommandResult.ACCEPTED
+
+    def offboard_setpoint(self, now: float, sp: object) -> bool:
+        """Receive one offboard setpoint; returns False (and counts it) if rejected."""
+        clean = self._validate(sp)
+        if clean is None:
+            self.stats["rejected"] += 1
+            return False
+        self.stats["setpoints"] += 1
+        if now - self._sp_t > 1.0 / OFFBOARD_MIN_RATE_HZ:
+            self._stream_start = now  # a gap: the proof of life starts again
+        if not isinstance(clean, PositionSetpoint) or not isinstance(self._sp, PositionSetpoint):
+            self._sp_yaw = None
+        self._sp = clean
+        self._sp_t = now
+        return True
+
+    def offboard_available(self, now: float) -> bool:
+        """PX4's proof of life: setpoints at >= 2 Hz, the stream older than 1 s."""
+        return (self._sp is not None and now - self._sp_t <= 1.0 / OFFBOARD_MIN_RATE_HZ
+                and now - self._stream_start > OFFBOARD_PROOF_S)
+
+    def pop_status_texts(self) -> list[tuple[int, str]]:
+        """(MAV_SEVERITY, text) since the last call, for STATUSTEXT."""
+        out, self._texts = self._texts, []
+        return out
+
+    @property
+    def landed_state(self) -> LandedState:
+        if not self.armed or self.landed:
+            return LandedState.ON_GROUND
+        if self.mode == "AUTO.TAKEOFF":
+            return LandedState.TAKEOFF
+        if self.mode == "AUTO.LAND":
+            return LandedState.LANDING
+        return LandedState.IN_AIR
+
+    # ------------------------------------------------------------------------------- stepping
+    def update(self, now: float, state: VehicleState) -> RotorCommand:
+        """One autopilot step at time now (s): detectors, failsafe, mode logic, loops."""
+        dt = 0.0 if self._last_t is None else min(max(now - self._last_t, 0.0), 0.05)
+        self._last_t = now
+        first = self._state is None
+        self._state = state
+        if first:
+            self.landed = bool(state.on_ground)
+            self._hold_pos = state.position.copy()
+            self._hold_yaw = float(quat_to_euler(state.quaternion)[2])
+        if now - self._gains_checked >= 0.1 or now < self._gains_checked:
+            self._gains_checked = now  # PARAM_SET takes effect within 0.1 s
+            self._build_loops()
+        self._detect_land(now, state)
+        self._auto_disarm(now)
+        self._check_offboard(now)
+        if not self.armed:
+            self._reset_loops()
+            self.attitude_target = AttitudeTarget(q=np.asarray(state.quaternion, float).copy())
+            return RotorCommand(np.zeros(4), 0.0, np.zeros(3))
+        thrust, torque = self._control(dt, state)
+        f = self.mixer.wrench_to_rotors(thrust, torque)
+        t_out, tau_out = self.mixer.rotors_to_wrench(f)
+        self._saturation = (tau_out + 1e-9 < torque, tau_out - 1e-9 > torque)
+        return RotorCommand(f, t_out, tau_out)
+
+    # ---------------------------------------------------------------------------- internals
+    def _text(self, severity: int, text: str) -> None:
+        self._texts.append((severity, text))
+
+    def _reset_loops(self) -> None:
+        self.pos_ctl.reset()
+        self.att_ctl.reset()
+        self.rate_ctl.reset()
+        self._saturation = (np.zeros(3, bool), np.zeros(3, bool))
+
+    def _disarm(self, why: str) -> None:
+        self.armed = False
+        self._fs_land_pending = False
+        self._reset_loops()
+        self._text(INFO, why)
+
+    def _enter(self, mode: str) -> None:
+        """Switch mode on a user's (or failsafe's) request; a user request ends a failsafe."""
+        st = self._state
+        if st is not None:
+            if mode in ("POSCTL", "AUTO.LOITER", "AUTO.LAND"):
+                self._hold_pos = st.position.copy()
+                if mode == "AUTO.LOITER" and self.mode == "AUTO.TAKEOFF" and (
+                        self._tko_target is not None):
+                    self._hold_pos = self._tko_target.copy()  # loiter at the takeoff point
+                self._hold_yaw = float(quat_to_euler(st.quaternion)[2])
+        if mode == "OFFBOARD" and self.mode != "OFFBOARD":
+            self._sp_yaw = None
+        self.mode = mode
+        self.failsafe = None
+        self._fs_land_pending = False
+
+    def _detect_land(self, now: float, st: VehicleState) -> None:
+        if self.landed:
+            if not st.on_ground:
+                self.landed = False
+                self._ground_since = None
+                if self.armed:
+                    self._taken_off = True
+            return
+        if st.on_ground:
+            if self._ground_since is None:
+                self._ground_since = now
+            if now - self._ground_since >= self.param("LNDMC_TRIG_TIME"):
+                self.landed = True
+                self._landed_since = now
+                if self.armed:
+                    self._text(INFO, "Landing detected")
+        else:
+            self._ground_since = None
+
+    def _auto_disarm(self, now: float) -> None:
+        if not (self.armed and self.landed):
+            return
+        if self.mode == "AUTO.TAKEOFF" and self._tko_target is not None and not self._taken_off:
+            return  # the takeoff is spooling up
+        timeout = self.param("COM_DISARM_LAND") if self._taken_off else self.param(
+            "COM_DISARM_PRFLT")
+        if timeout > 0 and now - max(self._landed_since, self._t_armed) > timeout:
+            self._disarm("Disarmed by landing" if self._taken_off
+                         else "Disarmed by auto preflight disarming")
+            if self.mode == "AUTO.LAND":
+                self._enter("AUTO.LOITER")  # PX4 returns to hold after an autonomous landing
+
+    def _check_offboard(self, now: float) -> None:
+        if self.mode == "OFFBOARD" and now - self._sp_t > self.param("COM_OF_LOSS_T"):
+            self._offboard_lost(now)
+        elif self._fs_land_pending and now - self._fs_t0 >= self.param("COM_FAIL_ACT_T"):
+            self._fs_land_pending = False
+            reason = self.failsafe
+            self._enter("AUTO.LAND")
+            self.failsafe = reason
+            self._text(CRITICAL, "Failsafe: no offboard signal, landing")
+
+    def _offboard_lost(self, now: float) -> None:
+        act = int(self.param("COM_OBL_RC_ACT"))
+        reason = "offboard signal lost"
+        if act in (6, 7):
+            self._enter("AUTO.LOITER")
+            self.failsafe = reason
+            if self.armed:
+                self._disarm("Failsafe: no offboard signal, " + (
+                    "terminating" if act == 6 else "disarming"))
+            return
+        self._enter("AUTO.LOITER")
+        self.failsafe = reason
+        delay = self.param("COM_FAIL_ACT_T")
+        if act == 5 or not self.armed:
+            self._text(CRITICAL, "Failsafe activated: no offboard signal, holding")
+            return
+        self._fs_t0 = now
+        self._fs_land_pending = True
+        self._text(CRITICAL,
+                   f"Failsafe activated: no offboard signal, holding, land in {delay:g} s")
+        if delay <= 0:
+            self._check_offboard(now)
+
+    # ------------------------------------------------------------------------------ control
+    def _control(self, dt: float, st: VehicleState) -> tuple[float, np.ndarray]:
+        """Thrust N and torque N m for the current mode."""
+        q = quat_normalize(st.quaternion)
+        yaw = float(quat_to_euler(q)[2])
+        mode = self.mode
+        if mode == "OFFBOARD":
+            sp = self._sp
+            if isinstance(sp, ActuatorSetpoint):
+                thrust, torque = self.normalizer.from_actuator(sp.controls)
+                self.attitude_target = AttitudeTarget(q, st.body_rates.copy(),
+                                                      float(sp.controls[3]))
+                return thrust, torque
+            if isinstance(sp, RatesSetpoint):
+                return self._rates(dt, st, q, sp.rates, sp.thrust)
+            if isinstance(sp, AttitudeSetpoint):
+                rates = self.att_ctl.update(q, sp.q)
+                if sp.body_rates is not None:
+                    rates = rates + sp.body_rates
+                return self._rates(dt, st, sp.q, rates, sp.thrust)
+            if isinstance(sp, PositionSetpoint):
+                if sp.yaw is not None:
+                    yaw_sp = sp.yaw
+                else:
+                    if self._sp_yaw is None:
+                        self._sp_yaw = yaw
+                    yaw_sp = self._sp_yaw
+                return self._position(dt, st, q, sp.position, sp.velocity, yaw_sp)
+            return self._idle(st, q)
+        if self.landed and not (mode == "AUTO.TAKEOFF" and self._tko_target is not None):
+            return self._idle(st, q)
+        if mode == "AUTO.TAKEOFF":
+            return self._takeoff(dt, st, q)
+        if mode == "AUTO.LAND":
+            pos_sp = np.array([self._hold_pos[0], self._hold_pos[1], math.nan])
+            vel = np.array([0.0, 0.0, self.param("MPC_LAND_SPEED")])
+            return self._position(dt, st, q, pos_sp, vel, self._hold_yaw)
+        # POSCTL with centred sticks and AUTO.LOITER both hold a point
+        return self._position(dt, st, q, self._hold_pos, None, self._hold_yaw)
+
+    def _idle(self, st: VehicleState, q: np.ndarray) -> tuple[float, np.ndarray]:
+        """Armed on the ground: motors at idle, loops reset (PX4 spools, it does not climb)."""
+        self._reset_loops()
+        self.attitude_target = AttitudeTarget(q, np.zeros(3), 0.0)
+        return 0.0, np.zeros(3)
+
+    def _takeoff(self, dt: float, st: VehicleState, q: np.ndarray) -> tuple[float, np.ndarray]:
+        tgt = self._tko_target
+        speed = self.param("MPC_TKO_SPEED")
+        # the altitude setpoint ramps at the takeoff speed (smooth, PX4's takeoff ramp)
+        self._tko_z_sp = max(self._tko_z_sp - speed * dt, tgt[2])
+        ramping = self._tko_z_sp > tgt[2]
+        pos_sp = np.array([tgt[0], tgt[1], self._tko_z_sp])
+        vel_ff = np.array([0.0, 0.0, -speed if ramping else 0.0])
+        if not ramping and abs(st.position[2] - tgt[2]) < self.param("NAV_MC_ALT_RAD"):
+            self._enter("AUTO.LOITER")
+            self._text(INFO, "Takeoff complete, holding")
+        return self._position(dt, st, q, pos_sp, vel_ff, self._hold_yaw)
+
+    def _position(self, dt, st, q, pos_sp, vel_sp, yaw_sp) -> tuple[float, np.ndarray]:
+        thr = self.pos_ctl.update(dt, st.position, st.velocity, pos_sp, vel_sp)
+        q_sp, collective = thrust_to_attitude(thr, yaw_sp)
+        rates = self.att_ctl.update(q, q_sp)
+        return self._rates(dt, st, q_sp, rates, collective)
+
+    def _rates(self, dt, st, q_sp, rates_sp, thrust_n) -> tuple[float, np.ndarray]:
+        sat_pos, sat_neg = self._saturation
+        torque = self.rate_ctl.update(dt, st.body_rates, rates_sp, sat_pos, sat_neg)
+        self.attitude_target = AttitudeTarget(np.asarray(q_sp, float), np.asarray(rates_sp),
+                                              float(thrust_n))
+        return float(thrust_n) * self.max_thrust, torque
+
+    def _validate(self, sp: object) -> object | None:
+        """A clean copy of a setpoint, or None (counted) if it must not be flown."""
+
+        def bad(kind: str) -> None:
+            self.stats["rejected_" + kind] += 1
+
+        def thrust_ok(t) -> float | None:
+            t = float(t)
+            if not math.isfinite(t):
+                return bad("nonfinite")
+            if not -_THRUST_CLAMP_BAND <= t <= 1 + _THRUST_CLAMP_BAND:
+                return bad("range")
+            if not 0.0 <= t <= 1.0:
+                self.stats["clamped"] += 1
+            return min(max(t, 0.0), 1.0)
+
+        def vec(v, n) -> np.ndarray | None:
+            a = np.asarray(v, dtype=float).reshape(-1)
+            if a.shape != (n,):
+                return bad("range")
+            if not np.all(np.isfinite(a)):
+                return bad("nonfinite")
+            return a.copy()
+
+        try:
+            if isinstance(sp, RatesSetpoint):
+                r, t = vec(sp.rates, 3), None
+                if r is None:
+                    return None
+                if np.any(np.abs(r) > _RATE_ABSURD):
+                    return bad("range")
+                t = thrust_ok(sp.thrust)
+                if t is None:
+                    return None
+                lim = self.att_ctl.gains.rate_max
+                if np.any(np.abs(r) > lim):
+                    self.stats["clamped"] += 1
+                    r = np.clip(r, -lim, lim)
+                return RatesSetpoint(r, t)
+            if isinstance(sp, AttitudeSetpoint):
+                qv = vec(sp.q, 4)
+                if qv is None:
+                    return None
+                n = float(np.linalg.norm(qv))
+                if not 0.9 <= n <= 1.1:
+                    return bad("range")
+                t = thrust_ok(sp.thrust)
+                if t is None:
+                    return None
+                br = None
+                if sp.body_rates is not None:
+                    br = vec(sp.body_rates, 3)
+                    if br is None:
+                        return None
+                    if np.any(np.abs(br) > _RATE_ABSURD):
+                        return bad("range")
+                return AttitudeSetpoint(qv / n, t, br)
+            if isinstance(sp, ActuatorSetpoint):
+                c = vec(sp.controls, 4)
+                if c is None:
+                    return None
+                if np.any(np.abs(c[:3]) > 1 + _CONTROL_CLAMP_BAND):
+                    return bad("range")
+                t = thrust_ok(c[3])
+                if t is None:
+                    return None
+                if np.any(np.abs(c[:3]) > 1):
+                    self.stats["clamped"] += 1
+                c[:3] = np.clip(c[:3], -1, 1)
+                c[3] = t
+                return ActuatorSetpoint(c)
+            if isinstance(sp, PositionSetpoint):
+                p = v = None
+                if sp.position is None and sp.velocity is None:
+                    return bad("range")
+                if sp.position is not None:
+                    p = vec(sp.position, 3)
+                    if p is None:
+                        return None
+                    if np.any(np.abs(p) > _POS_ABSURD):
+                        return bad("range")
+                if sp.velocity is not None:
+                    v = vec(sp.velocity, 3)
+                    if v is None:
+                        return None
+                    if np.any(np.abs(v) > _VEL_ABSURD):
+                        return bad("range")
+                yaw = None
+                if sp.yaw is not None:
+                    yaw = float(sp.yaw)
+                    if not math.isfinite(yaw):
+                        return bad("nonfinite")
+                return PositionSetpoint(p, v, yaw)
+        except (TypeError, ValueError):
+            return bad("range")
+        return bad("range")  # not a setpoint type we know
+
+
+def _default_params(airframe: Airframe) -> dict[str, float]:
+    """Defaults of every parameter the autopilot reads (config/sim/px4_params.yaml, with
+    MPC_THR_HOVER seeded from the airframe), through the vehicle's parameter loader."""
+    from sim.params import load_params
+
+    return dict(load_params(hover_thrust=airframe.hover_thrust).values)
