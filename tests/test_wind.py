@@ -28,7 +28,7 @@ def test_gust_statistics_match_the_spec():
     w = WindField(15.0, direction_deg=0.0, gusts=True, seed=7, altitude=5.0, sample_dt=0.05)
     t, g = w.sample_grid(12000.0)
     p = w.params
-    # wind from the north blows south: u is along -x, v (90 deg right of it) along +y
+    # wind from the north blows south: u is along -x, v (90 deg right of it, west) along -y
     u, v, wz = -g[:, 0], g[:, 1], g[:, 2]
     for comp, sigma in ((u, p.sigma[0]), (v, p.sigma[1]), (wz, p.sigma[2])):
         assert np.std(comp) == pytest.approx(sigma, rel=0.06)
