@@ -5,6 +5,7 @@ load_gains, load_mission, ConfigError. See README.md.
 """
 
 from offboard.config import ConfigError
+from offboard.mission import Mission, load_mission
 from offboard.types import Command, Measurement, Reference
 
-__all__ = ["Command", "ConfigError", "Measurement", "Reference"]
+__all__ = ["Command", "ConfigError", "Measurement", "Mission", "Reference", "load_mission"]
