@@ -1,0 +1,49 @@
+"""build_controller(name, airframe, gains=None, dt=0.004) -> Controller.
+
+Names: "ehgo-rls-di", "ehgo-fl" (this package, gains from config/gains/, default paper_hw),
+"dob-csmc" and "pid" (baselines, imported lazily: offboard.control.dob_csmc.build and
+offboard.control.pid.build(airframe, gains, dt)). `airframe` is an Airframe or a path / bare
+name for load_airframe; `gains` a path / bare name or None for the controller's default file.
+"""
+
+from __future__ import annotations
+
+import importlib
+from pathlib import Path
+
+from offboard.config import ConfigError
+
+CONTROLLERS = ("ehgo-rls-di", "ehgo-fl", "dob-csmc", "pid")
+DEFAULT_GAINS = "paper_hw"
+_BASELINES = {"dob-csmc": "offboard.control.dob_csmc", "pid": "offboard.control.pid"}
+
+
+def build_controller(name: str, airframe, gains: str | Path | None = None, dt: float = 0.004):
+    """Build a controller by name (see module docstring). Raises ConfigError (one line) for an
+    unknown name, a baseline that is not installed, or a bad gains file."""
+    if isinstance(airframe, (str, Path)):
+        from offboard.airframe import load_airframe
+
+        airframe = load_airframe(airframe)
+    if name in ("ehgo-rls-di", "ehgo-fl"):
+        from offboard.control.gains import load_gains
+
+        g = load_gains(gains if gains is not None else DEFAULT_GAINS)
+        if name == "ehgo-rls-di":
+            from offboard.control.rls_di import EhgoRlsDi
+
+            return EhgoRlsDi(airframe, g, dt)
+        from offboard.control.ehgo_fl import EhgoFl
+
+        return EhgoFl(airframe, g, dt)
+    if name in _BASELINES:
+        try:
+            mod = importlib.import_module(_BASELINES[name])
+        except ModuleNotFoundError as e:
+            if e.name and _BASELINES[name].startswith(e.name):
+                raise ConfigError(f"controller '{name}' not available (module "
+                                  f"{_BASELINES[name]} is not installed)") from None
+            raise
+        return mod.build(airframe, gains, dt)
+    raise ConfigError(f"controller: unknown controller {name!r}; expected one of "
+                      f"{', '.join(CONTROLLERS)}")
