@@ -36,6 +36,6 @@ segments:
     yaw: 0.0
   - name: hold_end
     type: hold
-    duration: 15.0           # 55 -> 70 s (the paper does not say when it stopped; Fig. 6 ~70 s)
+    duration: 15.0           # 55 -> 70 s (the paper gives no end time; 70 s = a 15 s hold, as at the start)
     position: [0.0, 0.0, 0.0]
     yaw: 0.0
