@@ -38,3 +38,11 @@ def test_bad_file_is_one_line_and_exit_2(tmp_path):
     assert p.stderr.strip().splitlines() == [
         f"offboard missions: error: {f}: segments[0].type: expected one of takeoff, hold, line, "
         "circle, figure_eight, sinusoid, land, got 'hover'"]
+
+
+def test_plot_one_mission(tmp_path, capsys):
+    out = tmp_path / "m.png"
+    assert main(["missions", "hold_circle_hold_smooth", "--plot", str(out)]) == 0
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 10_000
+    assert main(["missions", "--plot", str(out)]) == 2  # a plot needs one mission
+    assert "--plot needs a mission" in capsys.readouterr().err

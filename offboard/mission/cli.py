@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 
+from offboard.cli import UserError
 from offboard.config import ConfigError
 from offboard.mission.loader import bundled_missions, load_mission
 from offboard.mission.sequencer import Mission
@@ -16,6 +17,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("mission", nargs="?",
                    help="a mission file or bundled name: validate it and list its segments")
     p.add_argument("--json", action="store_true", help="print JSON instead of text")
+    p.add_argument("--plot", metavar="FILE.png",
+                   help="with a mission: draw its reference path, x/y/z/yaw and speed")
 
 
 def _summary(m: Mission) -> str:
@@ -35,8 +38,12 @@ def _record(m: Mission) -> dict:
                          for s in m.segments]}
 
 
-def _show_one(path: str, as_json: bool) -> int:
+def _show_one(path: str, as_json: bool, plot: str | None) -> int:
     m = load_mission(path)  # a bad file raises ConfigError: one line, exit 2 (offboard.cli)
+    if plot:
+        from offboard.mission.plot import plot_mission
+
+        plot_mission(m, plot)
     if as_json:
         print(json.dumps(_record(m)))
         return 0
@@ -45,12 +52,16 @@ def _show_one(path: str, as_json: bool) -> int:
           f"start altitude {m.start_altitude:g} m above home ({m.source})")
     for s in m.segments:
         print(f"  {s.t_start:7.2f} - {s.t_end:7.2f} s  {s.name:<12} {s.description}")
+    if plot:
+        print(f"  plot: {plot}")
     return 0
 
 
 def run(args: argparse.Namespace) -> int:
     if args.mission:
-        return _show_one(args.mission, args.json)
+        return _show_one(args.mission, args.json, args.plot)
+    if args.plot:
+        raise UserError("--plot needs a mission (offboard missions NAME --plot FILE.png)")
     missions, failed = [], []
     for path in bundled_missions():
         try:
