@@ -62,6 +62,9 @@ HOLD = "  - {type: hold, duration: 2}\n"
     (HEAD + "segments:\n  - {type: land, altitude: 6}\n",
      "segments[0].altitude: expected below the segment's start (5 m above home), got 6"),
     (HEAD + "blend: 0\nsegments:\n" + HOLD, "blend: expected a number > 0, got 0"),
+    (HEAD + "joins: exact\nblend: 1\nsegments:\n" + HOLD, "blend: only used with joins: smooth"),
+    (HEAD + "joins: exact\nsegments:\n  - {type: hold, duration: 2, blend: 1}\n",
+     "segments[0].blend: only used with joins: smooth"),
     ("- just\n- a list\n", "expected a mapping of keys at top level"),
     (HEAD + "segments: [\n", "not valid YAML at line 4"),
 ])

@@ -331,7 +331,12 @@ def parse_mission(path: str | Path) -> MissionSpec:
     start_altitude = s.number("start_altitude", min=0.0)
     joins = s.string("joins", "smooth", choices=JOINS)
     blend = s.number("blend", 2.0, positive=True)
-    segments = tuple(_parse_segment(seg) for seg in s.sections("segments"))
+    seg_sections = s.sections("segments")
+    segments = tuple(_parse_segment(seg) for seg in seg_sections)
+    if joins == "exact":  # a blend time there would be silently unused: say so instead
+        s.check("blend", not s.has("blend"), "only used with joins: smooth")
+        for seg in seg_sections:
+            seg.check("blend", not seg.has("blend"), "only used with joins: smooth")
     s.done()
     return MissionSpec(name, description, frame, start_altitude, joins, blend, segments, str(p))
 
