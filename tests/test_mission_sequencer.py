@@ -105,3 +105,35 @@ def test_reference_is_cheap():
     per_call = (time.perf_counter() - t0) / len(ts)
     # ~4 us on an idle core; the budget at 10,000 sim steps/s is 100 us for the whole step
     assert per_call < 30e-6, f"{per_call * 1e6:.1f} us per reference()"
+
+
+def test_tangent_yaw_wraps_but_its_rate_is_continuous(tmp_path):
+    f = tmp_path / "spin.yaml"
+    f.write_text("frame: relative\nstart_altitude: 2\njoins: exact\nsegments:\n"
+                 "  - {type: circle, duration: 25, radius: 2, period: 10, yaw: tangent}\n")
+    m = load_mission(f)
+    ts = np.arange(0.0, 25.0, 0.01)
+    yaw = np.array([m.reference(t).yaw for t in ts])
+    rate = np.array([m.reference(t).yaw_rate for t in ts])
+    assert yaw.min() >= -math.pi and yaw.max() < math.pi
+    np.testing.assert_allclose(rate, 2 * math.pi / 10)
+    np.testing.assert_allclose(np.diff(np.unwrap(yaw)) / 0.01, 2 * math.pi / 10, rtol=1e-9)
+    r = m.reference(3.0)  # nose along the velocity
+    assert abs(math.remainder(r.yaw - math.atan2(r.velocity[1], r.velocity[0]), 2 * math.pi)) \
+        < 1e-12
+
+
+def test_absolute_smooth_mission_starts_on_its_formula(tmp_path):
+    f = tmp_path / "abs.yaml"
+    f.write_text("frame: absolute\nstart_altitude: 0\nsegments:\n"
+                 "  - {type: sinusoid, duration: 10, amplitude: 2, offset: [0, 0, -3]}\n"
+                 "  - {type: hold, duration: 5, position: [0, 0, -3]}\n")
+    m = load_mission(f)
+    r = m.reference(0.0)  # no blend from "rest at the origin": the vehicle may be anywhere
+    np.testing.assert_allclose(r.position, [0.0, 0.0, -3.0])
+    np.testing.assert_allclose(r.velocity, [2.0, 2.0, 2.0])
+    # the second join is blended: continuous position and velocity at t = 10
+    a, b = m.reference(10.0 - 1e-9), m.reference(10.0)
+    np.testing.assert_allclose(b.position, a.position, atol=1e-6)
+    np.testing.assert_allclose(b.velocity, a.velocity, atol=1e-6)
+    np.testing.assert_allclose(m.reference(14.0).position, [0.0, 0.0, -3.0], atol=1e-12)
