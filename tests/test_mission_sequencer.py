@@ -137,3 +137,13 @@ def test_absolute_smooth_mission_starts_on_its_formula(tmp_path):
     np.testing.assert_allclose(b.position, a.position, atol=1e-6)
     np.testing.assert_allclose(b.velocity, a.velocity, atol=1e-6)
     np.testing.assert_allclose(m.reference(14.0).position, [0.0, 0.0, -3.0], atol=1e-12)
+
+
+def test_with_origin_rejects_non_finite_and_accepts_column_vectors():
+    m = load_mission("hold_circle_hold")
+    with pytest.raises(ValueError, match="finite"):
+        m.with_origin([0.0, float("nan"), 0.0], 0.0)
+    with pytest.raises(ValueError, match="finite"):
+        m.with_origin([0.0, 0.0, 0.0], float("inf"))
+    r = m.with_origin(np.array([[1.0], [2.0], [3.0]]), np.float64(0.1)).reference(0.0)
+    np.testing.assert_allclose(r.position, [1.0, 2.0, 3.0])

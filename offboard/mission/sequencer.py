@@ -96,8 +96,11 @@ class Mission:
         self.start_altitude = spec.start_altitude
         self.joins = spec.joins
         self.source = spec.source
-        self.origin = tuple(float(c) for c in origin)
-        self.yaw0 = yaw0
+        o = np.asarray(origin, dtype=float).reshape(3)
+        if not np.all(np.isfinite(o)) or (yaw0 is not None and not math.isfinite(yaw0)):
+            raise ValueError(f"mission origin and yaw0 must be finite, got {o}, {yaw0}")
+        self.origin = tuple(float(c) for c in o)
+        self.yaw0 = None if yaw0 is None else float(yaw0)
         self._build()
 
     # -- construction ----------------------------------------------------------------------
