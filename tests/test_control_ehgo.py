@@ -1,0 +1,119 @@
+"""EHGO (3)/(26): convergence to a known signal's states and disturbance, all variants, and
+the discrete update() being the forward-Euler step of the continuous derivative()."""
+
+import math
+
+import numpy as np
+import pytest
+
+from offboard.airframe import load_airframe
+from offboard.control import build_controller, load_gains
+from offboard.control.ehgo import Ehgo
+from offboard.control.gains import ObserverGains
+from offboard.types import Measurement, Reference
+
+AF = load_airframe("paper_hw")
+HOVER = AF.mass * AF.g  # u1 that makes the nominal F_X zero at level attitude
+
+
+def _run(obs, T, dur, signal):
+    """Step the observer on y(t) = signal(t) (x axis and z axis), zero attitude."""
+    n = int(round(dur / T))
+    for k in range(n):
+        t = k * T
+        y, yd = signal(t)
+        obs.step(T, y, yd, HOVER, (0.0, 0.0, 0.0))
+    return n * T
+
+
+def test_third_order_tracks_sine_states_and_disturbance():
+    g = load_gains("paper_discrete").observer
+    obs = Ehgo(g, AF.mass, AF.g, AF.inertia)
+    c = 2.0  # constant disturbance on z: z(t) = c t^2 / 2 with nominal F_z = 0
+
+    def sig(t):
+        return [math.sin(t), 0.0, 0.5 * c * t * t, 0.0, 0.0, 0.0], None
+
+    t = _run(obs, 0.001, 8.0, sig)
+    # x: x2 = cos t, sigma = x'' - F_n = -sin t (slowly varying: small lag, O(eps3))
+    assert abs(obs.q1[0] - math.sin(t)) < 1e-3
+    assert abs(obs.q2[0] - math.cos(t)) < 0.02
+    assert abs(obs.s[0] + math.sin(t)) < 0.15
+    # z: constant disturbance recovered exactly
+    assert abs(obs.q2[2] - c * t) < 2e-3 and abs(obs.s[2] - c) < 1e-3
+    # the disturbance estimate is what a zero-disturbance model would miss
+    assert abs(obs.s[1]) < 1e-12 and abs(obs.s[3]) < 1e-12
+
+
+def test_second_order_position_variant_recovers_velocity():
+    g = load_gains("paper_hw").observer
+    obs = Ehgo(g, AF.mass, AF.g, AF.inertia)
+
+    def sig(t):
+        return [1.0 + 0.3 * t, 0.0, -2.0 - 0.1 * t, 0.0, 0.0, 0.0], None
+
+    _run(obs, 0.004, 12.0, sig)
+    assert abs(obs.q2[0] - 0.3) < 1e-3 and abs(obs.q2[2] + 0.1) < 1e-3
+    assert obs.s == [0.0] * 6  # no disturbance estimate in this variant
+
+
+def test_second_order_velocity_variant_recovers_disturbance():
+    g = load_gains("paper_hw_ekf").observer
+    obs = Ehgo(g, AF.mass, AF.g, AF.inertia)
+    c = -1.5
+
+    def sig(t):
+        return ([0.0, 0.0, 0.5 * c * t * t, 0.0, 0.0, 0.0],
+                [0.0, 0.0, c * t, 0.0, 0.0, 0.0])
+
+    _run(obs, 0.004, 15.0, sig)
+    assert abs(obs.s[2] - c) < 1e-3
+
+
+def test_poles_of_the_section_6_4_reading():
+    g = load_gains("paper_hw").observer
+    pt = sorted(g.poles("translational").real)
+    pr = sorted(g.poles("rotational").real)
+    assert pt[0] == pytest.approx(-60.5, abs=0.1) and pt[1] == pytest.approx(-1.15, abs=0.01)
+    assert pr[0] == pytest.approx(-137.8, abs=0.2) and pr[1] == pytest.approx(-0.504, abs=0.01)
+
+
+def test_yaw_innovation_is_wrapped():
+    g = ObserverGains(3, "position", 0.025, (5.0, 5.0, 1.0), (3.0, 3.0, 1.0))
+    obs = Ehgo(g, AF.mass, AF.g, AF.inertia)
+    obs.set_state([0, 0, 0, 0, 0, math.pi - 0.01], [0] * 6, [0] * 6)
+    obs.step(0.004, [0, 0, 0, 0, 0, -math.pi + 0.01], None, HOVER, (0, 0, 0))
+    # a 0.02 rad innovation, not a 2 pi one
+    assert abs(obs.q2[5]) < 0.02 * 3.0 / 0.025 ** 2 * 0.004 * 1.01
+
+
+def _moved(name, gains):
+    c = build_controller(name, AF, gains, dt=0.004)
+    meas = Measurement(0.0, [0.2, -0.1, -3.0], [0.05, -0.02, 0.1])
+    ref = Reference([0.0, 0.0, -3.0], yaw=0.2)
+    c.reset(meas, ref)
+    c.update(meas, ref)  # move away from the reset state so all terms are non-zero
+    return c, meas, ref
+
+
+def test_fl_update_is_forward_euler_of_derivative():
+    c, meas, ref = _moved("ehgo-fl", "paper_discrete")
+    xc = c.initial_state()
+    dx, cmd_c = c.derivative(0.004, xc, meas, ref)
+    cmd_d = c.update(meas, ref)
+    assert cmd_d.thrust == pytest.approx(cmd_c.thrust, rel=1e-12)
+    assert np.allclose(cmd_d.attitude, cmd_c.attitude)
+    assert np.allclose(cmd_d.torque, cmd_c.torque)
+    assert np.allclose(c.initial_state(), xc + 0.004 * dx, rtol=1e-10, atol=1e-12)
+
+
+def test_literal_rls_di_update_is_forward_euler_of_derivative():
+    with pytest.warns(RuntimeWarning, match="literal"):
+        c, meas, ref = _moved("ehgo-rls-di", "paper_discrete_literal")
+    xc = c.initial_state()
+    dx, cmd_c = c.derivative(0.004, xc, meas, ref)
+    cmd_d = c.update(meas, ref)
+    # (27): U_R,k+1 = U_R,k + T U_R' and P_k+1 = P_k + T P' (p_law discrete: P' = -P'P/eps2)
+    assert np.allclose(cmd_d.torque, xc[18:21] + 0.004 * dx[18:21], rtol=1e-10)
+    assert np.allclose(c.initial_state()[18:], xc[18:] + 0.004 * dx[18:], rtol=1e-10)
+    assert cmd_d.thrust == pytest.approx(cmd_c.thrust, rel=1e-12)
