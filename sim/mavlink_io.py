@@ -1,0 +1,240 @@
+"""MAVLink 2 over UDP on raw sockets: one `Link` per PX4-style UDP instance.
+
+Like PX4 SITL, each link binds its own local port and sends to a configured remote
+(127.0.0.1:14540 for the offboard API, 127.0.0.1:14550 for the ground station); as soon as a
+peer sends something, the link answers that peer's source address instead (PX4 does the same
+for a UDP partner). pymavlink's generated classes pack and parse; the parser is reset for every
+datagram, so a truncated packet can never swallow the start of the next datagram, and runs in
+robust mode, so bad CRCs and garbage become counted `bad_data` instead of exceptions.
+"""
+
+from __future__ import annotations
+
+import errno
+import socket
+import time
+from collections import deque
+from dataclasses import dataclass, field
+
+from pymavlink.dialects.v20 import common as mavlink
+
+MAX_DATAGRAM = 65535
+
+
+class PortInUse(OSError):
+    """The local UDP port cannot be bound; str() names it."""
+
+
+@dataclass
+class LinkStats:
+    """Counters of one link (all monotonically increasing)."""
+
+    rx_datagrams: int = 0
+    rx_bytes: int = 0
+    rx_messages: int = 0
+    rx_bad: int = 0            # garbage bytes runs, bad CRC, unknown ids, truncated packets
+    rx_exceptions: int = 0     # parser raised something unexpected (still survived)
+    rx_other_system: int = 0   # well-formed but addressed to another system id
+    tx_messages: int = 0
+    tx_bytes: int = 0
+    tx_errors: int = 0         # sendto failed (peer gone, buffer full)
+    by_type: dict[str, int] = field(default_factory=dict)
+
+    def as_dict(self) -> dict[str, int]:
+        d = {k: v for k, v in vars(self).items() if k != "by_type"}
+        return d
+
+
+def open_udp(bind_addr: str, port: int, what: str) -> socket.socket:
+    """A non-blocking UDP socket bound to (bind_addr, port); port 0 = any free port."""
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, 1 << 20)
+        sock.bind((bind_addr, port))
+    except OSError as e:
+        sock.close()
+        if e.errno == errno.EADDRINUSE:
+            raise PortInUse(f"{what} port {bind_addr}:{port} is already in use") from None
+        raise PortInUse(f"{what} port {bind_addr}:{port}: cannot bind ({e.strerror})") from None
+    sock.setblocking(False)
+    return sock
+
+
+class Link:
+    """One UDP MAVLink channel of the vehicle (system `sysid`, component `compid`)."""
+
+    def __init__(self, name: str, bind_addr: str, local_port: int,
+                 remote: tuple[str, int] | None, sysid: int, compid: int = 1) -> None:
+        self.name = name
+        self.sock = open_udp(bind_addr, local_port, name)
+        self.local_port: int = self.sock.getsockname()[1]
+        self.default_remote = remote
+        self.remote = remote
+        self.peer_seen = False
+        self.sysid = sysid
+        self.stats = LinkStats()
+        self._tx = mavlink.MAVLink(None, srcSystem=sysid, srcComponent=compid)
+        self._rx = mavlink.MAVLink(None)
+        self._rx.robust_parsing = True
+
+    def fileno(self) -> int:
+        return self.sock.fileno()
+
+    def close(self) -> None:
+        self.sock.close()
+
+    # --- receive -------------------------------------------------------------------------
+    def receive(self, max_datagrams: int = 256) -> list[mavlink.MAVLink_message]:
+        """Drain up to max_datagrams pending datagrams; returns the well-formed messages that
+        are for us (target system 0 or ours, or untargeted). Never raises on bad input."""
+        out: list[mavlink.MAVLink_message] = []
+        for _ in range(max_datagrams):
+            try:
+                data, addr = self.sock.recvfrom(MAX_DATAGRAM)
+            except (BlockingIOError, InterruptedError):
+                break
+            except OSError:
+                # ICMP port-unreachable from an earlier send (ECONNREFUSED) and the like
+                self.stats.rx_exceptions += 1
+                continue
+            self.stats.rx_datagrams += 1
+            self.stats.rx_bytes += len(data)
+            msgs = self._parse(data)
+            if msgs and addr != self.remote:
+                self.remote = addr  # answer the peer where it really is
+            if msgs:
+                self.peer_seen = True
+            out.extend(msgs)
+        return out
+
+    def _parse(self, data: bytes) -> list[mavlink.MAVLink_message]:
+        p = self._rx
+        p.buf = bytearray()
+        p.buf_index = 0
+        p.expected_length = mavlink.HEADER_LEN_V1 + 2
+        try:
+            msgs = p.parse_buffer(data) or []
+        except Exception:  # pymavlink can still raise on exotic garbage; survive and count
+            self.stats.rx_exceptions += 1
+            return []
+        if p.buf_len() > 0:
+            self.stats.rx_bad += 1  # truncated packet at the end of the datagram
+        good = []
+        for m in msgs:
+            t = m.get_type()
+            if t in ("BAD_DATA", "UNKNOWN"):
+                self.stats.rx_bad += 1
+                continue
+            target = getattr(m, "target_system", 0)
+            if target not in (0, self.sysid):
+                self.stats.rx_other_system += 1
+                continue
+            self.stats.rx_messages += 1
+            self.stats.by_type[t] = self.stats.by_type.get(t, 0) + 1
+            good.append(m)
+        return good
+
+    # --- send ----------------------------------------------------------------------------
+    def send(self, msg: mavlink.MAVLink_message) -> None:
+        if self.remote is None:
+            return
+        try:
+            buf = msg.pack(self._tx)
+        except Exception:
+            self.stats.tx_errors += 1
+            return
+        self._tx.seq = (self._tx.seq + 1) % 256
+        try:
+            self.sock.sendto(buf, self.remote)
+        except OSError:
+            self.stats.tx_errors += 1
+            return
+        self.stats.tx_messages += 1
+        self.stats.tx_bytes += len(buf)
+
+
+class RawClient:
+    """A minimal pymavlink ground station on a raw UDP socket, for tests and scripts: it binds
+    the port the vehicle sends to (like `udpin://`), answers to where packets come from, and
+    offers blocking helpers. sysid 255 / compid 190 (MAV_COMP_ID_MISSIONPLANNER) by default."""
+
+    def __init__(self, port: int, host: str = "127.0.0.1", sysid: int = 255,
+                 compid: int = 190) -> None:
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind((host, port))
+        self.sock.settimeout(0.05)
+        self.mav = mavlink.MAVLink(None, srcSystem=sysid, srcComponent=compid)
+        self.mav.robust_parsing = True
+        self.peer: tuple[str, int] | None = None
+        self.received: dict[str, int] = {}
+        # messages seen by recv() but not yet claimed by wait_for (newest 2000)
+        self.pending: deque[mavlink.MAVLink_message] = deque(maxlen=2000)
+
+    def close(self) -> None:
+        self.sock.close()
+
+    def __enter__(self) -> RawClient:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def recv(self, timeout: float = 0.05) -> list[mavlink.MAVLink_message]:
+
+
+        end = time.monotonic() + timeout
+        out: list[mavlink.MAVLink_message] = []
+        while True:
+            try:
+                data, addr = self.sock.recvfrom(MAX_DATAGRAM)
+            except TimeoutError:
+                if out or time.monotonic() >= end:
+                    return out
+                continue
+            self.peer = addr
+            for m in self.mav.parse_buffer(data) or []:
+                t = m.get_type()
+                self.received[t] = self.received.get(t, 0) + 1
+                out.append(m)
+                self.pending.append(m)
+            if time.monotonic() >= end:
+                return out
+
+    def wait_for(self, msg_type: str, timeout: float = 5.0, cond=None):
+        """The first message of that type (satisfying cond) within timeout s, else None."""
+
+
+        end = time.monotonic() + timeout
+        while True:
+            for m in list(self.pending):
+                if m.get_type() == msg_type and (cond is None or cond(m)):
+                    self._claim(m)
+                    return m
+            if time.monotonic() >= end:
+                return None
+            self.recv(0.05)
+
+    def _claim(self, m) -> None:
+        """Drop m and everything older from pending (later waits see only newer messages)."""
+        while self.pending:
+            if self.pending.popleft() is m:
+                break
+
+    def send(self, msg: mavlink.MAVLink_message) -> None:
+        if self.peer is None:
+            self.wait_for("HEARTBEAT", 5.0)
+        if self.peer is None:
+            raise TimeoutError("no vehicle heard on this port")
+        self.sock.sendto(msg.pack(self.mav), self.peer)
+        self.mav.seq = (self.mav.seq + 1) % 256
+
+    def send_raw(self, data: bytes) -> None:
+        if self.peer is not None:
+            self.sock.sendto(data, self.peer)
+
+    def command(self, cmd: int, *params: float, target: int = 1, timeout: float = 3.0):
+        """COMMAND_LONG, returns the COMMAND_ACK (or None on timeout)."""
+        p = list(params) + [0.0] * (7 - len(params))
+        self.send(mavlink.MAVLink_command_long_message(target, 1, cmd, 0, *p))
+        return self.wait_for("COMMAND_ACK", timeout, lambda m: m.command == cmd)

@@ -1,0 +1,332 @@
+"""Telemetry: per-link message rates (MAV_CMD_SET_MESSAGE_INTERVAL) and message builders.
+
+All timestamps are sim time (time_boot_ms / time_usec since the vehicle started), so at
+--speed F or in lockstep the client sees the vehicle's clock, not the wall clock. Rates are in
+sim time too; the fastest rate is one message per vehicle step (250 Hz at the default 4 ms).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+from pymavlink.dialects.v20 import common as mavlink
+
+M = mavlink
+
+# Home of the simulated vehicle (PX4 SITL's default Zurich home), AMSL altitude m.
+HOME_LAT = 47.397742
+HOME_LON = 8.545594
+HOME_ALT = 488.0
+EARTH_RADIUS = 6378137.0
+
+# PX4 custom mode: main mode in bits 16..23, sub mode in bits 24..31 (px4_custom_mode.h).
+PX4_MAIN = {"MANUAL": 1, "ALTCTL": 2, "POSCTL": 3, "AUTO": 4, "ACRO": 5, "OFFBOARD": 6,
+            "STABILIZED": 7}
+PX4_AUTO_SUB = {"READY": 1, "TAKEOFF": 2, "LOITER": 3, "MISSION": 4, "RTL": 5, "LAND": 6}
+
+
+def px4_custom_mode(mode: str) -> int:
+    """'AUTO.LOITER' -> (4 << 16) | (3 << 24)."""
+    main, _, sub = mode.partition(".")
+    value = PX4_MAIN.get(main, 0) << 16
+    if sub:
+        value |= PX4_AUTO_SUB.get(sub, 0) << 24
+    return value
+
+
+def mode_from_px4(main: int, sub: int) -> str | None:
+    """Inverse of px4_custom_mode; None for modes PX4 does not have."""
+    mains = {v: k for k, v in PX4_MAIN.items()}
+    name = mains.get(main)
+    if name is None:
+        return None
+    if name != "AUTO":
+        return name
+    subs = {v: k for k, v in PX4_AUTO_SUB.items()}
+    s = subs.get(sub)
+    return None if s is None else f"AUTO.{s}"
+
+
+def base_mode_flags(mode: str, armed: bool) -> int:
+    """HEARTBEAT.base_mode as PX4 fills it for a multicopter."""
+    f = M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+    if armed:
+        f |= M.MAV_MODE_FLAG_SAFETY_ARMED
+    main = mode.partition(".")[0]
+    if main in ("MANUAL", "ACRO", "STABILIZED", "ALTCTL", "POSCTL"):
+        f |= M.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
+    if main in ("STABILIZED", "ALTCTL", "POSCTL", "AUTO", "OFFBOARD"):
+        f |= M.MAV_MODE_FLAG_STABILIZE_ENABLED
+    if main in ("POSCTL", "AUTO", "OFFBOARD"):
+        f |= M.MAV_MODE_FLAG_GUIDED_ENABLED
+    if main in ("AUTO", "OFFBOARD"):
+        f |= M.MAV_MODE_FLAG_AUTO_ENABLED
+    return f
+
+
+@dataclass
+class Snapshot:
+    """What telemetry reports at one instant (sim time t s). Position/velocity NED m, m/s;
+    quaternion (w, x, y, z) body->NED; euler (roll, pitch, yaw) rad; body_rates FRD rad/s;
+    accel specific force FRD m/s^2. Values are the plant's measurement (with sensor noise)."""
+
+    t: float
+    position: np.ndarray
+    velocity: np.ndarray
+    quaternion: np.ndarray
+    euler: np.ndarray
+    body_rates: np.ndarray
+    accel: np.ndarray
+    armed: bool
+    mode: str
+    landed_state: int
+    system_status: int
+    thrust_sp: float = 0.0
+    q_sp: np.ndarray = field(default_factory=lambda: np.array([1.0, 0, 0, 0]))
+    rates_sp: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    battery_remaining: float = 1.0
+    home_ned: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+
+def ned_to_global(p: np.ndarray) -> tuple[int, int, float]:
+    """Flat-earth NED (m) -> lat, lon (degE7) and AMSL altitude (m)."""
+    lat = HOME_LAT + math.degrees(p[0] / EARTH_RADIUS)
+    lon = HOME_LON + math.degrees(p[1] / (EARTH_RADIUS * math.cos(math.radians(HOME_LAT))))
+    return int(round(lat * 1e7)), int(round(lon * 1e7)), HOME_ALT - float(p[2])
+
+
+# SYS_STATUS sensor bits MAVSDK turns into health flags (gyro, accel, mag, GPS, pre-arm ok).
+SENSORS = (M.MAV_SYS_STATUS_SENSOR_3D_GYRO | M.MAV_SYS_STATUS_SENSOR_3D_ACCEL
+           | M.MAV_SYS_STATUS_SENSOR_3D_MAG | M.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
+           | M.MAV_SYS_STATUS_SENSOR_GPS | M.MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL
+           | M.MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION
+           | M.MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL
+           | M.MAV_SYS_STATUS_SENSOR_Z_ALTITUDE_CONTROL
+           | M.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS | M.MAV_SYS_STATUS_SENSOR_BATTERY
+           | M.MAV_SYS_STATUS_PREARM_CHECK)
+
+NAN = float("nan")
+
+
+def _usec(t: float) -> int:
+    return int(round(t * 1e6))
+
+
+def _ms(t: float) -> int:
+    return int(t * 1e3) & 0xFFFFFFFF
+
+
+def b_heartbeat(s: Snapshot) -> M.MAVLink_message:
+    return M.MAVLink_heartbeat_message(
+        M.MAV_TYPE_QUADROTOR, M.MAV_AUTOPILOT_PX4, base_mode_flags(s.mode, s.armed),
+        px4_custom_mode(s.mode), s.system_status, 3)
+
+
+def b_attitude(s: Snapshot) -> M.MAVLink_message:
+    r = s.body_rates
+    return M.MAVLink_attitude_message(_ms(s.t), *map(float, s.euler), *map(float, r))
+
+
+def b_attitude_quaternion(s: Snapshot) -> M.MAVLink_message:
+    r = s.body_rates
+    return M.MAVLink_attitude_quaternion_message(
+        _ms(s.t), *map(float, s.quaternion), float(r[0]), float(r[1]), float(r[2]),
+        [0.0, 0.0, 0.0, 0.0])
+
+
+def b_local_position_ned(s: Snapshot) -> M.MAVLink_message:
+    return M.MAVLink_local_position_ned_message(
+        _ms(s.t), *map(float, s.position), *map(float, s.velocity))
+
+
+def b_odometry(s: Snapshot) -> M.MAVLink_message:
+    # PX4: pose in MAV_FRAME_LOCAL_NED, velocity in the body frame (MAV_FRAME_BODY_FRD)
+    w, x, y, z = map(float, s.quaternion)
+    Rt = _rot(s.quaternion).T
+    vb = Rt @ s.velocity
+    r = s.body_rates
+    cov = [NAN] + [0.0] * 20
+    return M.MAVLink_odometry_message(
+        _usec(s.t), M.MAV_FRAME_LOCAL_NED, M.MAV_FRAME_BODY_FRD, *map(float, s.position),
+        [w, x, y, z], *map(float, vb), float(r[0]), float(r[1]), float(r[2]), cov, cov, 0,
+        0, 100)
+
+
+def b_highres_imu(s: Snapshot) -> M.MAVLink_message:
+    a, r = s.accel, s.body_rates
+    alt = HOME_ALT - float(s.position[2])
+    pressure = 1013.25 * (1 - 2.25577e-5 * alt) ** 5.25588
+    return M.MAVLink_highres_imu_message(
+        _usec(s.t), *map(float, a), *map(float, r), 0.21, 0.0, 0.42, pressure, 0.0, alt, 25.0,
+        0x1FFF, 0)
+
+
+def b_global_position_int(s: Snapshot) -> M.MAVLink_message:
+    lat, lon, alt = ned_to_global(s.position)
+    rel = -float(s.position[2] - s.home_ned[2])
+    v = s.velocity
+    hdg = int(round(math.degrees(s.euler[2]) % 360.0 * 100)) % 36000
+    return M.MAVLink_global_position_int_message(
+        _ms(s.t), lat, lon, int(alt * 1000), int(rel * 1000), int(v[0] * 100), int(v[1] * 100),
+        int(v[2] * 100), hdg)
+
+
+def b_gps_raw_int(s: Snapshot) -> M.MAVLink_message:
+    lat, lon, alt = ned_to_global(s.position)
+    v = s.velocity
+    speed = math.hypot(v[0], v[1])
+    cog = int(round(math.degrees(math.atan2(v[1], v[0])) % 360.0 * 100)) % 36000
+    return M.MAVLink_gps_raw_int_message(
+        _usec(s.t), M.GPS_FIX_TYPE_3D_FIX, lat, lon, int(alt * 1000), 70, 100, int(speed * 100),
+        cog, 12, int(alt * 1000), 500, 800, 200, 0, 0)
+
+
+def b_sys_status(s: Snapshot) -> M.MAVLink_message:
+    pct = int(round(100 * s.battery_remaining))
+    return M.MAVLink_sys_status_message(
+        SENSORS, SENSORS, SENSORS, 250, int(_voltage(s) * 1000), 1000 if s.armed else 50, pct,
+        0, 0, 0, 0, 0, 0)
+
+
+def _voltage(s: Snapshot) -> float:
+    return 3 * (3.6 + 0.6 * s.battery_remaining)  # 3S pack, V
+
+
+def b_extended_sys_state(s: Snapshot) -> M.MAVLink_message:
+    return M.MAVLink_extended_sys_state_message(M.MAV_VTOL_STATE_UNDEFINED, s.landed_state)
+
+
+def b_battery_status(s: Snapshot) -> M.MAVLink_message:
+    cell = int(_voltage(s) / 3 * 1000)
+    voltages = [cell, cell, cell] + [65535] * 7
+    return M.MAVLink_battery_status_message(
+        0, M.MAV_BATTERY_FUNCTION_ALL, M.MAV_BATTERY_TYPE_LIPO, 2500, voltages,
+        1000 if s.armed else 50, -1, -1, int(round(100 * s.battery_remaining)), 0,
+        M.MAV_BATTERY_CHARGE_STATE_OK, [0, 0, 0, 0], 0, 0)
+
+
+def b_home_position(s: Snapshot) -> M.MAVLink_message:
+    lat, lon, alt = ned_to_global(s.home_ned)
+    h = s.home_ned
+    return M.MAVLink_home_position_message(
+        lat, lon, int(alt * 1000), float(h[0]), float(h[1]), float(h[2]), [1.0, 0.0, 0.0, 0.0],
+        0.0, 0.0, 0.0, _usec(s.t))
+
+
+def b_altitude(s: Snapshot) -> M.MAVLink_message:
+    amsl = HOME_ALT - float(s.position[2])
+    local = -float(s.position[2])
+    rel = -float(s.position[2] - s.home_ned[2])
+    return M.MAVLink_altitude_message(_usec(s.t), amsl, amsl, local, rel, NAN, NAN)
+
+
+def b_attitude_target(s: Snapshot) -> M.MAVLink_message:
+    r = s.rates_sp
+    return M.MAVLink_attitude_target_message(
+        _ms(s.t), 0, [float(x) for x in s.q_sp], float(r[0]), float(r[1]), float(r[2]),
+        float(s.thrust_sp))
+
+
+def _rot(q: np.ndarray) -> np.ndarray:
+    w, x, y, z = q
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+    ])
+
+
+Builder = Callable[[Snapshot], M.MAVLink_message]
+
+BUILDERS: dict[int, Builder] = {
+    M.MAVLINK_MSG_ID_HEARTBEAT: b_heartbeat,
+    M.MAVLINK_MSG_ID_ATTITUDE: b_attitude,
+    M.MAVLINK_MSG_ID_ATTITUDE_QUATERNION: b_attitude_quaternion,
+    M.MAVLINK_MSG_ID_LOCAL_POSITION_NED: b_local_position_ned,
+    M.MAVLINK_MSG_ID_ODOMETRY: b_odometry,
+    M.MAVLINK_MSG_ID_HIGHRES_IMU: b_highres_imu,
+    M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: b_global_position_int,
+    M.MAVLINK_MSG_ID_GPS_RAW_INT: b_gps_raw_int,
+    M.MAVLINK_MSG_ID_SYS_STATUS: b_sys_status,
+    M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: b_extended_sys_state,
+    M.MAVLINK_MSG_ID_BATTERY_STATUS: b_battery_status,
+    M.MAVLINK_MSG_ID_HOME_POSITION: b_home_position,
+    M.MAVLINK_MSG_ID_ALTITUDE: b_altitude,
+    M.MAVLINK_MSG_ID_ATTITUDE_TARGET: b_attitude_target,
+}
+
+# Default rates (Hz) per link, close to PX4's "onboard" (14540) and "normal" (14550) modes.
+DEFAULT_RATES = {
+    "offboard": {"HEARTBEAT": 1, "ATTITUDE": 100, "ATTITUDE_QUATERNION": 50,
+                 "LOCAL_POSITION_NED": 30, "ODOMETRY": 30, "HIGHRES_IMU": 50,
+                 "GLOBAL_POSITION_INT": 50, "GPS_RAW_INT": 5, "SYS_STATUS": 5,
+                 "EXTENDED_SYS_STATE": 5, "BATTERY_STATUS": 0.5, "HOME_POSITION": 0.5,
+                 "ALTITUDE": 10, "ATTITUDE_TARGET": 10},
+    "gcs": {"HEARTBEAT": 1, "ATTITUDE": 20, "ATTITUDE_QUATERNION": 10,
+            "LOCAL_POSITION_NED": 5, "ODOMETRY": 0, "HIGHRES_IMU": 0,
+            "GLOBAL_POSITION_INT": 5, "GPS_RAW_INT": 1, "SYS_STATUS": 1,
+            "EXTENDED_SYS_STATE": 1, "BATTERY_STATUS": 0.5, "HOME_POSITION": 0.5,
+            "ALTITUDE": 1, "ATTITUDE_TARGET": 2},
+}
+
+
+def msg_id(name: str) -> int:
+    return getattr(M, f"MAVLINK_MSG_ID_{name}")
+
+
+class StreamTable:
+    """Per-link schedule: message id -> interval (s, sim time), next due time."""
+
+    def __init__(self, profile: str, min_interval: float) -> None:
+        self.min_interval = min_interval
+        self.defaults = {msg_id(k): (1.0 / v if v > 0 else 0.0)
+                         for k, v in DEFAULT_RATES[profile].items()}
+        self.interval: dict[int, float] = dict(self.defaults)
+        self.next_due: dict[int, float] = {k: 0.0 for k in self.interval}
+        self.sent: dict[int, int] = {k: 0 for k in self.interval}
+
+    def set_interval_us(self, mid: int, interval_us: float, now: float) -> bool:
+        """MAV_CMD_SET_MESSAGE_INTERVAL semantics: -1 disable, 0 default, > 0 interval in us
+        (clamped to one message per vehicle step). False if we cannot stream that message."""
+        if mid not in BUILDERS or not math.isfinite(interval_us):
+            return False
+        if interval_us < 0:
+            iv = 0.0
+        elif interval_us == 0:
+            iv = self.defaults.get(mid, 0.0)
+        else:
+            iv = max(interval_us * 1e-6, self.min_interval)
+        self.interval[mid] = iv
+        self.next_due[mid] = now
+        self.sent.setdefault(mid, 0)
+        return True
+
+    def interval_us(self, mid: int) -> int:
+        """For MESSAGE_INTERVAL: -1 disabled, 0 unknown id, else us."""
+        if mid not in BUILDERS:
+            return 0
+        iv = self.interval.get(mid, 0.0)
+        return -1 if iv <= 0 else int(round(iv * 1e6))
+
+    def due(self, now: float) -> list[int]:
+        """Message ids due at sim time `now` (s); advances their schedule. A stream that fell
+        behind by more than one interval restarts from now rather than bursting to catch up.
+        The tolerance of a quarter step absorbs float rounding so a 250 Hz stream fires every
+        4 ms step exactly."""
+        out = []
+        eps = 0.25 * self.min_interval
+        for mid, iv in self.interval.items():
+            if iv <= 0:
+                continue
+            nd = self.next_due[mid]
+            if now + eps >= nd:
+                out.append(mid)
+                nd += iv
+                if nd < now - eps:
+                    nd = now + iv
+                self.next_due[mid] = nd
+                self.sent[mid] = self.sent.get(mid, 0) + 1
+        return out
