@@ -4,8 +4,11 @@ Public API (stable names): Measurement, Reference, Command, build_controller, lo
 load_gains, load_mission, ConfigError. See README.md.
 """
 
+from offboard.airframe import load_airframe
 from offboard.config import ConfigError
+from offboard.control import build_controller, load_gains
 from offboard.mission import Mission, load_mission
 from offboard.types import Command, Measurement, Reference
 
-__all__ = ["Command", "ConfigError", "Measurement", "Mission", "Reference", "load_mission"]
+__all__ = ["Command", "ConfigError", "Measurement", "Mission", "Reference", "build_controller",
+           "load_airframe", "load_gains", "load_mission"]
