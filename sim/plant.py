@@ -276,7 +276,7 @@ def rotation_from_quat(q) -> np.ndarray:
 
 def euler_from_quat(q) -> np.ndarray:
     """(phi, theta, psi) ZYX, rad, of a unit quaternion (w, x, y, z)."""
-    w, x, y, z = (float(v) for v in q)
+    w, x, y, z = q.tolist() if isinstance(q, np.ndarray) else (float(v) for v in q)
     phi = math.atan2(2 * (y * z + w * x), 1 - 2 * (x * x + y * y))
     s = max(-1.0, min(1.0, 2 * (w * y - x * z)))
     theta = math.asin(s)
@@ -303,6 +303,7 @@ class Plant:
         w = self.env.wind
         self.wind = WindField(w.mean_speed, w.direction_deg, w.gusts, seed, w.altitude)
         self._noise_rng = np.random.default_rng(np.random.SeedSequence([seed, 1]))
+        self._noisy = self.env.noise.any
         self.mixer = None
         self._mix = np.zeros((4, 4))
         if self.env.rotor_level:
@@ -316,6 +317,8 @@ class Plant:
                 self._mix[:, i] = [T, *tau]
         self.params = self._build_params()
         self.x = np.zeros(NX)
+        self._euler_key: tuple = ()
+        self._euler = np.zeros(3)
         self.on_ground = False
         self.t = float(t)
         self._u = np.zeros(4)
@@ -393,7 +396,13 @@ class Plant:
 
     @property
     def euler(self) -> np.ndarray:
-        return euler_from_quat(self.x[Q])
+        """True Euler angles (phi, theta, psi), rad (cached until the state changes)."""
+        x = self.x
+        key = (x[6], x[7], x[8], x[9])
+        if key != self._euler_key:
+            self._euler_key = key
+            self._euler = euler_from_quat(x[Q])
+        return self._euler.copy()
 
     @property
     def rotation(self) -> np.ndarray:
@@ -493,18 +502,23 @@ class Plant:
         """What the sensors report now: position, Euler angles, velocity and body rates with the
         environment's white noise (std from env.noise)."""
         n = self.env.noise
-        pos = self.x[P].copy()
-        eul = euler_from_quat(self.x[Q])
-        vel = self.x[V].copy()
-        rates = self.x[W].copy()
-        if n.any:
-            rng = self._noise_rng
-            z = rng.standard_normal(12)
+        x = self.x
+        pos = x[0:3].copy()
+        eul = self.euler
+        vel = x[3:6].copy()
+        rates = x[10:13].copy()
+        if self._noisy:
+            z = self._noise_rng.standard_normal(12)
             pos += n.position * z[0:3]
             eul += n.euler * z[3:6]
             vel += n.velocity * z[6:9]
             rates += n.body_rates * z[9:12]
-        return Measurement(self.t if t is None else float(t), pos, eul, vel, rates)
+        # The fields are already float (3,) arrays: skip Measurement.__post_init__'s
+        # conversions (this runs every control period of the offline loop).
+        m = object.__new__(Measurement)
+        m.t = self.t if t is None else float(t)
+        m.position, m.euler, m.velocity, m.body_rates = pos, eul, vel, rates
+        return m
 
     def wind_velocity(self, t: float | None = None) -> np.ndarray:
         """Wind (air velocity) at t, NED m/s."""
