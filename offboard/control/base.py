@@ -97,7 +97,8 @@ class EhgoController:
         """Torque (N m) and the derivative of the rotational state `rot` at this instant."""
         raise NotImplementedError
 
-    def _extra_estimates(self, rot) -> dict[str, np.ndarray]:
+    def _extra_estimates(self, rot: np.ndarray) -> dict[str, np.ndarray]:
+        """Named views of the rotational state (a numpy view into one flat array)."""
         return {}
 
     # ------------------------------------------------------------ measurement access
@@ -162,10 +163,11 @@ class EhgoController:
                r + tr * (tau[2] - p * q * (iyy - ixx)) / izz)
         flat = np.array([q1[0], q2[0], q1[1], q2[1], q1[2], q2[2], s[0], s[1], s[2],
                          q1[3], q2[3], q1[4], q2[4], q1[5], q2[5], s[3], s[4], s[5],
-                         *tau, phv, thv, psi_r, *wsp])
+                         *tau, phv, thv, psi_r, *wsp, *rot])
         est = {"X_hat": flat[0:6], "sigma_X": flat[6:9], "Theta_hat": flat[9:15],
                "sigma_Theta": flat[15:18]}
-        est.update(self._extra_estimates(rot))
+        if rot:
+            est.update(self._extra_estimates(flat[27:]))
         return Command(float(u1), flat[18:21], flat[21:24], flat[24:27], est)
 
     # ------------------------------------------------------------ Controller API

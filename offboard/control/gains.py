@@ -281,17 +281,18 @@ def di_step_radius(P: np.ndarray, inertia, h: float, eps2: float, max_tilt: floa
 
 
 def _auto_substeps(P: np.ndarray, inertia, dt: float, eps2: float, max_tilt: float) -> int:
-    """Fewest sub-steps N with per-sub-step loop gain (T/(N eps2)) |lambda(P^T B_d)| <= 1 and
-    spectral radius of I - (T/(N eps2)) P^T B_d below 0.99 at every checked attitude, so the
-    iteration contracts (monotonically for real eigenvalues)."""
+    """Fewest sub-steps N, a power of two (M^N costs log2 N squarings), with per-sub-step
+    gain (T/(N eps2)) |lambda(P^T B_d)| <= 1 and spectral radius of I - (T/(N eps2)) P^T B_d
+    below 0.99 at every checked attitude, so the iteration contracts (monotonically for real
+    eigenvalues)."""
     lam = 0.0
     for phi, theta in ((0.0, 0.0), (max_tilt, max_tilt), (-max_tilt, -max_tilt),
                        (max_tilt, -max_tilt), (-max_tilt, max_tilt)):
         B = np.array(b_d(phi, theta, *map(float, inertia))).reshape(3, 3)
         lam = max(lam, float(np.max(np.abs(np.linalg.eigvals(P.T @ B)))))
-    n = max(1, math.ceil(dt * lam / eps2))
-    while di_step_radius(P, inertia, dt / n, eps2, max_tilt) >= 0.99 and n < 100_000:
-        n = math.ceil(n * 1.1)
+    n = 1 << max(0, math.ceil(math.log2(max(1.0, dt * lam / eps2))))
+    while di_step_radius(P, inertia, dt / n, eps2, max_tilt) >= 0.99 and n < 1 << 20:
+        n *= 2
     return n
 
 

@@ -37,7 +37,7 @@ from __future__ import annotations
 from offboard.control.base import EhgoController
 from offboard.model import b_d_solve
 
-_TINY = 1e-16
+_TINY = 1e-15  # ||M^n|| below this: the n sub-steps leave U at U* to rounding
 
 
 def p_rate(p_law: str, eps2: float) -> float:
@@ -65,9 +65,12 @@ def _pt_mat(P, B) -> list[float]:
             for i in range(3) for j in range(3)]
 
 
-def _mat(A, C) -> list[float]:
-    return [A[3 * i] * C[j] + A[3 * i + 1] * C[3 + j] + A[3 * i + 2] * C[6 + j]
-            for i in range(3) for j in range(3)]
+def _sq(A) -> list[float]:
+    """A A for a row-major 3x3 matrix (unrolled: this is the hot loop of the remedy)."""
+    a0, a1, a2, a3, a4, a5, a6, a7, a8 = A
+    return [a0 * a0 + a1 * a3 + a2 * a6, a0 * a1 + a1 * a4 + a2 * a7, a0 * a2 + a1 * a5 + a2 * a8,
+            a3 * a0 + a4 * a3 + a5 * a6, a3 * a1 + a4 * a4 + a5 * a7, a3 * a2 + a4 * a5 + a5 * a8,
+            a6 * a0 + a7 * a3 + a8 * a6, a6 * a1 + a7 * a4 + a8 * a7, a6 * a2 + a7 * a5 + a8 * a8]
 
 
 def _mat_vec(A, v) -> list[float]:
@@ -76,8 +79,17 @@ def _mat_vec(A, v) -> list[float]:
             A[6] * v[0] + A[7] * v[1] + A[8] * v[2]]
 
 
+def _is_diag(P) -> bool:
+    return P[1] == 0.0 and P[2] == 0.0 and P[3] == 0.0 and P[5] == 0.0 and P[6] == 0.0 \
+        and P[7] == 0.0
+
+
 def p_step(P, cT: float) -> list[float]:
-    """P <- P - cT P^T P (one forward-Euler step of the P law)."""
+    """P <- P - cT P^T P (one forward-Euler step of the P law; a diagonal P stays diagonal)."""
+    if _is_diag(P):
+        p0, p4, p8 = P[0], P[4], P[8]
+        return [p0 - cT * p0 * p0, 0.0, 0.0, 0.0, p4 - cT * p4 * p4, 0.0, 0.0, 0.0,
+                p8 - cT * p8 * p8]
     PtP = _pt_mat(P, P)
     return [P[i] - cT * PtP[i] for i in range(9)]
 
@@ -101,26 +113,31 @@ def step_substep(U, P, a, B, ang, inertia, T: float, eps2: float, c: float, n: i
     """n forward-Euler sub-steps of (7) over one period T with a, B, P held: closed form
     U_n = U* + M^n (U - U*), M = I - (T/(n eps2)) P^T B, U* = -B^-1 a. Then one P step."""
     k = T / (n * eps2)
-    G = _pt_mat(P, B)
-    M = [-k * v for v in G]
-    M[0] += 1.0
-    M[4] += 1.0
-    M[8] += 1.0
+    if _is_diag(P):  # P^T B with diagonal P (the usual case: P0 diagonal stays diagonal)
+        k0, k4, k8 = k * P[0], k * P[4], k * P[8]
+        M = [1.0 - k0 * B[0], -k0 * B[1], -k0 * B[2],
+             -k4 * B[3], 1.0 - k4 * B[4], -k4 * B[5],
+             -k8 * B[6], -k8 * B[7], 1.0 - k8 * B[8]]
+    else:
+        M = [-k * v for v in _pt_mat(P, B)]
+        M[0] += 1.0
+        M[4] += 1.0
+        M[8] += 1.0
     us = b_d_solve(ang[0], ang[1], inertia[0], inertia[1], inertia[2], -a[0], -a[1], -a[2])
     d = [U[0] - us[0], U[1] - us[1], U[2] - us[2]]
     norm = max(abs(M[0]) + abs(M[1]) + abs(M[2]), abs(M[3]) + abs(M[4]) + abs(M[5]),
                abs(M[6]) + abs(M[7]) + abs(M[8]))
-    if norm < 1.0 and norm ** n < _TINY:
-        Un = [us[0], us[1], us[2]]
+    if norm < 1.0 and norm ** n < _TINY:  # ||M^n|| <= ||M||^n: U has converged to U*
+        d = [0.0, 0.0, 0.0]
     else:
-        base, e = M, n
-        while e:
+        e = n
+        while e:  # d <- M^n d by binary powers of M
             if e & 1:
-                d = _mat_vec(base, d)
+                d = _mat_vec(M, d)
             e >>= 1
             if e:
-                base = _mat(base, base)
-        Un = [us[0] + d[0], us[1] + d[1], us[2] + d[2]]
+                M = _sq(M)
+    Un = [us[0] + d[0], us[1] + d[1], us[2] + d[2]]
     return Un, p_step(P, c * T)
 
 
@@ -161,10 +178,7 @@ class EhgoRlsDi(EhgoController):
         return (U[0], U[1], U[2]), dU + dP
 
     def _extra_estimates(self, rot):
-        import numpy as np
-
-        r = np.array(rot)
-        return {"U_R": r[0:3], "P": r[3:12].reshape(3, 3)}
+        return {"U_R": rot[0:3], "P": rot[3:12].reshape(3, 3)}
 
 
 def trap_report(gains_name: str = "paper_discrete", airframe_name: str = "paper_sim",
