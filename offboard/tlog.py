@@ -27,6 +27,13 @@ from collections import deque
 from pathlib import Path
 
 
+def _num(v, ftype: str):
+    """JSON value -> field value; JSON null is NaN for floats (MAVLink's "unset"), 0 for ints."""
+    if ftype in ("float", "double"):
+        return float("nan") if v is None else float(v)
+    return 0 if v is None else int(v)
+
+
 class TlogWriter:
     """Collects MAVSDK's in/out traffic and writes it to `path`. Use attach() / close()."""
 
@@ -93,6 +100,10 @@ class TlogWriter:
 
     def encode(self, name: str, sysid: int, compid: int, fields_json: str) -> bytes | None:
         """One message -> MAVLink 2 packet bytes (None if unknown to the common dialect)."""
+        if isinstance(name, bytes):
+            name = name.decode("ascii", "replace")
+        if isinstance(fields_json, bytes):
+            fields_json = fields_json.decode("utf-8", "replace")
         cls = self._cls(name)
         if cls is None:
             return None
@@ -106,13 +117,10 @@ class TlogWriter:
                 kwargs[fname] = (v or "").encode("utf-8", "replace")[: max(alen, 1)]
             elif alen:
                 seq = list(v) if isinstance(v, (list, tuple)) else []
-                seq = (seq + [0] * alen)[:alen]
-                kwargs[fname] = [float(x) if ftype in ("float", "double") else int(x)
-                                 for x in seq]
-            elif v is None:
-                kwargs[fname] = 0
+                seq = (seq + [None] * alen)[:alen]
+                kwargs[fname] = [_num(x, ftype) for x in seq]
             else:
-                kwargs[fname] = float(v) if ftype in ("float", "double") else int(v)
+                kwargs[fname] = _num(v, ftype)
         msg = cls(**kwargs)
         return msg.pack(self._encoder(sysid or 0, compid or 0))
 

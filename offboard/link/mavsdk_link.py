@@ -203,8 +203,14 @@ class MavsdkLink:
         self.telemetry = TelemetryAsync(self.system)
         self.action = ActionAsync(self.system)
         self.offboard = OffboardAsync(self.system)
+        from mavsdk.plugins.mavlink_direct import MavlinkDirect, MavlinkMessage
+
         self._tel = self.telemetry._plugin  # native plugins: callbacks and direct setters
         self._off = self.offboard._plugin
+        self._direct = MavlinkDirect(self.system._system)
+        self._MavlinkMessage = MavlinkMessage
+        self._target = self.system._system.get_system_id()
+        self._t0 = time.perf_counter()
         self._ActuatorControl = ActuatorControl
         self._ActuatorControlGroup = ActuatorControlGroup
         self._AttitudeRate = AttitudeRate
@@ -284,11 +290,21 @@ class MavsdkLink:
 
     # ------------------------------------------------------------------ setpoints
     def send_actuator(self, controls) -> None:
-        """Group 0 of SET_ACTUATOR_CONTROL_TARGET: (roll, pitch, yaw in [-1,1], thrust [0,1])."""
-        c = [float(x) for x in controls] + [0.0] * 4
-        ac = self._ActuatorControl([self._ActuatorControlGroup(c),
-                                    self._ActuatorControlGroup([math.nan] * 8)])
-        self._off.set_actuator_control(ac)
+        """Group 0 of SET_ACTUATOR_CONTROL_TARGET: (roll, pitch, yaw in [-1,1], thrust [0,1]).
+
+        MAVSDK 4.1's Offboard.set_actuator_control only stores the value and re-arms its 20 Hz
+        resend timer (unlike set_attitude_rate it does not send at once), so at 250 Hz the
+        timer never fires and almost nothing goes out. The message is therefore sent here
+        through MavlinkDirect every call; the Offboard plugin still gets the value (MAVSDK
+        needs it for offboard start and re-sends it at 20 Hz if this loop ever stalls)."""
+        c = [float(x) for x in controls[:4]] + [0.0] * 4
+        self._off.set_actuator_control(self._ActuatorControl([self._ActuatorControlGroup(c)]))
+        t_us = int((time.perf_counter() - self._t0) * 1e6)
+        fields = (f'{{"time_usec": {t_us}, "group_mlx": 0, "target_system": {self._target}, '
+                  f'"target_component": 1, "controls": [{c[0]!r}, {c[1]!r}, {c[2]!r}, '
+                  f'{c[3]!r}, 0.0, 0.0, 0.0, 0.0]}}')
+        self._direct.send_message(self._MavlinkMessage(
+            "SET_ACTUATOR_CONTROL_TARGET", 0, 0, self._target, 1, fields))
 
     def send_rates(self, body_rates_rad_s, thrust: float) -> None:
         """SET_ATTITUDE_TARGET body rates (rad/s here, deg/s to MAVSDK) + thrust in [0, 1]."""
