@@ -147,8 +147,8 @@ class Endpoints:
     process: subprocess.Popen | None = None
 
     def as_dict(self) -> dict:
-        return {k: v for k, v in dataclasses.asdict(self).items()
-                if k not in ("vehicle", "process")}
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)
+                if f.name not in ("vehicle", "process")}
 
 
 @dataclass
@@ -242,6 +242,7 @@ class Vehicle:
         self._last_sp_wall = -1e9
         self._last_sp: object | None = None
         self._telemetry_paused_until = -1.0
+        self._hb_state: tuple[str, bool] | None = None
         self._stop = threading.Event()
         self._open_links()
         self.ready = threading.Event()
@@ -401,8 +402,15 @@ class Vehicle:
         if time.perf_counter() < self._telemetry_paused_until:
             return
         snap = None
+        # a mode or arming change goes out at once (PX4 waits for the next 1 Hz heartbeat;
+        # clients see state changes up to 1 s sooner here, which only shortens waits)
+        state = (str(self.autopilot.mode), bool(self.autopilot.armed))
+        changed = state != self._hb_state
+        self._hb_state = state
         for link in self.links:
             due = self.tables[link.name].due(self.t)
+            if changed and M.MAVLINK_MSG_ID_HEARTBEAT not in due:
+                due.append(M.MAVLINK_MSG_ID_HEARTBEAT)
             if not due:
                 continue
             if snap is None:
