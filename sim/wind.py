@@ -100,9 +100,29 @@ class _Filter:
         # start in the stationary distribution, so the statistics hold from t = 0
         self.x = cholesky(P + 1e-300 * np.eye(len(P)), lower=True) @ rng.standard_normal(len(P))
 
-    def advance(self) -> float:
-        self.x = self.Ad @ self.x + self.L @ self.rng.standard_normal(len(self.x))
-        return float(self.C @ self.x)
+    def run(self, n: int) -> np.ndarray:
+        """The next n output samples (one block of noise drawn at once: cheap per sample)."""
+        noise = self.rng.standard_normal((n, len(self.x))) @ self.L.T
+        Ad, C = self.Ad, self.C
+        x = self.x
+        out = np.empty(n)
+        if len(x) == 1:
+            a, x0, c = float(Ad[0, 0]), float(x[0]), float(C[0])
+            w = noise[:, 0].tolist()
+            for k in range(n):
+                x0 = a * x0 + w[k]
+                out[k] = c * x0
+            self.x = np.array([x0])
+        else:
+            a00, a01, a10, a11 = (float(v) for v in Ad.reshape(4))
+            c0, c1 = float(C[0]), float(C[1])
+            x0, x1 = float(x[0]), float(x[1])
+            w0, w1 = noise[:, 0].tolist(), noise[:, 1].tolist()
+            for k in range(n):
+                x0, x1 = a00 * x0 + a01 * x1 + w0[k], a10 * x0 + a11 * x1 + w1[k]
+                out[k] = c0 * x0 + c1 * x1
+            self.x = np.array([x0, x1])
+        return out
 
 
 class WindField:
@@ -129,7 +149,7 @@ class WindField:
         self.gusts = bool(gusts) and self.mean_speed > 0
         self.params = dryden_params(self.mean_speed, altitude, min_airspeed)
         self.sample_dt = float(sample_dt)
-        self._samples: list[np.ndarray] = []
+        self._buf = np.zeros((0, 3))  # gust samples at k * sample_dt, NED m/s
         if self.gusts:
             rng = np.random.default_rng(seed)
             p = self.params
@@ -137,21 +157,26 @@ class WindField:
                 _Filter(order, p.sigma[i], p.length[i], p.airspeed, self.sample_dt, rng)
                 for i, order in enumerate((1, 2, 2))
             ]
-            self._samples.append(self._draw())
 
-    def _draw(self) -> np.ndarray:
-        return self._axes @ np.array([f.advance() for f in self._filters])
+    _BLOCK = 2048  # samples generated at a time (20 s at 10 ms)
+
+    def _ensure(self, n: int) -> None:
+        """Generate samples (in whole blocks, always in the same order) until there are n."""
+        while len(self._buf) < n:
+            comp = np.column_stack([f.run(self._BLOCK) for f in self._filters])
+            self._buf = np.vstack([self._buf, comp @ self._axes.T])
 
     def gust(self, t: float) -> np.ndarray:
-        """Turbulence component at time t (s >= 0), NED m/s."""
+        """Turbulence component at time t (s >= 0), NED m/s (linear between samples)."""
         if not self.gusts:
             return np.zeros(3)
         k = max(t, 0.0) / self.sample_dt
         i = int(k)
-        while len(self._samples) < i + 2:
-            self._samples.append(self._draw())
+        if i + 2 > len(self._buf):
+            self._ensure(i + 2)
         a = k - i
-        return (1.0 - a) * self._samples[i] + a * self._samples[i + 1]
+        b = self._buf
+        return (1.0 - a) * b[i] + a * b[i + 1]
 
     def __call__(self, t: float) -> np.ndarray:
         """Total wind velocity at time t, NED m/s."""
@@ -164,9 +189,8 @@ class WindField:
         n = int(math.floor(t_end / self.sample_dt)) + 1
         if not self.gusts:
             return np.arange(n) * self.sample_dt, np.zeros((n, 3))
-        while len(self._samples) < n:
-            self._samples.append(self._draw())
-        return np.arange(n) * self.sample_dt, np.array(self._samples[:n])
+        self._ensure(n)
+        return np.arange(n) * self.sample_dt, self._buf[:n].copy()
 
     def gust_series(self, t: np.ndarray) -> np.ndarray:
         """Gusts at many times, (n, 3) NED m/s (for plots and statistics)."""
