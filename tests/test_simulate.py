@@ -141,5 +141,5 @@ def test_offline_loop_speed():
     simulate(Hover(), "hold_circle_hold", HW, Environment(), t_end=0.1)  # warm up (jit cache)
     r = simulate(Hover(), "hold_circle_hold", HW, Environment(), t_end=20.0)
     # idle 2-core machine: ~25-40k steps/s; the bound leaves room for a loaded CI machine but
-    # fails if the compiled kernel is lost (the pure-Python RK4 runs ~2k steps/s)
+    # fails if the compiled kernel is lost (the pure-Python RK4 ran ~4k steps/s)
     assert r.steps_per_s > 8_000, r.steps_per_s
