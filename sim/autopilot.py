@@ -151,6 +151,7 @@ _CONTROL_CLAMP_BAND = 0.05  # torque controls within 1.05 are clamped to [-1, 1]
 _RATE_ABSURD = 50.0  # rad/s
 _POS_ABSURD = 1.0e4  # m
 _VEL_ABSURD = 100.0  # m/s
+_TAKEOFF_ACCEL = 1.0  # m/s^2, acceleration of the takeoff ramp
 
 
 class Autopilot:
@@ -194,6 +195,7 @@ class Autopilot:
         self._hold_yaw = 0.0
         self._tko_target: np.ndarray | None = None
         self._tko_z_sp = 0.0
+        self._tko_v = 0.0  # climb speed of the takeoff ramp, m/s (positive up)
         self._t_armed = -math.inf
         self._taken_off = False
         self._ground_since: float | None = None
@@ -291,6 +293,7 @@ class Autopilot:
             # already flying: climb (never descend) to the takeoff altitude
             self._tko_target[2] = min(self._tko_target[2], here[2])
         self._tko_z_sp = here[2]
+        self._tko_v = 0.0
         return CommandResult.ACCEPTED
 
     def land(self, now: float) -> CommandResult:
@@ -505,18 +508,30 @@ class Autopilot:
     def _takeoff(self, dt: float, st: VehicleState, q: np.ndarray) -> tuple[float, np.ndarray]:
         tgt = self._tko_target
         speed = self.param("MPC_TKO_SPEED")
-        # the altitude setpoint ramps at the takeoff speed (smooth, PX4's takeoff ramp)
-        self._tko_z_sp = max(self._tko_z_sp - speed * dt, tgt[2])
+        # The altitude setpoint follows a trapezoidal climb: accelerate at a = 1 m/s^2 to the
+        # takeoff speed, brake so that v <= sqrt(2 a d) at distance d; its velocity and
+        # acceleration are fed forward. A stand-in for PX4's jerk-limited takeoff ramp.
+        a = _TAKEOFF_ACCEL
+        remaining = max(self._tko_z_sp - tgt[2], 0.0)
+        v_goal = min(speed, math.sqrt(2.0 * a * remaining))
+        v_old = self._tko_v
+        v = min(max(v_goal, v_old - a * dt), v_old + a * dt)
+        self._tko_v = v
+        self._tko_z_sp = max(self._tko_z_sp - v * dt, tgt[2])
         ramping = self._tko_z_sp > tgt[2]
+        if not ramping:
+            self._tko_v = v = 0.0
         pos_sp = np.array([tgt[0], tgt[1], self._tko_z_sp])
-        vel_ff = np.array([0.0, 0.0, -speed if ramping else 0.0])
+        vel_ff = np.array([0.0, 0.0, -v])
+        acc_ff = np.array([0.0, 0.0, -(v - v_old) / dt if dt > 0 and ramping else 0.0])
         if not ramping and abs(st.position[2] - tgt[2]) < self.param("NAV_MC_ALT_RAD"):
             self._enter("AUTO.LOITER")
             self._text(INFO, "Takeoff complete, holding")
-        return self._position(dt, st, q, pos_sp, vel_ff, self._hold_yaw)
+        return self._position(dt, st, q, pos_sp, vel_ff, self._hold_yaw, acc_ff)
 
-    def _position(self, dt, st, q, pos_sp, vel_sp, yaw_sp) -> tuple[float, np.ndarray]:
-        thr = self.pos_ctl.update(dt, st.position, st.velocity, pos_sp, vel_sp)
+    def _position(self, dt, st, q, pos_sp, vel_sp, yaw_sp, acc_ff=None
+                  ) -> tuple[float, np.ndarray]:
+        thr = self.pos_ctl.update(dt, st.position, st.velocity, pos_sp, vel_sp, acc_ff)
         q_sp, collective = thrust_to_attitude(thr, yaw_sp)
         rates = self.att_ctl.update(q, q_sp)
         return self._rates(dt, st, q_sp, rates, collective)
