@@ -7,7 +7,7 @@ writer declared (the app adds timing, the simulator truth). Units are SI, angles
   velocity m/s; phi, theta, psi measured Euler angles; psir yaw reference; thrust u1 N;
   tau_x, tau_y, tau_z torques N m; phi_v, theta_v attitude setpoint of (12);
   p_sp, q_sp, r_sp body-rate setpoint rad/s; segment mission segment name.
-Missing values are empty cells (read back as NaN).
+Missing values are empty cells, NaN is written as nan (both read back as NaN).
 
 Writing is cheap (one formatted line per row, buffered) and the file is flushed at least every
 `flush_interval` seconds (1 s) and on close, so a reader (or a crash) sees at most the last
@@ -34,6 +34,18 @@ FIXED_COLUMNS: tuple[str, ...] = (
     "phi_v", "theta_v", "p_sp", "q_sp", "r_sp", "segment",
 )
 TEXT_COLUMNS = frozenset({"segment"})
+
+
+_F3 = ",".join(["%.9g"] * 3)
+_F6 = ",".join(["%.9g"] * 6)
+_F9 = ",".join(["%.9g"] * 9)
+
+
+def _csv_text(v: str) -> str:
+    """A text cell, quoted as CSV needs it."""
+    if any(ch in v for ch in ',"\n\r'):
+        return '"' + v.replace('"', '""') + '"'
+    return v
 
 
 def _fmt(v) -> str:
@@ -71,8 +83,9 @@ class FlightLog:
         self._fh = open(self.path, "w", newline="", buffering=1 << 16)  # noqa: SIM115
         for k, v in (meta or {}).items():
             self._fh.write(f"# {k}: {str(v).replace(chr(10), ' ')}\n")
-        self._writer = csv.writer(self._fh, lineterminator="\n")
-        self._writer.writerow(self.columns)
+        self._fh.write(",".join(self.columns) + "\n")
+        self._n_extra = len(extra)
+        self._extra_index = {c: i for i, c in enumerate(extra)}
         self._fh.flush()
         self._last_flush = time.monotonic()
         self.rows = 0
@@ -82,45 +95,50 @@ class FlightLog:
               segment: str = "", t: float | None = None, **extra) -> None:
         """One control cycle: measurement, reference, command (any may be None), segment name
         and extra columns by name. t defaults to meas.t."""
-        row = [""] * len(self.columns)
         if meas is not None:
-            p, e = meas.position, meas.euler
-            row[1:4] = (_fmt(p[0]), _fmt(p[1]), _fmt(p[2]))
-            row[10:13] = (_fmt(e[0]), _fmt(e[1]), _fmt(e[2]))
             if t is None:
                 t = meas.t
-        row[0] = _fmt(t)
+            m = _F3 % tuple(meas.position.tolist()), _F3 % tuple(meas.euler.tolist())
+        else:
+            m = (",,", ",,")
         if ref is not None:
-            p, v = ref.position, ref.velocity
-            row[4:10] = (_fmt(p[0]), _fmt(p[1]), _fmt(p[2]), _fmt(v[0]), _fmt(v[1]), _fmt(v[2]))
-            row[13] = _fmt(ref.yaw)
+            r = _F6 % (*ref.position.tolist(), *ref.velocity.tolist())
+            yaw = _fmt(ref.yaw)
+        else:
+            r, yaw = ",,,,,", ""
         if cmd is not None:
-            tq, a, r = cmd.torque, cmd.attitude, cmd.body_rates
-            row[14:18] = (_fmt(cmd.thrust), _fmt(tq[0]), _fmt(tq[1]), _fmt(tq[2]))
-            row[18:20] = (_fmt(a[0]), _fmt(a[1]))
-            row[20:23] = (_fmt(r[0]), _fmt(r[1]), _fmt(r[2]))
-        row[23] = segment
-        for k, v in extra.items():
-            try:
-                row[self._index[k]] = _fmt(v)
-            except KeyError:
-                raise KeyError(f"column {k!r} was not declared in extra_columns") from None
-        self._emit(row)
+            a = cmd.attitude.tolist()
+            c = _F9 % (float(cmd.thrust), *cmd.torque.tolist(), a[0], a[1],
+                       *cmd.body_rates.tolist())
+        else:
+            c = ",,,,,,,,"
+        parts = [_fmt(t), m[0], r, m[1], yaw, c, _csv_text(segment)]
+        if self._n_extra:
+            ex = [""] * self._n_extra
+            for k, v in extra.items():
+                i = self._extra_index.get(k)
+                if i is None:
+                    raise KeyError(f"column {k!r} was not declared in extra_columns")
+                ex[i] = _fmt(v)
+            parts.extend(ex)
+        elif extra:
+            raise KeyError(f"column {next(iter(extra))!r} was not declared in extra_columns")
+        self._emit_line(",".join(parts))
 
     def write_row(self, values: Mapping[str, object]) -> None:
         """A row from a mapping column -> value (unknown names are an error, missing are empty)."""
         row = [""] * len(self.columns)
         for k, v in values.items():
             try:
-                row[self._index[k]] = _fmt(v)
+                row[self._index[k]] = _csv_text(v) if isinstance(v, str) else _fmt(v)
             except KeyError:
                 raise KeyError(f"column {k!r} is not in this log") from None
-        self._emit(row)
+        self._emit_line(",".join(row))
 
-    def _emit(self, row: list[str]) -> None:
+    def _emit_line(self, line: str) -> None:
         if self.closed:
             raise ValueError(f"{self.path}: log is closed")
-        self._writer.writerow(row)
+        self._fh.write(line + "\n")
         self.rows += 1
         now = time.monotonic()
         if now - self._last_flush >= self.flush_interval:
