@@ -133,3 +133,15 @@ def test_factory_names_and_errors():
 def test_extends_merges_over_the_base():
     g = load_gains("paper_hw_literal")
     assert g.rls.form == "literal" and g.rls.p_law == "discrete" and g.kx1 == (4, 4, 5)
+
+
+def test_velocity_variant_needs_velocity_in_the_measurement():
+    from offboard.types import Measurement, Reference
+
+    c = build_controller("ehgo-rls-di", AF, "paper_hw_ekf")
+    m = Measurement(0, [0, 0, -1], [0, 0, 0])
+    c.reset(m, Reference([0, 0, -1]))
+    with pytest.raises(ConfigError, match="observer.output: velocity needs Measurement.velocity"):
+        c.update(m, Reference([0, 0, -1]))
+    m = Measurement(0, [0, 0, -1], [0, 0, 0], velocity=[0, 0, 0], body_rates=[0, 0, 0])
+    assert c.update(m, Reference([0, 0, -1])).thrust > 0

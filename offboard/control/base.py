@@ -28,6 +28,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from offboard.config import ConfigError
 from offboard.control.ehgo import THETA_GUARD, Ehgo
 from offboard.control.gains import Gains, check_discrete
 from offboard.control.translational import invert
@@ -108,8 +109,8 @@ class EhgoController:
         if not self._velocity_output:
             return y, None
         if meas.velocity is None or meas.body_rates is None:
-            raise ValueError(f"{self.gains.file}: observer.output: velocity needs "
-                             "Measurement.velocity and Measurement.body_rates")
+            raise ConfigError(f"{self.gains.file}: observer.output: velocity needs "
+                              "Measurement.velocity and Measurement.body_rates")
         v, w = meas.velocity, meas.body_rates
         er = euler_rates(y[3], y[4], float(w[0]), float(w[1]), float(w[2]))
         return y, [float(v[0]), float(v[1]), float(v[2]), *er]
