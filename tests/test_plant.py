@@ -263,3 +263,29 @@ def test_callable_disturbance_built_in_code():
     p.step(0.0, 1.0, thrust=SIM.mass * SIM.g, torque=(0, 0, 0))
     assert p.velocity[0] == pytest.approx(0.5, rel=1e-9)  # integral of t over 1 s
     assert p.position[0] == pytest.approx(1 / 6, rel=1e-9)
+
+
+def test_plant_agrees_with_the_controllers_independent_euler_model():
+    """sim/plant.py (quaternion, Euler's equation) and offboard/model.py (the paper's (2) in
+    Euler angles) are separate implementations: they must give the same accelerations."""
+    from offboard import model
+
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        eul = rng.uniform([-0.6, -0.6, -3.0], [0.6, 0.6, 3.0])
+        w = rng.uniform(-2, 2, 3)
+        u1 = rng.uniform(5, 20)
+        tau = rng.uniform(-0.1, 0.1, 3)
+        p = Plant(SIM, IDEAL, euler=eul, body_rates=w)
+        x = p.state
+        dx = p.derivative(0.0, x, [u1, *tau])
+        assert np.allclose(dx[3:6], model.translational_accel(eul, u1, SIM.mass, SIM.g))
+        # Theta'' along the plant's flow, by central differences of Theta' = Psi w
+        def theta_dot(xx):
+            e = euler_from_quat(xx[6:10] / np.linalg.norm(xx[6:10]))
+            return model.euler_rates_from_body_rates(e, xx[10:13])
+        h = 1e-6
+        acc = (theta_dot(x + h * dx) - theta_dot(x - h * dx)) / (2 * h)
+        er = model.euler_rates_from_body_rates(eul, w)
+        expect = model.rotational_accel(eul, er, tau, SIM.inertia)
+        assert np.allclose(acc, expect, rtol=1e-5, atol=1e-5)
