@@ -36,7 +36,7 @@ class NanAfter(Falling):
         return Command(T, [0, 0, 0], [0, 0, 0], [0, 0, 0])
 
 
-@pytest.mark.parametrize("name", ["ehgo-rls-di", "ehgo-fl", "dob-csmc"])
+@pytest.mark.parametrize("name", ["ehgo-rls-di", "ehgo-fl", "dob-csmc", "pid"])
 def test_every_controller_holds_hover(name):
     r = simulate(name, "hold_circle_hold", HW, "default", t_end=10.0)
     assert not r.diverged
