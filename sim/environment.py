@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from offboard.config import CONFIG_DIR, Section, resolve
+from offboard.config import CONFIG_DIR, ConfigError, Section, resolve
 
 SIM_DIR = CONFIG_DIR / "sim"
 
@@ -159,8 +159,9 @@ class Environment:
         calm file also turns the Dryden gusts on, as in the paper's outdoor test."""
         w = self.wind
         speed = w.mean_speed if mean_speed is None else float(mean_speed)
-        if mean_speed is not None and mean_speed < 0:
-            raise ValueError("wind speed must be >= 0")
+        if mean_speed is not None and not (0.0 <= mean_speed <= 30.0):
+            raise ConfigError(f"--wind: expected a mean wind speed in [0, 30] m/s, "
+                              f"got {mean_speed!r}")
         g = w.gusts if gusts is not None else (w.gusts or (mean_speed is not None and speed > 0))
         return self.replace(wind=dataclasses.replace(
             w, mean_speed=speed, gusts=g,

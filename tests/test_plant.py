@@ -242,6 +242,8 @@ def test_environment_files_load_and_bad_keys_fail_in_one_line(tmp_path):
     w = load_environment("windy")
     assert w.wind.mean_speed == 3.2 and w.wind.gusts and w.rotor_level
     assert load_environment("default", wind=5.0, seed=9).wind.seed == 9
+    with pytest.raises(ConfigError, match="--wind: expected"):
+        load_environment("default", wind=-2.0)
     bad = tmp_path / "bad.yaml"
     bad.write_text("wind: {mean_speed: -1}\n")
     with pytest.raises(ConfigError, match=r"bad.yaml: wind.mean_speed: expected a number >= 0"):
