@@ -237,6 +237,8 @@ def test_pid_gains_validation(tmp_path):
         "params: {MPC_TILTMAX_AIR: 95}\n": r"params.MPC_TILTMAX_AIR: expected a number <= 89",
         "params: {}\nestimator: {velocity_cutoff: 0}\n": r"estimator.velocity_cutoff",
         "params: {}\nspare: 1\n": r"spare: unknown key",
+        "base: nope\nparams: {}\n": r"bad.yaml: base: no gains file 'nope'",
+        "base: bad\nparams: {}\n": r"bad.yaml: base: expected another pid gains file",
     }
     for text, msg in cases.items():
         f = tmp_path / "bad.yaml"
@@ -244,3 +246,34 @@ def test_pid_gains_validation(tmp_path):
         with pytest.raises(ConfigError, match=msg) as e:
             build_controller("pid", AF, gains=f)
         assert "\n" not in str(e.value) and "bad.yaml" in str(e.value)
+    # a file named like the bundled one may still build on it
+    own = tmp_path / "pid.yaml"
+    own.write_text("base: pid\nparams: {MPC_XY_P: 1.2}\n")
+    g = load_gains(own, AF)
+    assert g.params["MPC_XY_P"] == 1.2 and g.params["MC_ROLL_P"] == 6.5
+
+
+def _section5(t):
+    s, c = math.sin(t), math.cos(t)
+    return Reference([5 * s, 5 * c, 5 * s], [5 * c, -5 * s, 5 * c], [-5 * s, -5 * c, -5 * s])
+
+
+def test_pid_tracks_the_section_5_reference_only_with_px4_limits_opened():
+    af = load_airframe("paper_sim")
+    rms = {}
+    for gains in ("pid", "pid_agile"):
+        plant = Plant(af, Environment(), 0, position=(0.0, 5.0, 0.0), velocity=(5.0, 0.0, 5.0))
+        ctl = build_controller("pid", af, gains=gains)
+        ctl.reset(plant.measurement(0.0), _section5(0.0))
+        t, err = 0.0, []
+        while t < 15.0 - 1e-9:
+            cmd = ctl.update(plant.measurement(t), _section5(t))
+            plant.step(t, DT, thrust=cmd.thrust, torque=cmd.torque)
+            t += DT
+            err.append(plant.position - _section5(t).position)
+        rms[gains] = np.sqrt((np.array(err)[int(5 / DT):] ** 2).mean(axis=0))
+    # stock PX4 clamps the climb/descent speed (3 / 1.5 m/s) below the reference's 5 m/s
+    assert rms["pid"][2] > 2.0
+    # opened limits + coupled tilt: it follows; what is left is the attitude loop's lag
+    assert np.all(rms["pid_agile"] < 0.7), rms["pid_agile"]
+    assert rms["pid_agile"][2] < 0.1

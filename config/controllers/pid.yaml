@@ -22,6 +22,7 @@ params:
   MPC_THR_MIN: 0.12
   MPC_THR_MAX: 1.0
   MPC_THR_XY_MARG: 0.3
+  MPC_ACC_DECOUPLE: 1        # tilt from horizontal acceleration against g only (PX4 default)
   MC_ROLL_P: 6.5
   MC_PITCH_P: 6.5
   MC_YAW_P: 2.8

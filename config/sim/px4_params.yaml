@@ -32,6 +32,8 @@ params:
   MPC_THR_MIN: {default: 0.12, type: float, min: 0.05, max: 1.0, description: "minimum collective thrust in flight"}
   MPC_THR_MAX: {default: 1.0, type: float, min: 0.0, max: 1.0, description: "maximum collective thrust"}
   MPC_THR_XY_MARG: {default: 0.3, type: float, min: 0.0, max: 0.5, description: "horizontal thrust margin"}
+  MPC_ACC_DECOUPLE: {default: 1, type: int, min: 0, max: 1,
+                     description: "1: tilt from horizontal acceleration against g only; 0: against g - a_z"}
   MPC_TILTMAX_AIR: {default: 45.0, type: float, min: 20.0, max: 89.0, unit: deg, description: "maximum tilt"}
   MPC_XY_P: {default: 0.95, type: float, min: 0.0, max: 2.0, unit: 1/s, description: "horizontal position P"}
   MPC_Z_P: {default: 1.0, type: float, min: 0.0, max: 1.5, unit: 1/s, description: "vertical position P"}

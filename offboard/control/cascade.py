@@ -147,6 +147,8 @@ class PositionGains:
     thr_min, thr_max, thr_hover: normalised collective thrust limits and hover value
         [MPC_THR_MIN, MPC_THR_MAX, MPC_THR_HOVER]; thr_xy_margin [MPC_THR_XY_MARG].
     vel_dterm_cutoff: low-pass on the velocity derivative used by the D term, Hz.
+    decouple_acc: tilt from the horizontal acceleration against g alone (PX4 default) rather
+        than against g - a_z [MPC_ACC_DECOUPLE]; coupling tracks large vertical accelerations.
     """
 
     xy_p: float = 0.95
@@ -166,6 +168,7 @@ class PositionGains:
     thr_hover: float = 0.5
     thr_xy_margin: float = 0.3
     vel_dterm_cutoff: float = 5.0
+    decouple_acc: bool = True
 
 
 class PositionController:
@@ -258,8 +261,11 @@ class PositionController:
     def _acceleration_to_thrust(self, acc_sp: np.ndarray) -> np.ndarray:
         """Acceleration setpoint (NED, m/s^2) -> normalised thrust vector, tilt-limited."""
         k = self.gains
-        body_z = np.array([-acc_sp[0], -acc_sp[1], self.g])  # -thrust direction (FRD z in NED)
-        body_z /= np.linalg.norm(body_z)
+        # -thrust direction (FRD z in NED); coupled: the vertical acceleration tilts it too
+        z_force = self.g if k.decouple_acc else self.g - acc_sp[2]
+        body_z = np.array([-acc_sp[0], -acc_sp[1], z_force])
+        n = float(np.linalg.norm(body_z))
+        body_z = body_z / n if n > 1e-9 else np.array([0.0, 0.0, 1.0])
         body_z = limit_tilt(body_z, k.tilt_max)
         thrust_ned_z = acc_sp[2] * (k.thr_hover / self.g) - k.thr_hover
         collective = thrust_ned_z / body_z[2]  # negative: upward
@@ -461,6 +467,8 @@ def gains_from_params(params: dict[str, float]) -> tuple[PositionGains, Attitude
     for name, attr in POSITION_PARAMS.items():
         if name in params:
             setattr(pos, attr, float(params[name]))
+    if "MPC_ACC_DECOUPLE" in params:
+        pos.decouple_acc = bool(round(float(params["MPC_ACC_DECOUPLE"])))
     if "MPC_TILTMAX_AIR" in params:
         pos.tilt_max = math.radians(float(params["MPC_TILTMAX_AIR"]))
     att = AttitudeGains()

@@ -32,7 +32,7 @@ import numpy as np
 
 from offboard.airframe import Airframe
 from offboard.allocation import Mixer, Normalizer
-from offboard.config import CONFIG_DIR, Section, resolve
+from offboard.config import CONFIG_DIR, ConfigError, Section, resolve
 from offboard.control.cascade import (
     POSITION_PARAMS,
     RATE_AXES,
@@ -58,7 +58,8 @@ _ATT_PARAMS = ("MC_ROLL_P", "MC_PITCH_P", "MC_YAW_P", "MC_YAW_WEIGHT")
 def _known_params() -> dict[str, tuple[float, float]]:
     known: dict[str, tuple[float, float]] = {n: (0.0, math.inf) for n in POSITION_PARAMS}
     known.update({"MPC_THR_MIN": (0.0, 1.0), "MPC_THR_MAX": (0.0, 1.0),
-                  "MPC_THR_HOVER": (0.01, 0.99), "MPC_THR_XY_MARG": (0.0, 0.5)})
+                  "MPC_THR_HOVER": (0.01, 0.99), "MPC_THR_XY_MARG": (0.0, 0.5),
+                  "MPC_ACC_DECOUPLE": (0.0, 1.0)})
     known.update(_ANGLE_PARAMS)
     known.update({n: (0.0, math.inf) for n in _ATT_PARAMS})
     known["MC_YAW_WEIGHT"] = (0.0, 1.0)
@@ -82,13 +83,36 @@ class PidGains:
 def load_gains(path: str | Path | None = None, airframe: Airframe | None = None) -> PidGains:
     """Load config/controllers/pid.yaml (or a path / bare name); one-line ConfigError on any
     unknown key, non-number or out-of-range value."""
+    return _load(path, airframe, depth=0)
+
+
+def _load(path: str | Path | None, airframe: Airframe | None, depth: int) -> PidGains:
     p = resolve(path or DEFAULT_GAINS, CONTROLLERS_DIR)
     s = Section.from_file(p)
     s.string("name", "pid")
     s.string("source", "")
+    params: dict[str, float] = {}
+    if s.has("base"):
+        # `base: pid` starts from another pid gains file and overrides some of its params
+        base = s.string("base")
+        base_path, itself = None, False
+        for d in (p.parent, CONTROLLERS_DIR):  # beside this file first, then the bundled ones
+            try:
+                cand = resolve(base, d)
+            except ConfigError:
+                continue
+            if cand.resolve() == p.resolve():
+                itself = True  # a user's pid.yaml saying `base: pid` means the bundled one
+                continue
+            base_path = cand
+            break
+        if base_path is None:
+            raise s.error("base", "expected another pid gains file (no cycles)" if itself
+                          else f"no gains file {base!r}")
+        s.check("base", depth < 4, "expected at most 4 levels of base files")
+        params.update(_load(base_path, None, depth + 1).params)
     ps = s.section("params")
     known = _known_params()
-    params: dict[str, float] = {}
     for name in ps.data:
         if name not in known:
             raise ps.error(str(name), "unknown key (misspelt?)")
