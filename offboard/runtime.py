@@ -230,13 +230,16 @@ class ControlLoop:
                               "offboard-loss failsafe owns the vehicle")
                 return self._result("link_lost", failsafe, t_track, t_mission, meas)
 
-            # 2. stale telemetry: re-send the last safe setpoint, then leave offboard
+            # 2. stale telemetry: re-send the last safe setpoint for stale_hold_time, then
+            #    leave offboard and stop streaming (so the autopilot's own offboard-loss
+            #    failsafe takes over even if the stop command cannot get through)
             if not fresh or tel_age > lim.stale_cycles * PERIOD:
                 self.timing.stale_cycles += 1
                 stale_since = stale_since or t_wake
-                out.send(link, last_sp)
-                last_send = time.perf_counter()
-                if (phase != "stopping" and t_wake - stale_since > lim.stale_hold_time):
+                if t_wake - stale_since <= lim.stale_hold_time:
+                    out.send(link, last_sp)
+                    last_send = time.perf_counter()
+                elif phase != "stopping":
                     to_stopping(f"stale telemetry: no new sample for {tel_age * 1e3:.0f} ms")
                 if stop_task is not None and stop_task.done():
                     break

@@ -31,7 +31,7 @@ class SafetyLimits:
     land_on_failsafe; takeoff_timeout / land_timeout / prestream_time s."""
 
     geofence_radius: float = 15.0
-    altitude_min: float = 0.5
+    altitude_min: float = 0.2
     altitude_max: float = 15.0
     tilt_limit: float = math.radians(45.0)
     stale_cycles: int = 5

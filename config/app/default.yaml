@@ -1,7 +1,7 @@
 # Safety limits of the offboard app (offboard/safety.py). Altitudes are above home, m, positive up.
 geofence:
   radius: 15.0          # m, horizontal distance from home
-  altitude_min: 0.5     # m; checked only once tracking has started
+  altitude_min: 0.2     # m; checked only while tracking (missions may descend to 0.5 m)
   altitude_max: 15.0    # m
 tilt_limit: 45.0        # deg, |roll| or |pitch| beyond this -> failsafe
 stale:

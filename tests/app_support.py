@@ -1,0 +1,56 @@
+"""Shared helpers of the app's end-to-end tests: the real bundled vehicle (in-process thread,
+lockstep so a 70 s mission takes ~35 s) and the real MAVSDK app. No mocks."""
+
+from __future__ import annotations
+
+import asyncio
+import time
+from pathlib import Path
+
+import numpy as np
+
+from offboard.fly import FlyOptions, fly
+from offboard.log import read_log
+from sim.vehicle import VehicleOptions, start_vehicle
+
+#: lockstep: the vehicle advances 4 ms when our setpoint arrives (or after 3 ms wall without
+#: one: takeoff / landing, when nothing streams)
+LOCKSTEP = {"lockstep": True, "lockstep_timeout": 0.003}
+
+
+def vehicle(**kw):
+    return start_vehicle(VehicleOptions.ephemeral(**{**LOCKSTEP, **kw}))
+
+
+def fly_against(ep, tmp_path: Path, **kw):
+    kw.setdefault("safety", "lockstep")
+    opts = FlyOptions(url=ep.offboard_url, log_dir=str(tmp_path / "run"), echo_events=False,
+                      **kw)
+    return asyncio.run(fly(opts))
+
+
+def wait_until(pred, timeout: float, poll: float = 0.05) -> bool:
+    t_end = time.monotonic() + timeout
+    while time.monotonic() < t_end:
+        if pred():
+            return True
+        time.sleep(poll)
+    return False
+
+
+def assert_log_intact(path: str | Path) -> dict:
+    """The CSV reads back, has the app's columns and a tracking phase with finite positions."""
+    d = read_log(path)
+    for c in ("t", "x", "xr", "thrust", "period_ms", "latency_ms", "phase", "failsafe"):
+        assert c in d, c
+    tracking = d["phase"] == "tracking"
+    assert tracking.sum() > 100
+    assert np.all(np.isfinite(d["x"][tracking]))
+    return d
+
+
+def vehicle_safe(ep, timeout: float = 30.0) -> bool:
+    """The vehicle ends in Hold or on the ground (landed / disarmed)."""
+    ap = ep.vehicle.autopilot
+    return wait_until(lambda: (not ap.armed) or ap.mode in ("AUTO.LOITER", "AUTO.LAND"),
+                      timeout)
