@@ -208,15 +208,16 @@ def _ground(x, prm):
 
 
 @_jit
-def _step(x, u, prm, sigs, wind, h, n, on_ground):
+def _step(x, u, prm, sigs, wind, h, n, on_ground, work):
     """n RK4 substeps of h seconds, in place on x. sigs: (2n+1, 6) disturbances at the stage
-    times t0, t0+h/2, t0+h, ... Returns 1.0 if the vehicle ends resting on the ground."""
-    k1 = np.empty(17)
-    k2 = np.empty(17)
-    k3 = np.empty(17)
-    k4 = np.empty(17)
-    xt = np.empty(17)
-    keep = np.empty(13)
+    times t0, t0+h/2, t0+h, ... work: (6, 17) scratch. Returns 1.0 if the vehicle ends resting
+    on the ground."""
+    k1 = work[0]
+    k2 = work[1]
+    k3 = work[2]
+    k4 = work[3]
+    xt = work[4]
+    keep = work[5]
     ground = prm[16] > 0.5
     for s in range(n):
         s0 = sigs[2 * s]
@@ -317,11 +318,13 @@ class Plant:
                 self._mix[:, i] = [T, *tau]
         self.params = self._build_params()
         self.x = np.zeros(NX)
+        self._work = np.zeros((6, NX))  # RK4 scratch for the kernel
         self._euler_key: tuple = ()
         self._euler = np.zeros(3)
         self.on_ground = False
         self.t = float(t)
-        self._u = np.zeros(4)
+        self._ubuf = np.zeros(4)
+        self._zero_sig: dict[int, np.ndarray] = {}
         self.reset(position=position, velocity=velocity, euler=euler, body_rates=body_rates, t=t)
 
     def _build_params(self) -> np.ndarray:
@@ -433,9 +436,12 @@ class Plant:
         return out
 
     def _disturbance_table(self, t0: float, h: float, n: int) -> np.ndarray:
-        sig = np.zeros((2 * n + 1, 6))
         if self.env.sigma_x is None and self.env.sigma_theta is None:
-            return sig
+            z = self._zero_sig.get(n)
+            if z is None:
+                z = self._zero_sig[n] = np.zeros((2 * n + 1, 6))
+            return z
+        sig = np.zeros((2 * n + 1, 6))
         ts = t0 + 0.5 * h * np.arange(2 * n + 1)
         if self.env.sigma_x is not None:
             sig[:, :3] = self.env.sigma_x.batch(ts)
@@ -452,10 +458,16 @@ class Plant:
             return np.clip(np.asarray(rotor_thrust, dtype=float).reshape(4),
                            self.airframe.rotor_min_thrust, self.airframe.rotor_max_thrust)
         T = 0.0 if thrust is None else float(thrust)
-        tau = np.zeros(3) if torque is None else np.asarray(torque, dtype=float).reshape(3)
         if self.env.rotor_level:
+            tau = np.zeros(3) if torque is None else np.asarray(torque, dtype=float).reshape(3)
             return self.mixer.wrench_to_rotors(T, tau)
-        return np.array([T, tau[0], tau[1], tau[2]])
+        u = self._ubuf  # reused: the kernel reads it only during the call
+        u[0] = T
+        if torque is None:
+            u[1] = u[2] = u[3] = 0.0
+        else:
+            u[1:4] = torque
+        return u
 
     def _mix_direct(self, rotor_thrust) -> tuple[float, np.ndarray]:
         from offboard.allocation import Mixer
@@ -490,10 +502,10 @@ class Plant:
         u = self._input(thrust, torque, rotor_thrust)
         if self.env.rotor_level and not self.params[_LAG] > 0.5:
             self.x[F] = u  # ideal motors: the rotors produce the command at once
-        self._u = u
-        wind = self.wind(t)
+        wind = self.wind.mean if not self.wind.gusts else self.wind(t)
         sig = self._disturbance_table(t, h, n)
-        g = _step(self.x, u, self.params, sig, wind, h, n, 1.0 if self.on_ground else 0.0)
+        g = _step(self.x, u, self.params, sig, wind, h, n, 1.0 if self.on_ground else 0.0,
+                  self._work)
         self.on_ground = bool(g > 0.5)
         self.t = t + dt
 
