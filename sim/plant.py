@@ -102,10 +102,16 @@ def _rhs(x, u, prm, sig, wind, out):
     r33 = 1.0 - 2.0 * (qx * qx + qy * qy)
 
     if prm[17] > 0.5:  # rotor level: wrench from the actual rotor thrusts
-        f1 = x[13]
-        f2 = x[14]
-        f3 = x[15]
-        f4 = x[16]
+        if prm[15] > 0.5:  # lagged rotors: their state
+            f1 = x[13]
+            f2 = x[14]
+            f3 = x[15]
+            f4 = x[16]
+        else:  # ideal rotors: the (clipped) command itself
+            f1 = min(max(u[0], prm[18]), prm[19])
+            f2 = min(max(u[1], prm[18]), prm[19])
+            f3 = min(max(u[2], prm[18]), prm[19])
+            f4 = min(max(u[3], prm[18]), prm[19])
         T = prm[20] * f1 + prm[21] * f2 + prm[22] * f3 + prm[23] * f4
         tx = prm[24] * f1 + prm[25] * f2 + prm[26] * f3 + prm[27] * f4
         ty = prm[28] * f1 + prm[29] * f2 + prm[30] * f3 + prm[31] * f4

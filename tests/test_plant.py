@@ -291,3 +291,12 @@ def test_plant_agrees_with_the_controllers_independent_euler_model():
         er = model.euler_rates_from_body_rates(eul, w)
         expect = model.rotational_accel(eul, er, tau, SIM.inertia)
         assert np.allclose(acc, expect, rtol=1e-5, atol=1e-5)
+
+
+def test_ideal_rotors_in_derivative_use_the_command():
+    env = Environment(rotor_level=True, motor_lag=False)
+    p = Plant(HW, env, position=(0, 0, -5))
+    x = p.state
+    x[13:17] = 0.0  # a stale rotor state must not matter without lag
+    dx = p.derivative(0.0, x, [HW.mass * HW.g, 0, 0, 0])
+    assert abs(dx[5]) < 1e-9  # hover thrust from the command
