@@ -66,22 +66,7 @@ def quat_to_dcm(q: np.ndarray) -> np.ndarray:
 
 def dcm_to_quat(R: np.ndarray) -> np.ndarray:
     """Unit quaternion (w >= 0) of a rotation matrix (Shepperd's method, robust near 180 deg)."""
-    tr = R[0, 0] + R[1, 1] + R[2, 2]
-    if tr > 0:
-        s = 2.0 * math.sqrt(tr + 1.0)
-        q = [0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s]
-    elif R[0, 0] > R[1, 1] and R[0, 0] > R[2, 2]:
-        s = 2.0 * math.sqrt(1.0 + R[0, 0] - R[1, 1] - R[2, 2])
-        q = [(R[2, 1] - R[1, 2]) / s, 0.25 * s, (R[0, 1] + R[1, 0]) / s, (R[0, 2] + R[2, 0]) / s]
-    elif R[1, 1] > R[2, 2]:
-        s = 2.0 * math.sqrt(1.0 + R[1, 1] - R[0, 0] - R[2, 2])
-        q = [(R[0, 2] - R[2, 0]) / s, (R[0, 1] + R[1, 0]) / s, 0.25 * s, (R[1, 2] + R[2, 1]) / s]
-    else:
-        s = 2.0 * math.sqrt(1.0 + R[2, 2] - R[0, 0] - R[1, 1])
-        q = [(R[1, 0] - R[0, 1]) / s, (R[0, 2] + R[2, 0]) / s, (R[1, 2] + R[2, 1]) / s, 0.25 * s]
-    q = np.array(q)
-    q /= np.linalg.norm(q)
-    return -q if q[0] < 0 else q
+    return _dcm_to_quat(*np.asarray(R, dtype=float).reshape(9).tolist())
 
 
 def euler_to_quat(euler: np.ndarray) -> np.ndarray:
@@ -186,9 +171,9 @@ class PositionController:
         self.reset()
 
     def reset(self) -> None:
-        self.vel_int = np.zeros(3)  # integral of velocity error times I gain, m/s^2
-        self._prev_vel: np.ndarray | None = None
-        self.vel_dot = np.zeros(3)  # filtered acceleration estimate, m/s^2
+        self._int = (0.0, 0.0, 0.0)  # integral of velocity error times I gain, m/s^2
+        self._prev_vel: tuple[float, float, float] | None = None
+        self._vel_dot = (0.0, 0.0, 0.0)  # filtered acceleration estimate, m/s^2
         self.vel_sp = np.zeros(3)
         self.acc_sp = np.zeros(3)
         self.thrust_sp = np.array([0.0, 0.0, -self.gains.thr_hover])
@@ -202,90 +187,124 @@ class PositionController:
         vel_ff: np.ndarray | None = None,
         acc_ff: np.ndarray | None = None,
     ) -> np.ndarray:
+        # Scalar arithmetic on purpose: on 3-vectors it is several times faster than numpy,
+        # and this runs every control period in the vehicle and in the "pid" baseline.
         k = self.gains
-        vel_ff = np.zeros(3) if vel_ff is None else np.asarray(vel_ff, dtype=float)
-        acc_ff = np.zeros(3) if acc_ff is None else np.asarray(acc_ff, dtype=float)
+        g = self.g
+        px, py, pz = _f3(position)
+        vx, vy, vz = _f3(velocity)
+        fx, fy, fz = (0.0, 0.0, 0.0) if vel_ff is None else _f3(vel_ff)
+        ax_ff, ay_ff, az_ff = (0.0, 0.0, 0.0) if acc_ff is None else _f3(acc_ff)
         # --- position P with velocity feedforward and limits
         if pos_sp is None:
-            vel_sp = vel_ff.copy()
+            sx, sy, sz = fx, fy, fz
         else:
             # a NaN axis of pos_sp means "velocity control only on that axis" (PX4 convention)
-            pos_sp = np.asarray(pos_sp, dtype=float)
-            err = np.where(np.isfinite(pos_sp), pos_sp - position, 0.0)
-            vel_sp = vel_ff + np.array([k.xy_p, k.xy_p, k.z_p]) * err
-        vxy = float(np.hypot(vel_sp[0], vel_sp[1]))
+            qx, qy, qz = _f3(pos_sp)
+            sx = fx + (k.xy_p * (qx - px) if math.isfinite(qx) else 0.0)
+            sy = fy + (k.xy_p * (qy - py) if math.isfinite(qy) else 0.0)
+            sz = fz + (k.z_p * (qz - pz) if math.isfinite(qz) else 0.0)
+        vxy = math.hypot(sx, sy)
         if vxy > k.vel_max_xy:
-            vel_sp[:2] *= k.vel_max_xy / vxy
-        vel_sp[2] = min(max(vel_sp[2], -k.vel_max_up), k.vel_max_down)
-        self.vel_sp = vel_sp
+            sc = k.vel_max_xy / vxy
+            sx, sy = sx * sc, sy * sc
+        sz = min(max(sz, -k.vel_max_up), k.vel_max_down)
+        self.vel_sp = np.array([sx, sy, sz])
 
         # --- acceleration estimate for the D term (filtered finite difference)
+        dx, dy, dz = self._vel_dot
         if self._prev_vel is not None and dt > 0:
             a = _lowpass_alpha(dt, k.vel_dterm_cutoff)
-            self.vel_dot = (1 - a) * self.vel_dot + a * (velocity - self._prev_vel) / dt
-        self._prev_vel = np.array(velocity, dtype=float)
+            ox, oy, oz = self._prev_vel
+            dx = (1 - a) * dx + a * (vx - ox) / dt
+            dy = (1 - a) * dy + a * (vy - oy) / dt
+            dz = (1 - a) * dz + a * (vz - oz) / dt
+            self._vel_dot = (dx, dy, dz)
+        self._prev_vel = (vx, vy, vz)
 
         # --- velocity PID -> acceleration setpoint
-        vel_err = vel_sp - velocity
-        kp = np.array([k.xy_vel_p, k.xy_vel_p, k.z_vel_p])
-        ki = np.array([k.xy_vel_i, k.xy_vel_i, k.z_vel_i])
-        kd = np.array([k.xy_vel_d, k.xy_vel_d, k.z_vel_d])
-        acc_sp = acc_ff + kp * vel_err + self.vel_int - kd * self.vel_dot
-        self.acc_sp = acc_sp
+        ex, ey, ez = sx - vx, sy - vy, sz - vz
+        ix, iy, iz = self._int
+        ax = ax_ff + k.xy_vel_p * ex + ix - k.xy_vel_d * dx
+        ay = ay_ff + k.xy_vel_p * ey + iy - k.xy_vel_d * dy
+        az = az_ff + k.z_vel_p * ez + iz - k.z_vel_d * dz
+        self.acc_sp = np.array([ax, ay, az])
 
-        thr = self._acceleration_to_thrust(acc_sp)
+        tx, ty, tz = self._acceleration_to_thrust(ax, ay, az)
 
         # --- vertical anti-windup: stop integrating into a saturated direction
-        if (thr[2] >= -k.thr_min and vel_err[2] >= 0) or (thr[2] <= -k.thr_max and vel_err[2] <= 0):
-            vel_err[2] = 0.0
+        if (tz >= -k.thr_min and ez >= 0) or (tz <= -k.thr_max and ez <= 0):
+            ez = 0.0
         # --- prioritise vertical thrust but keep a horizontal margin
-        txy = thr[:2]
-        txy_norm = float(np.hypot(*txy))
+        txy_norm = math.hypot(tx, ty)
         allocated_xy = min(txy_norm, k.thr_xy_margin)
         tz_max = math.sqrt(max(k.thr_max**2 - allocated_xy**2, 0.0))
-        thr[2] = max(thr[2], -tz_max)
-        txy_max = math.sqrt(max(k.thr_max**2 - thr[2] ** 2, 0.0))
+        tz = max(tz, -tz_max)
+        txy_max = math.sqrt(max(k.thr_max**2 - tz * tz, 0.0))
         if txy_norm > txy_max:
-            thr[:2] = txy / txy_norm * txy_max
+            sc = txy_max / txy_norm
+            tx, ty = tx * sc, ty * sc
         # --- horizontal tracking anti-windup (Rundqwist): bleed the integrator by the excess
-        acc_xy_produced = thr[:2] * (self.g / k.thr_hover)
-        if float(acc_sp[:2] @ acc_sp[:2]) > float(acc_xy_produced @ acc_xy_produced):
+        gx, gy = tx * (g / k.thr_hover), ty * (g / k.thr_hover)
+        if ax * ax + ay * ay > gx * gx + gy * gy:
             arw_gain = 2.0 / max(k.xy_vel_p, 1e-6)
-            vel_err[:2] -= arw_gain * (acc_sp[:2] - acc_xy_produced)
-        self.vel_int = self.vel_int + ki * vel_err * dt
+            ex -= arw_gain * (ax - gx)
+            ey -= arw_gain * (ay - gy)
+        ix += k.xy_vel_i * ex * dt
+        iy += k.xy_vel_i * ey * dt
         # an integral larger than g would mean the hover thrust is wildly wrong
-        self.vel_int[2] = float(np.clip(self.vel_int[2], -self.g, self.g))
-        self.thrust_sp = thr
-        return thr.copy()
+        iz = min(max(iz + k.z_vel_i * ez * dt, -g), g)
+        self._int = (ix, iy, iz)
+        self.thrust_sp = np.array([tx, ty, tz])
+        return self.thrust_sp.copy()
 
-    def _acceleration_to_thrust(self, acc_sp: np.ndarray) -> np.ndarray:
+    @property
+    def vel_int(self) -> np.ndarray:
+        """Integral term, m/s^2 (NED)."""
+        return np.array(self._int)
+
+    @property
+    def vel_dot(self) -> np.ndarray:
+        """Filtered acceleration estimate used by the D term, m/s^2 (NED)."""
+        return np.array(self._vel_dot)
+
+    def _acceleration_to_thrust(self, ax: float, ay: float, az: float
+                                ) -> tuple[float, float, float]:
         """Acceleration setpoint (NED, m/s^2) -> normalised thrust vector, tilt-limited."""
         k = self.gains
         # -thrust direction (FRD z in NED); coupled: the vertical acceleration tilts it too
-        z_force = self.g if k.decouple_acc else self.g - acc_sp[2]
-        body_z = np.array([-acc_sp[0], -acc_sp[1], z_force])
-        n = float(np.linalg.norm(body_z))
-        body_z = body_z / n if n > 1e-9 else np.array([0.0, 0.0, 1.0])
-        body_z = limit_tilt(body_z, k.tilt_max)
-        thrust_ned_z = acc_sp[2] * (k.thr_hover / self.g) - k.thr_hover
-        collective = thrust_ned_z / body_z[2]  # negative: upward
-        collective = min(collective, -k.thr_min)
-        return body_z * collective
+        z_force = self.g if k.decouple_acc else self.g - az
+        bx, by, bz = _limit_tilt(-ax, -ay, z_force, k.tilt_max)
+        thrust_ned_z = az * (k.thr_hover / self.g) - k.thr_hover
+        collective = min(thrust_ned_z / bz, -k.thr_min)  # negative: upward
+        return bx * collective, by * collective, bz * collective
+
+
+def _f3(v) -> tuple[float, float, float]:
+    """Three Python floats from a 3-vector (array, list or tuple)."""
+    if isinstance(v, np.ndarray):
+        v = v.tolist()
+    return float(v[0]), float(v[1]), float(v[2])
+
+
+def _limit_tilt(x: float, y: float, z: float, tilt_max: float) -> tuple[float, float, float]:
+    """Normalise (x, y, z) and rotate it towards (0, 0, 1) until its tilt is <= tilt_max rad."""
+    n = math.sqrt(x * x + y * y + z * z)
+    if n < 1e-9:
+        return 0.0, 0.0, 1.0
+    x, y, z = x / n, y / n, z / n
+    if math.acos(min(max(z, -1.0), 1.0)) <= tilt_max:
+        return x, y, z
+    h = math.hypot(x, y)
+    if h < 1e-9:
+        return 0.0, 0.0, 1.0
+    s = math.sin(tilt_max) / h
+    return x * s, y * s, math.cos(tilt_max)
 
 
 def limit_tilt(body_z: np.ndarray, tilt_max: float) -> np.ndarray:
     """Rotate unit vector body_z towards world z (0, 0, 1) until its tilt is <= tilt_max rad."""
-    cos_t = float(np.clip(body_z[2], -1.0, 1.0))
-    angle = math.acos(cos_t)
-    if angle <= tilt_max:
-        return body_z
-    horiz = body_z.copy()
-    horiz[2] = 0.0
-    n = float(np.linalg.norm(horiz))
-    if n < 1e-9:
-        return np.array([0.0, 0.0, 1.0])
-    horiz /= n
-    return math.sin(tilt_max) * horiz + np.array([0.0, 0.0, math.cos(tilt_max)])
+    return np.array(_limit_tilt(*_f3(body_z), tilt_max))
 
 
 def thrust_to_attitude(thrust_ned: np.ndarray, yaw: float) -> tuple[np.ndarray, float]:
@@ -294,19 +313,44 @@ def thrust_to_attitude(thrust_ned: np.ndarray, yaw: float) -> tuple[np.ndarray, 
     Body z is opposite to the thrust; body x lies in the vertical plane of the desired heading
     (PX4 ControlMath::bodyzToAttitude). Collective thrust is |thrust_ned| in [0, 1].
     """
-    t = np.asarray(thrust_ned, dtype=float)
-    collective = float(np.linalg.norm(t))
-    body_z = -t / collective if collective > 1e-9 else np.array([0.0, 0.0, 1.0])
-    y_c = np.array([-math.sin(yaw), math.cos(yaw), 0.0])
-    body_x = cross(y_c, body_z)
-    if body_z[2] < 0:  # upside-down: keep the nose towards the heading
-        body_x = -body_x
-    if abs(body_z[2]) < 1e-6:
-        body_x = np.array([0.0, 0.0, 1.0])
-    body_x /= np.linalg.norm(body_x)
-    body_y = cross(body_z, body_x)
-    R = np.column_stack([body_x, body_y, body_z])
-    return dcm_to_quat(R), collective
+    tx, ty, tz = _f3(thrust_ned)
+    collective = math.sqrt(tx * tx + ty * ty + tz * tz)
+    if collective > 1e-9:
+        zx, zy, zz = -tx / collective, -ty / collective, -tz / collective
+    else:
+        zx, zy, zz = 0.0, 0.0, 1.0
+    # body x = y_c x body_z, y_c = (-sin yaw, cos yaw, 0): the heading rotated by pi/2
+    cx, cy = -math.sin(yaw), math.cos(yaw)
+    xx, xy, xz = cy * zz, -cx * zz, cx * zy - cy * zx
+    if zz < 0:  # upside-down: keep the nose towards the heading
+        xx, xy, xz = -xx, -xy, -xz
+    if abs(zz) < 1e-6:
+        xx, xy, xz = 0.0, 0.0, 1.0
+    n = math.sqrt(xx * xx + xy * xy + xz * xz)
+    xx, xy, xz = xx / n, xy / n, xz / n
+    yx, yy, yz = zy * xz - zz * xy, zz * xx - zx * xz, zx * xy - zy * xx  # body_z x body_x
+    # R = [body_x body_y body_z] as columns
+    return _dcm_to_quat(xx, yx, zx, xy, yy, zy, xz, yz, zz), collective
+
+
+def _dcm_to_quat(r00, r01, r02, r10, r11, r12, r20, r21, r22) -> np.ndarray:
+    """Unit quaternion (w >= 0) of a rotation matrix given row by row (Shepperd's method)."""
+    tr = r00 + r11 + r22
+    if tr > 0:
+        s = 2.0 * math.sqrt(tr + 1.0)
+        q = (0.25 * s, (r21 - r12) / s, (r02 - r20) / s, (r10 - r01) / s)
+    elif r00 > r11 and r00 > r22:
+        s = 2.0 * math.sqrt(1.0 + r00 - r11 - r22)
+        q = ((r21 - r12) / s, 0.25 * s, (r01 + r10) / s, (r02 + r20) / s)
+    elif r11 > r22:
+        s = 2.0 * math.sqrt(1.0 + r11 - r00 - r22)
+        q = ((r02 - r20) / s, (r01 + r10) / s, 0.25 * s, (r12 + r21) / s)
+    else:
+        s = 2.0 * math.sqrt(1.0 + r22 - r00 - r11)
+        q = ((r10 - r01) / s, (r02 + r20) / s, (r12 + r21) / s, 0.25 * s)
+    n = math.sqrt(q[0] ** 2 + q[1] ** 2 + q[2] ** 2 + q[3] ** 2)
+    sign = -1.0 if q[0] < 0 else 1.0
+    return np.array([sign * q[0] / n, sign * q[1] / n, sign * q[2] / n, sign * q[3] / n])
 
 
 # --------------------------------------------------------------------------------------------
@@ -343,35 +387,70 @@ class AttitudeController:
 
     def update(self, q: np.ndarray, q_sp: np.ndarray, yaw_rate_ff: float = 0.0) -> np.ndarray:
         k = self.gains
-        q = quat_normalize(q)
-        qd = quat_normalize(q_sp)
+        q = _unit4(q)
+        qd = _unit4(q_sp)
         yaw_w = min(max(k.yaw_weight, 0.0), 1.0)
         # reduced setpoint: only the rotation of the thrust axis (full authority, no yaw)
-        e_z = quat_to_dcm(q)[:, 2]
-        e_z_d = quat_to_dcm(qd)[:, 2]
-        qd_red = _shortest_rotation(e_z, e_z_d)
-        if abs(qd_red[1]) > 1 - 1e-5 or abs(qd_red[2]) > 1 - 1e-5:
+        ez = _dcm_z(q)
+        ezd = _dcm_z(qd)
+        dot = ez[0] * ezd[0] + ez[1] * ezd[1] + ez[2] * ezd[2]
+        if dot < -1.0 + 1e-7:
             qd_red = qd  # 180 deg tilt: the yaw of the reduced attitude is undefined
         else:
-            qd_red = quat_mul(qd_red, q)
+            cx = ez[1] * ezd[2] - ez[2] * ezd[1]
+            cy = ez[2] * ezd[0] - ez[0] * ezd[2]
+            cz = ez[0] * ezd[1] - ez[1] * ezd[0]
+            n = math.sqrt((1.0 + dot) ** 2 + cx * cx + cy * cy + cz * cz)
+            red = ((1.0 + dot) / n, cx / n, cy / n, cz / n)  # shortest rotation ez -> ezd
+            if abs(red[1]) > 1 - 1e-5 or abs(red[2]) > 1 - 1e-5:
+                qd_red = qd
+            else:
+                qd_red = _qmul(red, q)
         # mix in the remaining yaw rotation, scaled by the yaw weight
-        q_mix = quat_mul(quat_conj(qd_red), qd)
-        if q_mix[0] < 0:
-            q_mix = -q_mix
-        w0 = min(max(q_mix[0], -1.0), 1.0)
-        w3 = min(max(q_mix[3], -1.0), 1.0)
-        qd = quat_mul(qd_red, np.array([math.cos(yaw_w * math.acos(w0)), 0.0, 0.0,
-                                        math.sin(yaw_w * math.asin(w3))]))
-        qe = quat_mul(quat_conj(q), qd)
-        if qe[0] < 0:
-            qe = -qe
-        eq = 2.0 * qe[1:]
-        gain = np.array([k.roll_p, k.pitch_p, k.yaw_p / yaw_w if yaw_w > 1e-4 else k.yaw_p])
-        rates_sp = gain * eq
+        qm = _qmul(_qconj(qd_red), qd)
+        if qm[0] < 0:
+            qm = (-qm[0], -qm[1], -qm[2], -qm[3])
+        w0 = min(max(qm[0], -1.0), 1.0)
+        w3 = min(max(qm[3], -1.0), 1.0)
+        qd = _qmul(qd_red, (math.cos(yaw_w * math.acos(w0)), 0.0, 0.0,
+                            math.sin(yaw_w * math.asin(w3))))
+        qe = _qmul(_qconj(q), qd)
+        sgn = 2.0 if qe[0] >= 0 else -2.0  # 2 * imag of the canonical (w >= 0) error
+        yaw_p = k.yaw_p / yaw_w if yaw_w > 1e-4 else k.yaw_p
+        r = [k.roll_p * sgn * qe[1], k.pitch_p * sgn * qe[2], yaw_p * sgn * qe[3]]
         if math.isfinite(yaw_rate_ff) and yaw_rate_ff != 0.0:
-            # world-z yaw rate expressed in body axes: third row of R^T
-            rates_sp = rates_sp + quat_to_dcm(q)[2, :] * yaw_rate_ff
-        return np.clip(rates_sp, -k.rate_max, k.rate_max)
+            # world-z yaw rate in body axes: R^T e_z, i.e. the third row of R
+            w, x, y, z = q
+            r[0] += 2 * (x * z - w * y) * yaw_rate_ff
+            r[1] += 2 * (y * z + w * x) * yaw_rate_ff
+            r[2] += (1 - 2 * (x * x + y * y)) * yaw_rate_ff
+        lim = k.rate_max
+        return np.array([min(max(r[i], -lim[i]), lim[i]) for i in range(3)])
+
+
+def _unit4(q) -> tuple[float, float, float, float]:
+    w, x, y, z = (q.tolist() if isinstance(q, np.ndarray) else q)
+    n = math.sqrt(w * w + x * x + y * y + z * z)
+    return w / n, x / n, y / n, z / n
+
+
+def _qmul(a, b) -> tuple[float, float, float, float]:
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return (aw * bw - ax * bx - ay * by - az * bz,
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw)
+
+
+def _qconj(q) -> tuple[float, float, float, float]:
+    return q[0], -q[1], -q[2], -q[3]
+
+
+def _dcm_z(q) -> tuple[float, float, float]:
+    """Third column of R(q): the body z axis in NED."""
+    w, x, y, z = q
+    return 2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)
 
 
 # --------------------------------------------------------------------------------------------
@@ -408,9 +487,9 @@ class RateController:
         self.reset()
 
     def reset(self) -> None:
-        self.integral = np.zeros(3)  # normalised torque
-        self._prev_rates: np.ndarray | None = None
-        self.rate_dot = np.zeros(3)  # filtered angular acceleration, rad/s^2
+        self._int = (0.0, 0.0, 0.0)  # integral term, normalised torque
+        self._prev_rates: tuple[float, float, float] | None = None
+        self._rate_dot = (0.0, 0.0, 0.0)  # filtered angular acceleration, rad/s^2
         self.output = np.zeros(3)  # last normalised torque
 
     def update(
@@ -422,28 +501,47 @@ class RateController:
         saturated_neg: np.ndarray | None = None,
     ) -> np.ndarray:
         k = self.gains
-        rates = np.asarray(rates, dtype=float)
-        rates_sp = np.asarray(rates_sp, dtype=float)
+        w = _f3(rates)
+        sp = _f3(rates_sp)
+        d = self._rate_dot
         if self._prev_rates is not None and dt > 0:
             a = _lowpass_alpha(dt, k.dterm_cutoff)
-            self.rate_dot = (1 - a) * self.rate_dot + a * (rates - self._prev_rates) / dt
-        self._prev_rates = rates.copy()
-        err = rates_sp - rates
-        kp, ki, kd = k.k * k.p, k.k * k.i, k.k * k.d
-        u = kp * err + self.integral - kd * self.rate_dot + k.ff * rates_sp
-        self.output = u
-        # integrator with anti-windup
-        for ax in range(3):
-            if saturated_pos is not None and saturated_pos[ax] and err[ax] > 0:
+            o = self._prev_rates
+            d = tuple((1 - a) * d[i] + a * (w[i] - o[i]) / dt for i in range(3))
+            self._rate_dot = d
+        self._prev_rates = w
+        gk, gp, gi, gd, gff, lim = (k.k.tolist(), k.p.tolist(), k.i.tolist(), k.d.tolist(),
+                                    k.ff.tolist(), k.int_lim.tolist())
+        integ = self._int
+        u = [0.0, 0.0, 0.0]
+        new_int = list(integ)
+        big = math.radians(400.0)
+        for i in range(3):
+            e = sp[i] - w[i]
+            u[i] = gk[i] * (gp[i] * e - gd[i] * d[i]) + integ[i] + gff[i] * sp[i]
+            # integrator with anti-windup: frozen towards a saturated actuator direction
+            if saturated_pos is not None and saturated_pos[i] and e > 0:
                 continue
-            if saturated_neg is not None and saturated_neg[ax] and err[ax] < 0:
+            if saturated_neg is not None and saturated_neg[i] and e < 0:
                 continue
             # fade the integration for big errors (flips, large setpoint steps)
-            i_factor = max(0.0, 1.0 - (err[ax] / math.radians(400.0)) ** 2)
-            val = self.integral[ax] + i_factor * ki[ax] * err[ax] * dt
+            i_factor = max(0.0, 1.0 - (e / big) ** 2)
+            val = integ[i] + i_factor * gk[i] * gi[i] * e * dt
             if math.isfinite(val):
-                self.integral[ax] = min(max(val, -k.int_lim[ax]), k.int_lim[ax])
-        return self.torque_scale * u
+                new_int[i] = min(max(val, -lim[i]), lim[i])
+        self._int = tuple(new_int)
+        self.output = np.array(u)
+        return self.torque_scale * self.output
+
+    @property
+    def integral(self) -> np.ndarray:
+        """Integral term, PX4-normalised torque (3,)."""
+        return np.array(self._int)
+
+    @property
+    def rate_dot(self) -> np.ndarray:
+        """Filtered angular acceleration used by the D term, rad/s^2 (3,)."""
+        return np.array(self._rate_dot)
 
 
 # --------------------------------------------------------------------------------------------
