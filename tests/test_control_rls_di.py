@@ -104,3 +104,21 @@ def test_rls_di_and_fl_agree_when_the_di_has_converged():
     for _ in range(5):
         ta, tb = a.update(meas, ref).torque, b.update(meas, ref).torque
     assert np.allclose(ta, tb, rtol=1e-9, atol=1e-12)
+
+
+def test_scaled_p0_remedy_contracts_in_one_step_per_period():
+    """P(0) = 0.18 diag(I): the literal one-step (27) contracts (no warning, F shrinks each
+    period by about 1 - (T/eps2) 0.18 = 0.45) instead of blowing up."""
+    g = load_gains("paper_hw_scaled")
+    P0 = g.rls.initial_P(AF.inertia)
+    assert np.allclose(P0, 0.18 * np.diag(AF.inertia))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert check_discrete(g, AF, 0.004) == 1
+    U, P = [0.0, 0.0, 0.0], list(P0.reshape(9))
+    f0 = np.max(np.abs(_F(U)))
+    for _ in range(10):
+        U, P = rls_di.step_literal(U, P, A, B, 0.004, g.eps2, 1.0)
+        f1 = np.max(np.abs(_F(U)))
+        assert f1 < 0.6 * f0
+        f0 = f1

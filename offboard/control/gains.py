@@ -9,7 +9,8 @@ File layout (see config/gains/paper_hw.yaml for a commented example):
     eps1, eps2, eps3                          # (17): 0 < eps3 < eps2 < eps1 < 1
     observer: order 2|3, output position|velocity, translational [alpha..], rotational [..]
     saturation: velocity m/s, sigma_X m/s^2, rate rad/s, sigma_Theta rad/s^2    # (11)
-    rls_di: form substep|literal, P0, p_law continuous|discrete, substeps auto|N, U_R0
+    rls_di: form substep|literal, P0, P0_scale none|inertia, p_law continuous|discrete,
+            substeps auto|N, U_R0
     rate_lookahead: s                         # t_r of Command.body_rates
     initial: (optional) X_hat[6], sigma_X[3], Theta_hat[6], sigma_Theta[3]   # Section 5 ICs
 
@@ -69,14 +70,25 @@ class RlsDiGains:
     """RLS-DI (7)-(8) / (27). form "literal": one step of (27) per period; "substep": (7)
     integrated with `substeps` forward-Euler sub-steps per period (None = choose so the
     iteration contracts). p_law "continuous": P' = -P^T P as printed with (7) and used in the
-    Lyapunov analysis; "discrete": P' = -P^T P / eps2, the rate implied by (27). P0 (3, 3),
-    U_R0 (3,) N m."""
+    Lyapunov analysis; "discrete": P' = -P^T P / eps2, the rate implied by (27). P0 (3, 3)
+    as written in the file, U_R0 (3,) N m. P0_scale "inertia": the initial P is
+    D^1/2 P0 D^1/2 with D = diag(Ixx, Iyy, Izz) = B_d(0)^-1, the nominal inverse Jacobian at
+    level attitude (the other remedy DESIGN.md names: P^T B_d ~ P0, so (T/eps2) P0 is the
+    per-period loop gain and P carries the units kg m^2 that eps2 U' = -P^T F needs)."""
 
     form: str
     P0: np.ndarray
     p_law: str
     substeps: int | None
     U_R0: tuple[float, float, float]
+    P0_scale: str = "none"
+
+    def initial_P(self, inertia) -> np.ndarray:
+        """P(0) (3, 3) for an airframe's inertia diag kg m^2."""
+        if self.P0_scale == "none":
+            return self.P0.copy()
+        d = np.sqrt(np.asarray(inertia, dtype=float))
+        return d[:, None] * self.P0 * d[None, :]
 
 
 @dataclass(frozen=True)
@@ -193,6 +205,7 @@ def load_gains(path: str | Path | None = "paper_hw") -> Gains:
     rl = s.section("rls_di")
     form = rl.string("form", "substep", choices=("substep", "literal"))
     P0 = _matrix(rl, "P0")
+    P0_scale = rl.string("P0_scale", "none", choices=("none", "inertia"))
     p_law = rl.string("p_law", "continuous", choices=("continuous", "discrete"))
     n = rl.raw("substeps", "auto")
     if n == "auto":
@@ -203,7 +216,7 @@ def load_gains(path: str | Path | None = "paper_hw") -> Gains:
              "form: literal is one step of (27) per period; remove substeps")
     U_R0 = tuple(rl.vector("U_R0", 3, [0.0, 0.0, 0.0]))
     rl.done()
-    rls = RlsDiGains(form, P0, p_law, substeps, U_R0)  # type: ignore[arg-type]
+    rls = RlsDiGains(form, P0, p_law, substeps, U_R0, P0_scale)  # type: ignore[arg-type]
 
     look = s.number("rate_lookahead", min=0.0)
 
@@ -312,13 +325,14 @@ def check_discrete(g: Gains, airframe, dt: float) -> int:
             f"use T < {2.0 / fast:.3g} s or the continuous form")
     rl = g.rls
     c = 1.0 if rl.p_law == "continuous" else 1.0 / g.eps2
-    lam_p = float(np.max(np.linalg.eigvalsh(rl.P0)))
+    P0 = rl.initial_P(airframe.inertia)
+    lam_p = float(np.max(np.linalg.eigvalsh(P0)))
     if c * dt * lam_p >= 1.0:
         raise ConfigError(f"{g.file}: rls_di.P0: the P step P <- P - {c * dt:.3g} P^T P "
                           f"overshoots zero (c T lambda_max(P0) = {c * dt * lam_p:.3g} >= 1)")
     inertia = airframe.inertia
     if rl.form == "literal":
-        rho = di_step_radius(rl.P0, inertia, dt, g.eps2, g.max_tilt)
+        rho = di_step_radius(P0, inertia, dt, g.eps2, g.max_tilt)
         if rho >= 1.0:
             warnings.warn(
                 f"{g.file}: rls_di.form: literal (27) does not contract at T = {dt} s until P "
@@ -326,10 +340,10 @@ def check_discrete(g: Gains, airframe, dt: float) -> int:
                 RuntimeWarning, stacklevel=3)
         return 1
     n = rl.substeps if rl.substeps is not None else _auto_substeps(
-        rl.P0, inertia, dt, g.eps2, g.max_tilt)
-    rho = di_step_radius(rl.P0, inertia, dt / n, g.eps2, g.max_tilt)
+        P0, inertia, dt, g.eps2, g.max_tilt)
+    rho = di_step_radius(P0, inertia, dt / n, g.eps2, g.max_tilt)
     if rho >= 1.0:
-        need = _auto_substeps(rl.P0, inertia, dt, g.eps2, g.max_tilt)
+        need = _auto_substeps(P0, inertia, dt, g.eps2, g.max_tilt)
         raise ConfigError(
             f"{g.file}: rls_di.substeps: {n} sub-step(s) of T = {dt} s cannot contract "
             f"(|1 - (T/(N eps2)) P0 B_d| = {rho:.3g} >= 1); use substeps >= {need} or 'auto'")

@@ -17,18 +17,26 @@ Decisions (see also config/gains/*.yaml):
   attitude loop's bandwidth within seconds; with c = 1 it stays fast for minutes.
 * The trap of (27). The DI iteration matrix is I - (T/eps2) P^T B_d. With the Section 6.1
   numbers (T = 0.004, eps2 = 0.03, P0 = I3, I ~ 0.01 kg m^2) its eigenvalues are about
-  1 - 14 and it does not contract until P has decayed: the literal form blows U_R up
-  (measured in tests/test_control_rls_di.py and reported by `python -m
-  offboard.control.rls_di`). With the hardware numbers (eps2 = 0.0013, P0 = 0.18 I3,
-  I ~ 0.0134) the factor is about 1 - 41.
+  1 - 14, with the hardware numbers (eps2 = 0.0013, P0 = 0.18 I3, I ~ 0.0134) about 1 - 41;
+  it does not contract until P has decayed. Evidence (python -m offboard.control.rls_di and
+  tests/test_control_rls_di.py): the scalar check of DESIGN.md peaks at |u| = 3.6e19 (step 45,
+  Section 6.1) and 8.6e15 (step 32, hardware). In the full loop against sim/plant.py (start
+  0.5 m off, 0.05 rad tilt) the literal form commands |U_R| = 2.4e5 N m (Section 6.1 gains,
+  step 3) and 1.6e5 N m (hardware gains, step 4) and the plant state is non-finite at once.
 * Remedy ("form: substep", the default). (7) is integrated inside each period with N forward-
-  Euler sub-steps of h = T/N, N chosen (or checked) so that (h/eps2) |lambda(P^T B_d)| <= 1 at
-  level attitude and at the tilt limit: the iteration then contracts monotonically. Within one
-  period the estimates, the reference and P are held (zero-order hold), so F is affine in U and
-  the N sub-steps have the closed form U_N = U* + M^N (U_0 - U*), M = I - (h/eps2) P^T B_d,
-  U* = -B_d^-1 a: that is exactly N Euler sub-steps, evaluated in O(log N) 3x3 products. P is
-  then advanced by one step of its own law. With the paper's gains U converges to U* within
-  each period at first (the DI is faster than the 250 Hz sampling); as P decays the DI lags.
+  Euler sub-steps of h = T/N, N a power of two chosen (or checked) so that
+  (h/eps2) |lambda(P^T B_d)| <= 1 at level attitude and at the tilt limit: the iteration then
+  contracts monotonically (N = 64 for paper_hw, 32 for paper_discrete). Within one period the
+  estimates, the reference and P are held (zero-order hold), so F is affine in U and the N
+  sub-steps have the closed form U_N = U* + M^N (U_0 - U*), M = I - (h/eps2) P^T B_d,
+  U* = -B_d^-1 a: exactly N Euler sub-steps, evaluated in log2 N 3x3 squarings (skipped when
+  ||M||^N < 1e-15). P is then advanced by one step of its own law. With the paper's gains U
+  reaches U* (|F| < 1e-9) within each period: the DI time scale (eps2 / (P B_d) ~ 0.1 ms) is
+  far below the 4 ms period, so the discrete EHGO-RLS-DI flies like EHGO-FL (hold/circle/
+  hold, calm, 70 s: RMSe total 0.4665 for both). The other remedy DESIGN.md names is
+  selectable too (rls_di.P0_scale: inertia, config/gains/paper_hw_scaled.yaml): P(0) =
+  0.18 diag(I), one step of (27) per period with loop gain 0.55, a genuinely dynamic DI
+  (time constant ~7 ms); it flew the same mission to RMSe 0.4665 as well.
   The literal form stays selectable ("form: literal"; loads with a one-line warning).
 """
 
@@ -152,13 +160,13 @@ class EhgoRlsDi(EhgoController):
         r = gains.rls
         self._c = p_rate(r.p_law, gains.eps2)
         self._literal = r.form == "literal"
+        self._P0 = [float(v) for v in r.initial_P(self.inertia).reshape(9)]
         self.U = list(r.U_R0)
-        self.P = [float(v) for v in r.P0.reshape(9)]
+        self.P = list(self._P0)
 
     def _reset_rotational(self) -> None:
-        r = self.gains.rls
-        self.U = [float(v) for v in r.U_R0]
-        self.P = [float(v) for v in r.P0.reshape(9)]
+        self.U = [float(v) for v in self.gains.rls.U_R0]
+        self.P = list(self._P0)
 
     def _rot_state(self) -> list[float]:
         return [*self.U, *self.P]
