@@ -12,9 +12,10 @@ put it through the rotors with rotor_level); "rotors": the wrench goes through t
 with the rotor limits and the motor lag of the airframe.
 
 Starting state (documented decision):
-- relative missions (hold_circle_hold, ...): hovering at rest at x_init = (0, 0,
-  -start_altitude) NED with yaw 0, rotors at hover thrust; the mission is re-anchored there
-  (Mission.with_origin), as the app does when tracking starts.
+- relative missions (hold_circle_hold, ...): the mission is anchored at x_init = (0, 0,
+  -start_altitude) NED with yaw 0 (Mission.with_origin, as the app does when tracking starts)
+  and the vehicle starts at rest on its t = 0 reference (x_init for every bundled mission),
+  rotors at hover thrust.
 - absolute missions (paper_sim): at rest at the reference position of t = 0 with the reference
   yaw, unless `initial` gives the state (position, velocity, euler, body_rates), e.g. the
   paper's Section 5 initial conditions (the reproduction passes those).
@@ -141,12 +142,9 @@ def simulate(controller, mission, airframe=None, env=None, t_end: float | None =
     if mission.frame == "relative":
         origin = np.array([0.0, 0.0, -float(mission.start_altitude)])
         mission = mission.with_origin(origin, 0.0)
-        init.setdefault("position", origin)
-        init.setdefault("euler", (0.0, 0.0, 0.0))
-    else:
-        r0 = mission.reference(0.0)
-        init.setdefault("position", r0.position)
-        init.setdefault("euler", (0.0, 0.0, float(r0.yaw)))
+    r0 = mission.reference(0.0)  # x_init for relative missions
+    init.setdefault("position", r0.position)
+    init.setdefault("euler", (0.0, 0.0, float(r0.yaw)))
     plant = Plant(airframe, env, rng_seed=seed, position=init["position"],
                   velocity=init.get("velocity", (0.0, 0.0, 0.0)), euler=init["euler"],
                   body_rates=init.get("body_rates", (0.0, 0.0, 0.0)))
