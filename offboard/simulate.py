@@ -246,6 +246,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--output", choices=("wrench", "rotors"), default="wrench")
     p.add_argument("--t-end", type=float, default=None, help="s (default: mission duration)")
     p.add_argument("--dt", type=float, default=0.004, help="control period, s")
+    p.add_argument("--window", default=None, metavar="T0:T1",
+                   help="RMSe window in s (default: the whole flight, 0:t_end)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--log", default=None, metavar="FILE", help="write the flight log CSV")
     p.add_argument("--plot", default=None, metavar="FILE.png", help="Fig. 6 style plot")
@@ -311,11 +313,19 @@ def run(args) -> int:
         raise UserError(f"--dt: expected a period > 0 s, got {args.dt}")
     from offboard.mission import load_mission
 
+    window = None
+    if args.window:
+        try:
+            a, b = args.window.split(":")
+            window = (float(a) if a else None, float(b) if b else None)
+        except ValueError:
+            raise UserError(f"--window: expected T0:T1 in s, got {args.window!r}") from None
     mission = load_mission(args.mission)
     sim_name = args.sim or ("paper_sim" if mission.frame == "absolute" else "default")
     env = load_environment(sim_name, wind=args.wind, seed=None)
     res = simulate(args.controller, mission, args.airframe, env, t_end=args.t_end, dt=args.dt,
-                   seed=args.seed, output=args.output, log=args.log, gains=args.gains)
+                   seed=args.seed, output=args.output, log=args.log, gains=args.gains,
+                   rmse_window=window)
     if args.plot:
         from offboard.report import plot_flight
 

@@ -109,6 +109,12 @@ def test_cli_json_and_errors(tmp_path, capsys):
     out = json.loads(capsys.readouterr().out)
     assert rc == 0 and set(out["rmse"]) == {"x", "y", "z", "psi", "total"}
     assert out["seed"] == 3 and "Dryden" in out["environment"] and out["diverged"] is False
+    rc = main(["simulate", "--mission", "hold_circle_hold", "--controller", "ehgo-fl",
+               "--t-end", "1", "--json", "--window", "0.5:"])
+    assert rc == 0 and json.loads(capsys.readouterr().out)["window_s"] == [0.5, 1.0]
+    assert main(["simulate", "--mission", "hold_circle_hold", "--controller", "ehgo-fl",
+                 "--window", "x"]) == 2
+    assert "--window" in capsys.readouterr().err
     assert main(["simulate", "--mission", "nope", "--controller", "ehgo-rls-di"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "nope" in err
