@@ -357,6 +357,11 @@ class Autopilot:
             self.attitude_target = AttitudeTarget(q=np.asarray(state.quaternion, float).copy())
             return RotorCommand(np.zeros(4), 0.0, np.zeros(3))
         thrust, torque = self._control(dt, state)
+        if state.on_ground:
+            # PX4 resets the integrators while (maybe) landed: the ground holds the vehicle, so
+            # any error would only wind up and kick at lift-off
+            self.pos_ctl.reset_integral()
+            self.rate_ctl.reset_integral()
         f = self.mixer.wrench_to_rotors(thrust, torque)
         t_out, tau_out = self.mixer.rotors_to_wrench(f)
         self._saturation = (tau_out + 1e-9 < torque, tau_out - 1e-9 > torque)

@@ -250,3 +250,15 @@ def test_param_change_takes_effect():
     f.params["MPC_XY_P"] = 0.0  # no horizontal position hold at all
     f.run(0.2)
     assert f.ap.pos_ctl.gains.xy_p == 0.0
+
+
+def test_integrators_do_not_wind_up_on_the_ground():
+    f = Flight()
+    f.sp = RatesSetpoint(np.array([0.5, 0.0, 0.0]), 0.1)  # a roll rate the ground prevents
+    f.run(1.3)
+    assert f.ap.set_mode(f.t, "OFFBOARD") == CommandResult.ACCEPTED
+    assert f.ap.arm(f.t) == CommandResult.ACCEPTED
+    f.run(2.0)
+    assert f.altitude < 0.01 and f.ap.landed
+    assert np.all(f.ap.rate_ctl.integral == 0.0)
+    assert abs(f.ap.rate_ctl.output[0]) < 0.1  # P term only: 0.15 * 0.5

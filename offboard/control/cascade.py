@@ -258,6 +258,10 @@ class PositionController:
         self.thrust_sp = np.array([tx, ty, tz])
         return self.thrust_sp.copy()
 
+    def reset_integral(self) -> None:
+        """Drop the integral term (PX4 does while landed, so nothing winds up on the ground)."""
+        self._int = (0.0, 0.0, 0.0)
+
     @property
     def vel_int(self) -> np.ndarray:
         """Integral term, m/s^2 (NED)."""
@@ -532,6 +536,10 @@ class RateController:
         self._int = tuple(new_int)
         self.output = np.array(u)
         return self.torque_scale * self.output
+
+    def reset_integral(self) -> None:
+        """Drop the integral term (PX4 does while landed, so nothing winds up on the ground)."""
+        self._int = (0.0, 0.0, 0.0)
 
     @property
     def integral(self) -> np.ndarray:
