@@ -117,3 +117,28 @@ def test_literal_rls_di_update_is_forward_euler_of_derivative():
     assert np.allclose(cmd_d.torque, xc[18:21] + 0.004 * dx[18:21], rtol=1e-10)
     assert np.allclose(c.initial_state()[18:], xc[18:] + 0.004 * dx[18:], rtol=1e-10)
     assert cmd_d.thrust == pytest.approx(cmd_c.thrust, rel=1e-12)
+
+
+def test_body_rate_setpoint_and_estimates_layout():
+    """Command.body_rates = omega^ + t_r I^-1 (tau - omega^ x I omega^); estimates named as
+    the contract says."""
+    c = build_controller("ehgo-fl", AF, "paper_hw")
+    meas = Measurement(0.0, [0.2, -0.1, -3.0], [0.05, -0.02, 0.1])
+    ref = Reference([0.0, 0.0, -3.0])
+    c.reset(meas, ref)
+    for _ in range(3):
+        cmd = c.update(meas, ref)
+    from offboard.model import body_rates_from_euler_rates
+
+    th = cmd.estimates["Theta_hat"]
+    w = body_rates_from_euler_rates(th[[0, 2, 4]], th[[1, 3, 5]])
+    Iv = np.asarray(AF.inertia)
+    expect = w + c.gains.rate_lookahead * (cmd.torque - np.cross(w, Iv * w)) / Iv
+    assert np.allclose(cmd.body_rates, expect)
+    assert np.linalg.norm(cmd.body_rates - w) > 1e-3  # the torque term is really there
+    assert {k: v.shape for k, v in cmd.estimates.items()} == {
+        "X_hat": (6,), "sigma_X": (3,), "Theta_hat": (6,), "sigma_Theta": (3,)}
+    r = build_controller("ehgo-rls-di", AF, "paper_hw")
+    r.reset(meas, ref)
+    est = r.update(meas, ref).estimates
+    assert est["P"].shape == (3, 3) and est["U_R"].shape == (3,)

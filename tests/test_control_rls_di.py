@@ -122,3 +122,17 @@ def test_scaled_p0_remedy_contracts_in_one_step_per_period():
         f1 = np.max(np.abs(_F(U)))
         assert f1 < 0.6 * f0
         f0 = f1
+
+
+def test_structured_squaring_matches_the_general_product():
+    M = [0.3, 0.1, -0.2, 0.0, 0.5, 0.05, 0.0, -0.04, 0.7]
+    assert np.allclose(rls_di._sq_upper(M), rls_di._sq(M))
+    Mn = np.array(M).reshape(3, 3)
+    assert np.allclose(np.array(rls_di._sq(M)).reshape(3, 3), Mn @ Mn)
+    # a non-diagonal P takes the general path and still equals explicit sub-steps
+    P = [0.01, 0.002, 0.0, 0.002, 0.012, 0.0, 0.0, 0.0, 0.02]
+    U_cf, _ = rls_di.step_substep([0.1, 0.2, 0.3], P, A, B, ANG, I, 0.004, G.eps2, 1.0, 8)
+    U = np.array([0.1, 0.2, 0.3])
+    for _ in range(8):
+        U = U - (0.004 / 8 / G.eps2) * np.array(P).reshape(3, 3).T @ _F(U)
+    assert np.allclose(U_cf, U, rtol=1e-12)

@@ -104,16 +104,14 @@ class EhgoController:
 
     # ------------------------------------------------------------ measurement access
     def _outputs(self, meas: Measurement) -> tuple[list[float], list[float] | None]:
-        p, e = meas.position, meas.euler
-        y = [float(p[0]), float(p[1]), float(p[2]), float(e[0]), float(e[1]), float(e[2])]
+        y = meas.position.tolist() + meas.euler.tolist()
         if not self._velocity_output:
             return y, None
         if meas.velocity is None or meas.body_rates is None:
             raise ConfigError(f"{self.gains.file}: observer.output: velocity needs "
                               "Measurement.velocity and Measurement.body_rates")
-        v, w = meas.velocity, meas.body_rates
-        er = euler_rates(y[3], y[4], float(w[0]), float(w[1]), float(w[2]))
-        return y, [float(v[0]), float(v[1]), float(v[2]), *er]
+        w = meas.body_rates.tolist()
+        return y, meas.velocity.tolist() + list(euler_rates(y[3], y[4], w[0], w[1], w[2]))
 
     # ------------------------------------------------------------ shared equations
     def _laws(self, y, q1, q2, s, ref: Reference):

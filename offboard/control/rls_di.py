@@ -87,6 +87,15 @@ def _mat_vec(A, v) -> list[float]:
             A[6] * v[0] + A[7] * v[1] + A[8] * v[2]]
 
 
+def _sq_upper(A) -> list[float]:
+    """A A for a row-major 3x3 matrix whose first column is (a0, 0, 0) (M with a diagonal P:
+    B_d's first column is (1/Ixx, 0, 0)); the product keeps that structure."""
+    a0, a1, a2, _, a4, a5, _, a7, a8 = A
+    return [a0 * a0, a0 * a1 + a1 * a4 + a2 * a7, a0 * a2 + a1 * a5 + a2 * a8,
+            0.0, a4 * a4 + a5 * a7, a4 * a5 + a5 * a8,
+            0.0, a7 * a4 + a8 * a7, a7 * a5 + a8 * a8]
+
+
 def _is_diag(P) -> bool:
     return P[1] == 0.0 and P[2] == 0.0 and P[3] == 0.0 and P[5] == 0.0 and P[6] == 0.0 \
         and P[7] == 0.0
@@ -121,7 +130,10 @@ def step_substep(U, P, a, B, ang, inertia, T: float, eps2: float, c: float, n: i
     """n forward-Euler sub-steps of (7) over one period T with a, B, P held: closed form
     U_n = U* + M^n (U - U*), M = I - (T/(n eps2)) P^T B, U* = -B^-1 a. Then one P step."""
     k = T / (n * eps2)
+    square = _sq
     if _is_diag(P):  # P^T B with diagonal P (the usual case: P0 diagonal stays diagonal)
+        if B[3] == 0.0 and B[6] == 0.0:
+            square = _sq_upper
         k0, k4, k8 = k * P[0], k * P[4], k * P[8]
         M = [1.0 - k0 * B[0], -k0 * B[1], -k0 * B[2],
              -k4 * B[3], 1.0 - k4 * B[4], -k4 * B[5],
@@ -144,7 +156,7 @@ def step_substep(U, P, a, B, ang, inertia, T: float, eps2: float, c: float, n: i
                 d = _mat_vec(M, d)
             e >>= 1
             if e:
-                M = _sq(M)
+                M = square(M)
     Un = [us[0] + d[0], us[1] + d[1], us[2] + d[2]]
     return Un, p_step(P, c * T)
 
