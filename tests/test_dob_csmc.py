@@ -214,3 +214,49 @@ def test_build_by_bare_name_and_bad_path():
     assert build(HW, "dob-csmc", 0.004).name == "dob-csmc"
     with pytest.raises(ConfigError, match="file not found"):
         build(HW, "no-such-gains", 0.004)
+
+
+# -- against the independent rigid-body plant (sim/plant.py), built through the factory -------
+
+
+def fly_plant(airframe, env, mission, duration, start, dt=0.004, seed=0):
+    from offboard.control import build_controller
+    from offboard.mission import load_mission
+    from sim.environment import load_environment
+    from sim.plant import Plant
+
+    af = load_airframe(airframe)
+    plant = Plant(af, load_environment(env) if env else None, seed, position=start)
+    m = load_mission(mission)
+    if m.frame == "relative":
+        m = m.with_origin(np.array(start), 0.0)
+    c = build_controller("dob-csmc", af, None, dt)
+    assert c.name == "dob-csmc"
+    c.reset(plant.measurement(0.0), m.reference(0.0))
+    err = []
+    for k in range(int(round(duration / dt))):
+        t = k * dt
+        ref = m.reference(t)
+        meas = plant.measurement(t)
+        cmd = c.update(Measurement(meas.t, meas.position, meas.euler), ref)
+        assert cmd.is_finite(), f"non-finite command at t = {t}"
+        plant.step(t, dt, thrust=cmd.thrust, torque=cmd.torque)
+        err.append([*(plant.position - ref.position),
+                    model.wrap_angle(float(plant.euler[2]) - ref.yaw)])
+    return np.array(err)
+
+
+def test_sim_plant_section5_at_250hz():
+    err = fly_plant("paper_sim", "paper_sim", "paper_sim", 12.0, start=(1.0, 1.0, 1.0))
+    late = err[int(5.0 / 0.004):]
+    rms = np.sqrt(np.mean(late ** 2, axis=0))
+    assert rms.sum() < 1.2, rms  # measured 0.88 (0.82 against the Euler model above)
+
+
+def test_sim_plant_hold_circle_hold_in_wind():
+    """paper_hw, mean wind 3.2 m/s + Dryden gusts, rotor lag, sensor noise (config/sim/windy):
+    the hold and the first 10 s of the circle (the paper's jump at t = 15 s included)."""
+    err = fly_plant("paper_hw", "windy", "hold_circle_hold", 25.0, start=(0.0, 0.0, -5.0))
+    hold = np.sqrt(np.mean(err[: int(15 / 0.004)] ** 2, axis=0))
+    assert hold.sum() < 0.05, hold  # measured 0.015 (seed 0)
+    assert np.max(np.abs(err[int(20 / 0.004):, :3])) < 0.05  # measured 0.014 m

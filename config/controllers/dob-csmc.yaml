@@ -15,6 +15,8 @@ translational:
   disturbance_limit: 20.0    # m/s^2, |sigma_X_hat| used in the control law (like (11))
   max_tilt: 1.2              # rad, |phi_v|, |theta_v| limit: the Section 5 reference needs
                              # ~66 deg at its peaks (the paper imposes none: |phi|, |theta| < pi/2)
+  min_lift: 1.0              # m/s^2, f_z - g capped at -min_lift so (12) is never singular
+                             # (same guard and value as config/gains/paper_sim.yaml)
 rotational:
   lambda: [10.0, 10.0, 6.0]  # 1/s
   k: [10.0, 10.0, 6.0]       # 1/s

@@ -47,7 +47,6 @@ Gains: config/controllers/dob-csmc.yaml (ours, not the paper's; see that file).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -56,6 +55,8 @@ import numpy as np
 from offboard import model
 from offboard.airframe import Airframe
 from offboard.config import CONFIG_DIR, Section, resolve
+from offboard.control.ehgo import THETA_GUARD
+from offboard.control.translational import invert
 from offboard.model import wrap_angle
 from offboard.types import Command, Measurement, Reference
 
@@ -82,6 +83,7 @@ class DobCsmcGains:
     translational: LoopGains
     rotational: LoopGains
     max_tilt: float  # rad
+    min_lift: float  # m/s^2: f_z - g is capped at -min_lift in the inversion (12)
     rate_lookahead: float  # s
     source: str = ""
 
@@ -108,7 +110,8 @@ def load_gains(path: str | Path | None = None, dt: float | None = None) -> DobCs
     s.string("name", "dob-csmc", choices=["dob-csmc"])
     ts = s.section("translational")
     trans = _loop(ts)
-    max_tilt = ts.number("max_tilt", 0.6, positive=True, max=1.4)
+    max_tilt = ts.number("max_tilt", 1.2, positive=True, max=1.4)
+    min_lift = ts.number("min_lift", 1.0, min=0.0)
     ts.done()
     rs = s.section("rotational")
     rot = _loop(rs)
@@ -123,7 +126,12 @@ def load_gains(path: str | Path | None = None, dt: float | None = None) -> DobCs
                               f"expected observer_bandwidth * T < 1 for T = {dt} s "
                               f"(forward-Euler observer would not be stable), got "
                               f"{lg.bandwidth:g}")
-    return DobCsmcGains(trans, rot, max_tilt, t_r, source)
+    return DobCsmcGains(trans, rot, max_tilt, min_lift, t_r, source)
+
+
+def _guard(theta: float) -> float:
+    """Keep pitch off +-pi/2 where Psi and B_d are singular (same guard as the EHGO)."""
+    return min(max(theta, -THETA_GUARD), THETA_GUARD)
 
 
 class DobCsmc:
@@ -171,7 +179,7 @@ class DobCsmc:
         tg, rg = self.gains.translational, self.gains.rotational
         x = [float(v) for v in xc]
         pos, eul = meas.position, meas.euler
-        phi, theta = float(eul[0]), float(eul[1])
+        phi, theta = float(eul[0]), _guard(float(eul[1]))
 
         # Translational CSMC -> desired acceleration f -> (u1, phi_v, theta_v) by (12).
         f = [0.0, 0.0, 0.0]
@@ -224,15 +232,12 @@ class DobCsmc:
         return Command(u1, tau, th_ref, rates_sp, est)
 
     def _invert_translational(self, f, psi: float) -> tuple[float, float, float]:
-        """(12): u1, phi_v, theta_v realising the NED acceleration f at yaw psi; theta_v first.
-        Tilt limited to max_tilt, u1 to [0, 4 f_max]."""
-        fz_g = min(f[2] - self.g, -1e-3)  # thrust must point up: f_z - g < 0
-        sp, cp = math.sin(psi), math.cos(psi)
-        lim = self.gains.max_tilt
-        theta_v = min(max(math.atan((f[1] * sp + f[0] * cp) / fz_g), -lim), lim)
-        phi_v = min(max(math.atan((f[0] * sp - f[1] * cp) * math.cos(theta_v) / fz_g), -lim),
-                    lim)
-        u1 = -self.m * fz_g / (math.cos(phi_v) * math.cos(theta_v))
+        """(12) via offboard.control.translational.invert (theta_v first, phi_v uses it):
+        u1, phi_v, theta_v realising the NED acceleration f at yaw psi, f_z - g capped at
+        -min_lift, tilt limited to max_tilt; u1 then limited to [0, 4 rotor_max_thrust]."""
+        g = self.gains
+        u1, phi_v, theta_v = invert(f[0], f[1], f[2], psi, self.m, self.g, g.min_lift,
+                                    g.max_tilt)
         return min(max(u1, 0.0), self.u1_max), phi_v, theta_v
 
     # -- observer -----------------------------------------------------------------------------
@@ -241,7 +246,7 @@ class DobCsmc:
         tg, rg = self.gains.translational, self.gains.rotational
         x = [float(v) for v in xc]
         pos, eul = meas.position, meas.euler
-        phi, theta, psi = float(eul[0]), float(eul[1]), float(eul[2])
+        phi, theta, psi = float(eul[0]), _guard(float(eul[1])), float(eul[2])
         ixx, iyy, izz = self._inertia
         acc_t = model.f_x(phi, theta, psi, float(u1), self.m, self.g)
         rates = (x[10], x[13], x[16])
