@@ -158,20 +158,21 @@ async def fly(opts: FlyOptions, on_state=None, events: Events | None = None) -> 
 
     airframe, mission, controller, limits = prepare(opts)
     out = make_output(opts.output, airframe)
+    # connect first: a bad URL or no vehicle is one line and leaves no run directory behind
+    t_connect = time.perf_counter()
+    link = await MavsdkLink.connect(opts.url, opts.connect_timeout)
     run_dir = new_run_dir(opts.log_dir)
     log_path = run_dir / "flight.csv"
     ev = events or Events(run_dir / "events.txt", opts.echo_events)
     ev(f"{opts.title or 'fly'}: {controller.name} / {opts.output} output / mission "
        f"{mission.name} ({mission.duration:.0f} s) -> {run_dir}")
-
-    ev(f"connecting to {opts.url}")
-    link = await MavsdkLink.connect(opts.url, opts.connect_timeout)
     tlog = None
     loop_result = None
     end, failsafe = "error", None
     aloop = asyncio.get_running_loop()
     try:
-        ev("connected: autopilot found")
+        ev(f"connected to {opts.url}: autopilot found in "
+           f"{time.perf_counter() - t_connect:.2f} s")
         tlog = TlogWriter.attach(link, run_dir / "flight.tlog")
         await link.set_rates(TELEMETRY_HZ)
         ev(f"telemetry: attitude + local position requested at {TELEMETRY_HZ:g} Hz")
