@@ -237,8 +237,8 @@ def test_pid_gains_validation(tmp_path):
         "params: {MPC_TILTMAX_AIR: 95}\n": r"params.MPC_TILTMAX_AIR: expected a number <= 89",
         "params: {}\nestimator: {velocity_cutoff: 0}\n": r"estimator.velocity_cutoff",
         "params: {}\nspare: 1\n": r"spare: unknown key",
-        "base: nope\nparams: {}\n": r"bad.yaml: base: no gains file 'nope'",
-        "base: bad\nparams: {}\n": r"bad.yaml: base: expected another pid gains file",
+        "extends: nope\nparams: {}\n": r"bad.yaml: extends: no gains file 'nope'",
+        "extends: bad\nparams: {}\n": r"bad.yaml: extends: expected another pid gains file",
     }
     for text, msg in cases.items():
         f = tmp_path / "bad.yaml"
@@ -248,7 +248,7 @@ def test_pid_gains_validation(tmp_path):
         assert "\n" not in str(e.value) and "bad.yaml" in str(e.value)
     # a file named like the bundled one may still build on it
     own = tmp_path / "pid.yaml"
-    own.write_text("base: pid\nparams: {MPC_XY_P: 1.2}\n")
+    own.write_text("extends: pid\nparams: {MPC_XY_P: 1.2}\n")
     g = load_gains(own, AF)
     assert g.params["MPC_XY_P"] == 1.2 and g.params["MC_ROLL_P"] == 6.5
 

@@ -5,7 +5,7 @@
 # Use: offboard simulate --mission paper_sim --controller pid --gains pid_agile
 name: pid
 source: "pid.yaml (PX4 v1.14 defaults) with velocity and tilt limits raised, tilt coupled to a_z"
-base: pid
+extends: pid
 params:
   MPC_XY_VEL_MAX: 20.0
   MPC_Z_VEL_MAX_UP: 10.0

@@ -92,9 +92,9 @@ def _load(path: str | Path | None, airframe: Airframe | None, depth: int) -> Pid
     s.string("name", "pid")
     s.string("source", "")
     params: dict[str, float] = {}
-    if s.has("base"):
-        # `base: pid` starts from another pid gains file and overrides some of its params
-        base = s.string("base")
+    if s.has("extends"):
+        # `extends: pid` starts from another pid gains file and overrides some of its params
+        base = s.string("extends")
         base_path, itself = None, False
         for d in (p.parent, CONTROLLERS_DIR):  # beside this file first, then the bundled ones
             try:
@@ -102,14 +102,14 @@ def _load(path: str | Path | None, airframe: Airframe | None, depth: int) -> Pid
             except ConfigError:
                 continue
             if cand.resolve() == p.resolve():
-                itself = True  # a user's pid.yaml saying `base: pid` means the bundled one
+                itself = True  # a user's pid.yaml saying `extends: pid` means the bundled one
                 continue
             base_path = cand
             break
         if base_path is None:
-            raise s.error("base", "expected another pid gains file (no cycles)" if itself
+            raise s.error("extends", "expected another pid gains file (no cycles)" if itself
                           else f"no gains file {base!r}")
-        s.check("base", depth < 4, "expected at most 4 levels of base files")
+        s.check("extends", depth < 4, "expected at most 4 levels of extends")
         params.update(_load(base_path, None, depth + 1).params)
     ps = s.section("params")
     known = _known_params()
