@@ -214,7 +214,7 @@ class EhgoController:
     def derivative(self, t: float, xc, meas: Measurement, ref: Reference
                    ) -> tuple[np.ndarray, Command]:
         """d xc / dt of the continuous controller (3), (7)-(12), and the Command at (t, xc)."""
-        x = [float(v) for v in xc]
+        x = xc.tolist() if isinstance(xc, np.ndarray) else [float(v) for v in xc]
         q1, q2, s = _unpack(x[:18])
         rot = x[18:]
         y, yd = self._outputs(meas)
