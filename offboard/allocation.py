@@ -86,6 +86,13 @@ def pwm_polynomial(f, coeffs) -> np.ndarray:
     return ((g1 * f + g2) * f + g3) * f + g4
 
 
+def _floats3(v) -> tuple[float, float, float]:
+    """Three plain floats from an ndarray or a sequence (tolist() avoids numpy scalars)."""
+    a = v.tolist() if isinstance(v, np.ndarray) else v
+    x, y, z = a
+    return float(x), float(y), float(z)
+
+
 class Mixer:
     """Mixer (28) for an X quadrotor: wrench (u1 N, tau N m) <-> 4 rotor forces (N)."""
 
@@ -99,6 +106,8 @@ class Mixer:
         scale = np.array([self.d, self.d, self.c])
         self.matrix = np.vstack([np.ones(4), (ROTOR_SIGNS * scale).T])
         self.inverse = np.hstack([np.full((4, 1), 0.25), ROTOR_SIGNS / (4.0 * scale)])
+        self._k_rp = 1.0 / (4.0 * self.d)
+        self._k_yaw = 1.0 / (4.0 * self.c)
 
     def wrench_to_rotors(self, thrust: float, torque, saturate: bool = True) -> np.ndarray:
         """Rotor forces (4,) N for collective thrust u1 (N, up) and torque (u2, u3, u4) N m.
@@ -106,28 +115,36 @@ class Mixer:
         With saturate=True (default) the result lies in [rotor_min_thrust, rotor_max_thrust]
         with roll/pitch > collective > yaw priority (module docstring); with saturate=False it
         is (28) unclipped, the exact inverse of rotors_to_wrench."""
-        tau = np.asarray(torque, dtype=float).reshape(3)
-        base = float(thrust) / 4.0
-        rp = ROTOR_SIGNS[:, 0] * tau[0] / (4 * self.d) + ROTOR_SIGNS[:, 1] * tau[1] / (4 * self.d)
-        yaw = ROTOR_SIGNS[:, 2] * tau[2] / (4 * self.c)
+        # Plain floats: this runs every plant / autopilot step, where numpy's per-call
+        # overhead (~18 us for the array version) would dominate.
+        t0, t1, t2 = _floats3(torque)
+        base = float(thrust) * 0.25
+        r, p, y = t0 * self._k_rp, t1 * self._k_rp, t2 * self._k_yaw
+        # Unrolled ROTOR_SIGNS: roll/pitch part and yaw part per rotor 1..4.
+        rp = [p - r, r - p, r + p, -r - p]
+        yaw = [y, y, -y, -y]
         if not saturate:
-            return base + rp + yaw
+            return np.array([base + rp[0] + y, base + rp[1] + y, base + rp[2] - y,
+                             base + rp[3] - y])
         lo, hi = self.f_min, self.f_max
-        span = float(rp.max() - rp.min())
+        rp_min, rp_max = min(rp), max(rp)
+        span = rp_max - rp_min
         if span > hi - lo:
-            rp = rp * ((hi - lo) / span)
-        # Shift collective so roll/pitch fit (upper bound first: if both bind, rp spans exactly
-        # the range and the two bounds coincide).
-        base = min(max(base, lo - rp.min()), hi - rp.max())
-        f = base + rp
+            k = (hi - lo) / span
+            rp = [v * k for v in rp]
+            rp_min, rp_max = rp_min * k, rp_max * k
+        # Shift collective so roll/pitch fit (upper bound applied last: if both bind, rp spans
+        # exactly the range and the two bounds coincide).
+        base = min(max(base, lo - rp_min), hi - rp_max)
+        f = [base + v for v in rp]
         k = 1.0
         for fi, yi in zip(f, yaw, strict=True):
-            if yi > 0 and fi + yi > hi:
+            if yi > 0.0 and fi + yi > hi:
                 k = min(k, (hi - fi) / yi)
-            elif yi < 0 and fi + yi < lo:
+            elif yi < 0.0 and fi + yi < lo:
                 k = min(k, (lo - fi) / yi)
-        f = f + max(k, 0.0) * yaw
-        return np.clip(f, lo, hi)
+        k = max(k, 0.0)
+        return np.array([min(max(fi + k * yi, lo), hi) for fi, yi in zip(f, yaw, strict=True)])
 
     def rotors_to_wrench(self, f) -> tuple[float, np.ndarray]:
         """(u1 N, torque (3,) N m) produced by rotor forces f (4,) N."""
@@ -176,21 +193,25 @@ class Normalizer:
         self.airframe = airframe
         self.max_thrust = 4.0 * float(airframe.rotor_max_thrust)
         self.torque_scale = Mixer(airframe).max_torque_at_hover()
+        self._scale = tuple(float(v) for v in self.torque_scale)
         if not np.all(self.torque_scale > 0):
             raise ValueError(f"airframe {airframe.name!r}: no torque authority at hover")
 
     def thrust_to_normalized(self, thrust: float) -> float:
         """Collective thrust u1 (N) -> PX4 normalised thrust in [0, 1] (clamped)."""
-        return float(np.clip(float(thrust) / self.max_thrust, 0.0, 1.0))
+        return min(max(float(thrust) / self.max_thrust, 0.0), 1.0)
 
     def normalized_to_thrust(self, thrust_n: float) -> float:
         """PX4 normalised thrust in [0, 1] (clamped) -> collective thrust u1, N."""
-        return float(np.clip(float(thrust_n), 0.0, 1.0)) * self.max_thrust
+        return min(max(float(thrust_n), 0.0), 1.0) * self.max_thrust
 
     def to_actuator(self, thrust: float, torque) -> np.ndarray:
         """(roll, pitch, yaw, thrust) (4,): torques in [-1, 1], thrust in [0, 1]."""
-        tau_n = np.clip(np.asarray(torque, dtype=float).reshape(3) / self.torque_scale, -1, 1)
-        return np.array([*tau_n, self.thrust_to_normalized(thrust)])
+        # min(max(nan, .), .) keeps NaN (comparisons with NaN are false): deliberate.
+        out = [min(max(v / sc, -1.0), 1.0)
+               for v, sc in zip(_floats3(torque), self._scale, strict=True)]
+        out.append(self.thrust_to_normalized(thrust))
+        return np.array(out)
 
     def from_actuator(self, controls, pitch=None, yaw=None, thrust=None
                       ) -> tuple[float, np.ndarray]:

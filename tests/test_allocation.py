@@ -148,3 +148,32 @@ def test_normalized_full_roll_is_achievable_at_hover(hw):
     f = m.wrench_to_rotors(thrust, tau)
     _, tq = m.rotors_to_wrench(f)
     assert np.allclose(tq, tau)
+
+
+def test_normalizer_passes_nan_through_for_the_safety_checks(hw):
+    n = Normalizer(hw)
+    c = n.to_actuator(float("nan"), [0.1, float("nan"), 0.0])
+    assert np.isnan(c[1]) and np.isnan(c[3]) and np.isfinite(c[0])
+    t, tq = n.from_actuator([0.0, 0.0, float("nan"), 0.5])
+    assert np.isnan(tq[2]) and t == pytest.approx(18.0)
+
+
+def test_saturated_mix_matches_array_reference(mixer, hw):
+    """The scalar fast path against a direct numpy statement of the same priority rules."""
+    rng = np.random.default_rng(7)
+    lo, hi = hw.rotor_min_thrust, hw.rotor_max_thrust
+    for _ in range(300):
+        u1, tau = rng.uniform(-5, 45), rng.normal(0, 1.5, 3)
+        rp = mixer.wrench_to_rotors(0.0, [tau[0], tau[1], 0.0], saturate=False)
+        yaw = mixer.wrench_to_rotors(0.0, [0.0, 0.0, tau[2]], saturate=False)
+        if np.ptp(rp) > hi - lo:
+            rp = rp * (hi - lo) / np.ptp(rp)
+        base = np.clip(u1 / 4, lo - rp.min(), hi - rp.max())
+        f = base + rp
+        ks = [((hi if y > 0 else lo) - fi) / y for fi, y in zip(f, yaw, strict=True)
+              if y != 0 and not lo <= fi + y <= hi]
+        k = min([1.0, *ks])
+        expect = np.clip(f + k * yaw, lo, hi)
+        got = mixer.wrench_to_rotors(u1, tau)
+        assert np.allclose(got, expect, atol=1e-12)
+        assert np.all(got >= lo) and np.all(got <= hi)
