@@ -387,7 +387,9 @@ class Autopilot:
         """Switch mode on a user's (or failsafe's) request; a user request ends a failsafe."""
         st = self._state
         if st is not None:
-            if mode in ("POSCTL", "AUTO.LOITER", "AUTO.LAND"):
+            if mode == "AUTO.TAKEOFF":
+                self._hold_yaw = float(quat_to_euler(st.quaternion)[2])  # climb on the heading
+            elif mode in ("POSCTL", "AUTO.LOITER", "AUTO.LAND"):
                 self._hold_pos = st.position.copy()
                 if mode == "AUTO.LOITER" and self.mode == "AUTO.TAKEOFF" and (
                         self._tko_target is not None):
