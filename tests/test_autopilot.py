@@ -262,3 +262,11 @@ def test_integrators_do_not_wind_up_on_the_ground():
     assert f.altitude < 0.01 and f.ap.landed
     assert np.all(f.ap.rate_ctl.integral == 0.0)
     assert abs(f.ap.rate_ctl.output[0]) < 0.1  # P term only: 0.15 * 0.5
+
+
+def test_offboard_loss_with_no_hold_delay_lands_at_once():
+    f = Flight(COM_OF_LOSS_T=0.3, COM_FAIL_ACT_T=0.0)
+    _offboard_hover(f, RatesSetpoint(np.zeros(3), AF.hover_thrust))
+    f.sp = None
+    f.run(0.5)
+    assert f.ap.mode == "AUTO.LAND" and f.ap.failsafe

@@ -166,6 +166,14 @@ def test_attitude_loop_converges_tilt_first():
     assert tilt_err_05 < 0.1 and yaw_err_05 > tilt_err_05
 
 
+def test_yaw_rate_feedforward_is_projected_into_body_axes():
+    ac = AttitudeController(AttitudeGains())
+    phi = 0.3
+    q = euler_to_quat([phi, 0.0, 0.4])
+    rates = ac.update(q, q, yaw_rate_ff=0.5)  # no attitude error: only the feedforward
+    assert np.allclose(rates, [0.0, 0.5 * math.sin(phi), 0.5 * math.cos(phi)], atol=1e-12)
+
+
 def test_rate_setpoints_are_limited():
     ac = AttitudeController(AttitudeGains())
     rates = ac.update(np.array([1.0, 0, 0, 0]), euler_to_quat([3.0, 0.0, 0.0]))
