@@ -177,20 +177,22 @@ class DobCsmc:
     # -- the law (scalar floats: numpy's per-call overhead would dominate at 250 Hz) ---------
     def _law(self, xc, meas: Measurement, ref: Reference) -> Command:
         tg, rg = self.gains.translational, self.gains.rotational
-        x = [float(v) for v in xc]
-        pos, eul = meas.position, meas.euler
-        phi, theta = float(eul[0]), _guard(float(eul[1]))
+        x = xc.tolist() if isinstance(xc, np.ndarray) else [float(v) for v in xc]
+        pos, eul = meas.position.tolist(), meas.euler.tolist()
+        phi, theta = eul[0], _guard(eul[1])
 
         # Translational CSMC -> desired acceleration f -> (u1, phi_v, theta_v) by (12).
+        rpos, rvel, racc = (ref.position.tolist(), ref.velocity.tolist(),
+                            ref.acceleration.tolist())
         f = [0.0, 0.0, 0.0]
         s_all = [0.0] * 6
         for i in range(3):
-            e = float(pos[i]) - float(ref.position[i])
-            de = x[3 * i + 1] - float(ref.velocity[i])
+            e = pos[i] - rpos[i]
+            de = x[3 * i + 1] - rvel[i]
             s = de + tg.lam[i] * e
             d = min(max(x[3 * i + 2], -tg.d_max), tg.d_max)
             sat = min(max(s / tg.phi[i], -1.0), 1.0)
-            f[i] = (float(ref.acceleration[i]) - tg.lam[i] * de - tg.k[i] * s
+            f[i] = (racc[i] - tg.lam[i] * de - tg.k[i] * s
                     - tg.eta[i] * sat - d)
             s_all[i] = s
         psi_r = float(ref.yaw)
@@ -203,7 +205,7 @@ class DobCsmc:
         rates = (x[10], x[13], x[16])
         a = [0.0, 0.0, 0.0]
         for j in range(3):
-            e = wrap_angle(float(eul[j]) - th_ref[j])
+            e = wrap_angle(eul[j] - th_ref[j])
             de = rates[j] - dth_ref[j]
             s = de + rg.lam[j] * e
             d = min(max(x[9 + 3 * j + 2], -rg.d_max), rg.d_max)
@@ -244,9 +246,9 @@ class DobCsmc:
     def _observer_rhs(self, xc, meas: Measurement, u1: float, tau) -> np.ndarray:
         """d/dt of the 18 ESO states for the applied input (u1 N, tau N m)."""
         tg, rg = self.gains.translational, self.gains.rotational
-        x = [float(v) for v in xc]
-        pos, eul = meas.position, meas.euler
-        phi, theta, psi = float(eul[0]), _guard(float(eul[1])), float(eul[2])
+        x = xc.tolist() if isinstance(xc, np.ndarray) else [float(v) for v in xc]
+        pos, eul = meas.position.tolist(), meas.euler.tolist()
+        phi, theta, psi = eul[0], _guard(eul[1]), eul[2]
         ixx, iyy, izz = self._inertia
         acc_t = model.f_x(phi, theta, psi, float(u1), self.m, self.g)
         rates = (x[10], x[13], x[16])
@@ -260,14 +262,14 @@ class DobCsmc:
         w = tg.bandwidth
         for i in range(3):
             k = 3 * i
-            innov = float(pos[i]) - x[k]
+            innov = pos[i] - x[k]
             out[k] = x[k + 1] + 3.0 * w * innov
             out[k + 1] = acc_t[i] + x[k + 2] + 3.0 * w * w * innov
             out[k + 2] = w * w * w * innov
         w = rg.bandwidth
         for j in range(3):
             k = 9 + 3 * j
-            innov = wrap_angle(float(eul[j]) - x[k])
+            innov = wrap_angle(eul[j] - x[k])
             out[k] = x[k + 1] + 3.0 * w * innov
             out[k + 1] = acc_r[j] + x[k + 2] + 3.0 * w * w * innov
             out[k + 2] = w * w * w * innov
