@@ -191,8 +191,7 @@ def run(args) -> int:
                           "meta": meta}))
         return 0
     ctl = meta.get("controller")
-    print_rmse_table(rmse, title=f"RMSe {ctl or ''} ({p})",
-                     paper_key=None if ctl not in PAPER_TABLE2 else None)
+    print_rmse_table(rmse, title=f"RMSe {ctl or ''} ({p})")
     print_timing(timing)
     if plot:
         print(f"plot: {plot}")

@@ -26,6 +26,7 @@ import asyncio
 import math
 import os
 import signal
+import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -36,6 +37,7 @@ from offboard.safety import SafetyLimits, SafetyMonitor
 from offboard.types import Command, Measurement, Reference
 
 PERIOD = 0.004  # s, the control period (250 Hz)
+SWITCH_INTERVAL = 0.0005  # s, GIL switch interval while the loop runs
 #: Test hook: mission time (s) after which NaN is injected into the controller's thrust.
 INJECT_NAN_ENV = "OFFBOARD_INJECT_NAN"
 
@@ -187,6 +189,17 @@ class ControlLoop:
 
     # ------------------------------------------------------------------ the loop
     async def run(self) -> LoopResult:
+        # MAVSDK's receive threads call into Python for every message and the .tlog writer
+        # encodes in a thread; a short GIL switch interval (default 5 ms) bounds how long the
+        # loop can wait for the GIL after a native call.
+        old_switch = sys.getswitchinterval()
+        sys.setswitchinterval(SWITCH_INTERVAL)
+        try:
+            return await self._run()
+        finally:
+            sys.setswitchinterval(old_switch)
+
+    async def _run(self) -> LoopResult:
         loop = asyncio.get_running_loop()
         link, lim, out = self.link, self.limits, self.output
         trigger = Trigger(link, loop)

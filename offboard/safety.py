@@ -80,21 +80,24 @@ class SafetyMonitor:
     def __init__(self, limits: SafetyLimits, home: np.ndarray) -> None:
         self.limits = limits
         self.home = np.asarray(home, dtype=float).reshape(3)
+        self._home = tuple(self.home.tolist())
 
     def check_measurement(self, meas: Measurement, tracking: bool = True) -> str | None:
+        # plain floats: this runs every 4 ms and numpy's per-call overhead dominates here
         lim = self.limits
-        if not (np.all(np.isfinite(meas.position)) and np.all(np.isfinite(meas.euler))):
+        x, y, z = meas.position.tolist()
+        phi, theta, psi = meas.euler.tolist()
+        if not math.isfinite(x + y + z + phi + theta + psi):
             return "nan: non-finite telemetry"
-        phi, theta = float(meas.euler[0]), float(meas.euler[1])
         tilt = max(abs(phi), abs(theta))
         if tilt > lim.tilt_limit:
             return (f"tilt: {math.degrees(tilt):.1f} deg > "
                     f"{math.degrees(lim.tilt_limit):.0f} deg")
-        d = meas.position - self.home
-        r = math.hypot(d[0], d[1])
+        hx, hy, hz = self._home
+        r = math.hypot(x - hx, y - hy)
         if r > lim.geofence_radius:
             return f"geofence: {r:.1f} m from home > {lim.geofence_radius:g} m"
-        alt = -float(d[2])
+        alt = -(z - hz)
         if alt > lim.altitude_max:
             return f"geofence: altitude {alt:.1f} m > {lim.altitude_max:g} m"
         if tracking and alt < lim.altitude_min:
@@ -103,10 +106,20 @@ class SafetyMonitor:
 
     @staticmethod
     def check_command(cmd: Command, setpoint: np.ndarray | None = None) -> str | None:
+        # one sum: NaN and inf propagate through it (a finite overflow to inf is absurd anyway)
+        total = float(cmd.thrust) + float(cmd.torque.sum()) + float(cmd.attitude.sum()) \
+            + float(cmd.body_rates.sum())
+        for v in cmd.estimates.values():
+            total += float(np.sum(v))
+        if not math.isfinite(total) or (setpoint is not None and not math.isfinite(
+                float(np.sum(setpoint)))):
+            return SafetyMonitor._explain(cmd, setpoint)
+        return None
+
+    @staticmethod
+    def _explain(cmd: Command, setpoint: np.ndarray | None) -> str:
         if not cmd.is_finite():
             bad = [k for k, v in cmd.estimates.items() if not np.all(np.isfinite(v))]
             where = f" in estimates {', '.join(bad)}" if bad else " in command"
             return "nan: non-finite value" + where
-        if setpoint is not None and not np.all(np.isfinite(setpoint)):
-            return "nan: non-finite setpoint"
-        return None
+        return "nan: non-finite setpoint"

@@ -211,6 +211,7 @@ class MavsdkLink:
         self._MavlinkMessage = MavlinkMessage
         self._target = self.system._system.get_system_id()
         self._t0 = time.perf_counter()
+        self._actuator_primed = False
         self._ActuatorControl = ActuatorControl
         self._ActuatorControlGroup = ActuatorControlGroup
         self._AttitudeRate = AttitudeRate
@@ -295,10 +296,13 @@ class MavsdkLink:
         MAVSDK 4.1's Offboard.set_actuator_control only stores the value and re-arms its 20 Hz
         resend timer (unlike set_attitude_rate it does not send at once), so at 250 Hz the
         timer never fires and almost nothing goes out. The message is therefore sent here
-        through MavlinkDirect every call; the Offboard plugin still gets the value (MAVSDK
-        needs it for offboard start and re-sends it at 20 Hz if this loop ever stalls)."""
-        c = [float(x) for x in controls[:4]] + [0.0] * 4
-        self._off.set_actuator_control(self._ActuatorControl([self._ActuatorControlGroup(c)]))
+        through MavlinkDirect on every call. The Offboard plugin is given an actuator setpoint
+        with no groups once (MAVSDK needs a setpoint for offboard start; with no groups its
+        resend timer sends nothing, so no stale value is ever interleaved with ours)."""
+        if not self._actuator_primed:
+            self._off.set_actuator_control(self._ActuatorControl([]))
+            self._actuator_primed = True
+        c = [float(x) for x in controls[:4]]
         t_us = int((time.perf_counter() - self._t0) * 1e6)
         fields = (f'{{"time_usec": {t_us}, "group_mlx": 0, "target_system": {self._target}, '
                   f'"target_component": 1, "controls": [{c[0]!r}, {c[1]!r}, {c[2]!r}, '

@@ -1,0 +1,112 @@
+"""`offboard compare`: fly several controllers against the bundled vehicle under the same wind
+seed and print a Table 2 style comparison with improvement percentages, paper values beside.
+
+Each controller gets a fresh vehicle process with the same environment and seed. By default
+the vehicle runs in lockstep (it advances one 4 ms step per setpoint), which is deterministic
+for a seed and faster than real time; --speed F runs it paced at F x real time instead.
+Improvement of the first controller over each other one: 100 (baseline - ours) / baseline,
+as in the paper (EHGO-RLS-DI vs EHGO-FL: 38.1 % total in Table 2).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from offboard.fly import CONTROLLERS, FlyOptions, new_run_dir, run_flight
+from offboard.report import AXES, PAPER_TABLE2
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--mission", default="hold_circle_hold")
+    p.add_argument("--controllers", default="ehgo-rls-di,ehgo-fl,pid",
+                   help="comma-separated; the first is compared with each other one")
+    p.add_argument("--seed", type=int, default=7, help="wind seed (the same for every flight)")
+    p.add_argument("--sim", default="windy", help="vehicle environment in config/sim/")
+    p.add_argument("--output", default="actuator", choices=("actuator", "rates"))
+    p.add_argument("--speed", type=float, default=None,
+                   help="real-time factor instead of lockstep (e.g. 2)")
+    p.add_argument("--log", dest="log_dir", default=None, metavar="DIR")
+    p.add_argument("--json", action="store_true")
+
+
+def _improvement(ours: float, base: float) -> float:
+    from offboard.metrics import improvement
+
+    return improvement(ours, base)
+
+
+def run(args) -> int:
+    from rich.console import Console
+    from rich.table import Table
+
+    from offboard.config import ConfigError
+    from offboard.demo import bundled_vehicle
+
+    names = [c.strip() for c in args.controllers.split(",") if c.strip()]
+    for n in names:
+        if n not in CONTROLLERS:
+            raise ConfigError(f"--controllers: expected names from {', '.join(CONTROLLERS)}, "
+                              f"got {n!r}")
+    if len(names) < 2:
+        raise ConfigError("--controllers: give at least two controllers")
+    base_dir = new_run_dir(args.log_dir, tag="compare")
+    err = Console(stderr=True)
+    results = {}
+    for n in names:
+        if not args.json:
+            err.print(f"[bold]{n}[/]: flying {args.mission} ({args.sim}, seed {args.seed}, "
+                      f"{'lockstep' if args.speed is None else f'{args.speed:g}x'}) ...")
+        with bundled_vehicle(args.sim, args.seed, speed=args.speed,
+                             lockstep=args.speed is None) as ep:
+            opts = FlyOptions(url=ep.offboard_url, mission=args.mission, controller=n,
+                              output=args.output, log_dir=str(base_dir / n),
+                              safety="lockstep" if args.speed is None else "default",
+                              echo_events=False)
+            res = run_flight(opts, dashboard=False)
+        results[n] = res
+        if not args.json:
+            r = res.rmse or {}
+            err.print(f"  {res.end}{': ' + res.failsafe if res.failsafe else ''}; total RMSe "
+                      f"{r.get('total', float('nan')):.4f}")
+    first = names[0]
+    summary = {
+        "mission": args.mission, "sim": args.sim, "seed": args.seed,
+        "controllers": {n: {"rmse": r.rmse, "end": r.end, "failsafe": r.failsafe,
+                            "log": r.log} for n, r in results.items()},
+        "improvement_pct": {}, "paper": PAPER_TABLE2,
+    }
+    r0 = results[first].rmse
+    for n in names[1:]:
+        rn = results[n].rmse
+        if r0 and rn:
+            summary["improvement_pct"][f"{first} vs {n}"] = {
+                ax: round(_improvement(r0[ax], rn[ax]), 1) for ax in AXES}
+    (base_dir / "compare.json").write_text(json.dumps(summary, indent=1))
+    if args.json:
+        print(json.dumps(summary))
+        return 0 if all(r.end == "complete" for r in results.values()) else 1
+    t = Table(title=f"RMSe, {args.mission}, bundled vehicle in {args.sim} air (seed "
+                    f"{args.seed}) -- Table 2 style")
+    t.add_column("RMSe")
+    for n in names:
+        t.add_column(n, justify="right")
+    for n in names[1:]:
+        t.add_column(f"{first} vs {n}", justify="right")
+    t.add_column("paper RLS-DI", justify="right", style="dim")
+    t.add_column("paper FL", justify="right", style="dim")
+    t.add_column("paper impr.", justify="right", style="dim")
+    pr, pf = PAPER_TABLE2["ehgo-rls-di"], PAPER_TABLE2["ehgo-fl"]
+    for ax in AXES:
+        row = [ax]
+        for n in names:
+            rn = results[n].rmse
+            row.append(f"{rn[ax]:.4f}" if rn else "-")
+        for n in names[1:]:
+            imp = summary["improvement_pct"].get(f"{first} vs {n}")
+            row.append(f"{imp[ax]:+.1f} %" if imp else "-")
+        row += [f"{pr[ax]:.4f}", f"{pf[ax]:.4f}", f"{_improvement(pr[ax], pf[ax]):+.1f} %"]
+        t.add_row(*row)
+    Console().print(t)
+    print(f"logs: {base_dir}")
+    return 0 if all(r.end == "complete" for r in results.values()) else 1

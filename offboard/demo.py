@@ -1,0 +1,101 @@
+"""`offboard demo`: the first thing a new user sees.
+
+Starts the bundled PX4-like vehicle in real time in its own process (mean wind 3.2 m/s with
+Dryden gusts, fixed seed: config/sim/windy.yaml), flies missions/hold_circle_hold.yaml (the
+paper's Section 6.4 experiment) with EHGO-RLS-DI through MAVSDK at 250 Hz (actuator output,
+which the bundled vehicle accepts), then prints a Table 2 style per-axis RMSe with the paper's
+hardware values beside ours, the loop timing against its targets, and writes the log, the
+.tlog and the Fig. 6 style plot to runs/<UTC time>-demo/.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import sys
+
+from offboard.fly import FlyOptions, exit_code, new_run_dir, run_flight
+
+DEMO_SEED = 7
+DEMO_SIM = "windy"
+DEMO_MISSION = "hold_circle_hold"
+
+
+@contextlib.contextmanager
+def bundled_vehicle(sim_config: str = DEMO_SIM, seed: int = DEMO_SEED, airframe: str = "paper_hw",
+                    speed: float | None = None, lockstep: bool = False):
+    """The bundled vehicle in a subprocess (its own GIL: real timing). Yields its Endpoints."""
+    from offboard.cli import UserError
+    from sim.vehicle import spawn_vehicle
+
+    args = ["--config", sim_config, "--seed", str(seed), "--airframe", airframe]
+    if lockstep:
+        args += ["--lockstep", "--lockstep-timeout", "0.003"]
+    elif speed is not None:
+        args += ["--speed", str(speed)]
+    try:
+        cm = spawn_vehicle(args)
+        ep = cm.__enter__()
+    except RuntimeError as e:
+        raise UserError(f"cannot start the bundled vehicle: {e}") from None
+    try:
+        yield ep
+    finally:
+        cm.__exit__(None, None, None)
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--controller", default="ehgo-rls-di",
+                   choices=("ehgo-rls-di", "ehgo-fl", "dob-csmc", "pid"))
+    p.add_argument("--output", default="actuator", choices=("actuator", "rates"))
+    p.add_argument("--mission", default=DEMO_MISSION, help="mission (default hold_circle_hold)")
+    p.add_argument("--sim", default=DEMO_SIM, help="vehicle environment in config/sim/ "
+                   "(default windy: 3.2 m/s mean wind + Dryden gusts)")
+    p.add_argument("--seed", type=int, default=DEMO_SEED, help="wind seed")
+    p.add_argument("--log", dest="log_dir", default=None, metavar="DIR")
+    p.add_argument("--no-dashboard", action="store_true")
+    p.add_argument("--json", action="store_true", help="print one JSON object at the end")
+    p.add_argument("--no-plot", action="store_true", help=argparse.SUPPRESS)
+
+
+def run(args) -> int:
+    from rich.console import Console
+
+    from offboard.fly import use_dashboard
+    from offboard.report import plot_flight, print_rmse_table, print_timing
+
+    con = Console(stderr=True)
+    run_dir = new_run_dir(args.log_dir, tag="demo")
+    dash = use_dashboard(args)
+    if not args.json:
+        con.print(f"[bold]offboard demo[/]: the bundled PX4-like vehicle (real time, "
+                  f"{args.sim} environment, seed {args.seed}) flies [bold]{args.mission}[/] "
+                  f"with [bold]{args.controller}[/] through MAVSDK at 250 Hz "
+                  f"({args.output} output). About 90 s: takeoff, 70 s mission, landing.")
+    with bundled_vehicle(args.sim, args.seed) as ep:
+        opts = FlyOptions(url=ep.offboard_url, mission=args.mission, controller=args.controller,
+                          output=args.output, log_dir=str(run_dir), echo_events=not dash
+                          and not args.json, title=f"offboard demo ({args.controller})")
+        res = run_flight(opts, dash)
+    plot = None
+    if not args.no_plot and res.rmse is not None:
+        from offboard.log import read_log
+
+        plot = str(plot_flight(read_log(res.log), run_dir / "fig6.png",
+                               f"{args.controller}, {args.mission}, {args.sim} seed {args.seed}"))
+    if args.json:
+        print(json.dumps({**res.summary_json(), "plot": plot}))
+        return exit_code(res)
+    out = Console()
+    print_rmse_table(res.rmse, title=f"Table 2 style RMSe: {args.controller} in "
+                     f"{args.sim} air (bundled vehicle) vs the paper's hardware flight",
+                     console=out)
+    print_timing(res.timing, console=out)
+    if res.failsafe:
+        out.print(f"[red]failsafe: {res.failsafe}[/]")
+    out.print(f"log: {res.log}\ntlog: {res.tlog}\nplot: {plot}\n"
+              f"next: offboard report {res.log} --plot fig.png | offboard compare --mission "
+              f"{args.mission} --controllers ehgo-rls-di,ehgo-fl,pid")
+    sys.stdout.flush()
+    return exit_code(res)
