@@ -118,13 +118,13 @@ class EhgoController:
         """Translational law (12) and the rotational terms of (8)-(9) at one instant.
         Returns (u1, phi_v, theta_v, psi_r, a, B, (phi, theta)) where the rotational residual
         is F(U) = a + B U with a = F_Theta1(Theta^_s) + sigma^_Theta,s - f_r."""
-        rp, rv, ra = ref.position, ref.velocity, ref.acceleration
+        rp, rv, ra = ref.position.tolist(), ref.velocity.tolist(), ref.acceleration.tolist()
         Mv, Msx = self._Mv, self._Msx
         kx1, kx2 = self._kx1, self._kx2
         f = [0.0, 0.0, 0.0]
         for i in range(3):
-            f[i] = (-kx1[i] * (y[i] - float(rp[i])) - kx2[i] * (_sat(q2[i], Mv) - float(rv[i]))
-                    + float(ra[i]) - _sat(s[i], Msx))
+            f[i] = (-kx1[i] * (y[i] - rp[i]) - kx2[i] * (_sat(q2[i], Mv) - rv[i])
+                    + ra[i] - _sat(s[i], Msx))
         psi_r = float(ref.yaw)
         g = self.gains
         u1, phv, thv = invert(f[0], f[1], f[2], psi_r, self.m, self.g, g.min_lift, g.max_tilt)
