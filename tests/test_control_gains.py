@@ -145,3 +145,11 @@ def test_velocity_variant_needs_velocity_in_the_measurement():
         c.update(m, Reference([0, 0, -1]))
     m = Measurement(0, [0, 0, -1], [0, 0, 0], velocity=[0, 0, 0], body_rates=[0, 0, 0])
     assert c.update(m, Reference([0, 0, -1])).thrust > 0
+
+
+def test_missing_baseline_module_is_a_one_line_error(monkeypatch):
+    from offboard.control import factory
+
+    monkeypatch.setitem(factory._BASELINES, "pid", "offboard.control.no_such_pid_module")
+    with pytest.raises(ConfigError, match=r"controller 'pid' not available"):
+        build_controller("pid", AF)
