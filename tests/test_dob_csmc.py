@@ -260,3 +260,16 @@ def test_sim_plant_hold_circle_hold_in_wind():
     hold = np.sqrt(np.mean(err[: int(15 / 0.004)] ** 2, axis=0))
     assert hold.sum() < 0.05, hold  # measured 0.015 (seed 0)
     assert np.max(np.abs(err[int(20 / 0.004):, :3])) < 0.05  # measured 0.014 m
+
+
+def test_cli_bad_gains_is_one_line_exit_2(tmp_path, capsys):
+    from offboard.cli import main
+
+    p = tmp_path / "bad.yaml"
+    p.write_text(GOOD.replace("observer_bandwidth: 15.0", "observer_bandwidth: fast", 1))
+    rc = main(["simulate", "--mission", "hold_circle_hold", "--controller", "dob-csmc",
+               "--gains", str(p), "--t-end", "0.1"])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2
+    assert len(err.splitlines()) == 1 and "Traceback" not in err
+    assert "translational.observer_bandwidth" in err and str(p) in err
