@@ -153,3 +153,11 @@ def test_missing_baseline_module_is_a_one_line_error(monkeypatch):
     monkeypatch.setitem(factory._BASELINES, "pid", "offboard.control.no_such_pid_module")
     with pytest.raises(ConfigError, match=r"controller 'pid' not available"):
         build_controller("pid", AF)
+
+
+def test_factory_takes_a_gains_object():
+    import dataclasses
+
+    g = dataclasses.replace(load_gains("paper_hw"), rate_lookahead=0.05)
+    c = build_controller("ehgo-fl", AF, g)
+    assert c.gains.rate_lookahead == 0.05

@@ -3,7 +3,9 @@
 Names: "ehgo-rls-di", "ehgo-fl" (this package, gains from config/gains/, default paper_hw),
 "dob-csmc" and "pid" (baselines, imported lazily: offboard.control.dob_csmc.build and
 offboard.control.pid.build(airframe, gains, dt)). `airframe` is an Airframe or a path / bare
-name for load_airframe; `gains` a path / bare name or None for the controller's default file.
+name for load_airframe; `gains` a path / bare name or None for the controller's default file
+(the EHGO controllers also take a loaded offboard.control.gains.Gains, e.g. a
+dataclasses.replace()d one for a sweep).
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ DEFAULT_GAINS = "paper_hw"
 _BASELINES = {"dob-csmc": "offboard.control.dob_csmc", "pid": "offboard.control.pid"}
 
 
-def build_controller(name: str, airframe, gains: str | Path | None = None, dt: float = 0.004):
+def build_controller(name: str, airframe, gains=None, dt: float = 0.004):
     """Build a controller by name (see module docstring). Raises ConfigError (one line) for an
     unknown name, a baseline that is not installed, or a bad gains file."""
     if isinstance(airframe, (str, Path)):
@@ -26,9 +28,10 @@ def build_controller(name: str, airframe, gains: str | Path | None = None, dt: f
 
         airframe = load_airframe(airframe)
     if name in ("ehgo-rls-di", "ehgo-fl"):
-        from offboard.control.gains import load_gains
+        from offboard.control.gains import Gains, load_gains
 
-        g = load_gains(gains if gains is not None else DEFAULT_GAINS)
+        g = gains if isinstance(gains, Gains) else load_gains(
+            gains if gains is not None else DEFAULT_GAINS)
         if name == "ehgo-rls-di":
             from offboard.control.rls_di import EhgoRlsDi
 
