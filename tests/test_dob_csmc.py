@@ -273,3 +273,19 @@ def test_cli_bad_gains_is_one_line_exit_2(tmp_path, capsys):
     assert rc == 2
     assert len(err.splitlines()) == 1 and "Traceback" not in err
     assert "translational.observer_bandwidth" in err and str(p) in err
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(170)
+def test_flies_hold_circle_hold_through_mavsdk_with_rates_output(tmp_path):
+    """End to end: the app flies dob-csmc's body-rate setpoints (rate_lookahead) through
+    MAVSDK into the bundled vehicle's PX4-like rate loop, lockstep, calm air.
+    Measured: total 0.378 (rates) / 0.376 (actuator), y = 0.34 from the paper's jump at 15 s."""
+    from app_support import fly_against, vehicle
+
+    with vehicle() as ep:
+        res = fly_against(ep, tmp_path, mission="hold_circle_hold", controller="dob-csmc",
+                          output="rates")
+    assert res.end == "complete" and res.failsafe is None
+    r = res.rmse
+    assert r["total"] <= 0.5 and r["x"] <= 0.05 and r["z"] <= 0.05 and r["psi"] <= 0.01, r
