@@ -2,8 +2,8 @@
 
 The paper benchmarks against "DOB-CSMC" (its reference [4]: a disturbance observer with
 continuous sliding-mode control for matched and mismatched uncertainty) but prints neither the
-law nor its gains. We implement the standard form of that family, per channel of the paper's
-model (2), and say exactly what it is:
+law nor its gains, and our copy has no reference list. We implement the standard form of that
+family, per channel of the paper's model (2), and say exactly what it is:
 
 Plant channels (nominal model, offboard.model), i in {x, y, z} and j in {phi, theta, psi}:
     x_i'' = F_Xn,i(Theta, u1) + sigma_i            F_Xn = -(R e3) u1 / m + g e3
@@ -29,8 +29,9 @@ observer", IEEE TIE 60(1), 2013):
 so that, with d_hat = d, s' = -k s - eta sat(s / phi) (continuous: no chattering; inside the
 boundary layer the closed loop has poles -lambda and -(k + eta / phi)).
   Translational: a_des (NED, m/s^2) is the specific force F_Xn(Theta_v, u1) to realise,
-    inverted exactly as the paper's (12) (theta_v first, phi_v uses it), tilt limited to
-    max_tilt and u1 to [0, 4 rotor_max_thrust].
+    inverted exactly as the paper's (12) (offboard.control.translational.invert: theta_v
+    first, phi_v uses it), with f_z - g capped at -min_lift, tilt limited to max_tilt and u1
+    to [0, 4 rotor_max_thrust].
   Rotational: reference (phi_v, theta_v, psi_r) with zero reference rates for phi_v, theta_v
     (as the paper's (9)) and (yaw_rate, yaw_accel) for psi; torque by inverting the nominal
     input Jacobian: tau = B_d^-1 (a_des - F_Theta1(Theta, omega_hat)),
