@@ -363,4 +363,7 @@ def run(args) -> int:
     opts.echo_events = not dash
     res = run_flight(opts, dash)
     print_result(res, args.json)
+    if res.end == "link_lost":
+        print("offboard fly: link lost: the vehicle is under its own offboard-loss failsafe "
+              "(COM_OBL_RC_ACT); check it before reconnecting", file=sys.stderr)
     return exit_code(res)

@@ -254,7 +254,10 @@ class ControlLoop:
                     last_send = time.perf_counter()
                 elif phase != "stopping":
                     to_stopping(f"stale telemetry: no new sample for {tel_age * 1e3:.0f} ms")
-                if stop_task is not None and stop_task.done():
+                # done once the autopilot confirmed Hold; if the stop command failed (no
+                # link), keep waiting: telemetry comes back, or link_lost_time ends the loop
+                if stop_task is not None and stop_task.done() and \
+                        stop_task.exception() is None:
                     break
                 continue
             stale_since = None
