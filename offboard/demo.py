@@ -76,7 +76,7 @@ def run(args) -> int:
     with bundled_vehicle(args.sim, args.seed) as ep:
         opts = FlyOptions(url=ep.offboard_url, mission=args.mission, controller=args.controller,
                           output=args.output, log_dir=str(run_dir), echo_events=not dash
-                          and not args.json, title=f"offboard demo ({args.controller})")
+                          and not args.json, title="offboard demo")
         res = run_flight(opts, dash)
     plot = None
     if not args.no_plot and res.rmse is not None:

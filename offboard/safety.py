@@ -33,7 +33,7 @@ class SafetyLimits:
     geofence_radius: float = 15.0
     altitude_min: float = 0.2
     altitude_max: float = 15.0
-    tilt_limit: float = math.radians(45.0)
+    tilt_limit: float = math.radians(60.0)
     stale_cycles: int = 5
     stale_hold_time: float = 0.2
     link_lost_time: float = 3.0

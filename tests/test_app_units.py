@@ -45,7 +45,7 @@ def test_monitor_geofence_tilt_nan():
     low = Measurement(0, [0, 0, -0.1], [0, 0, 0])
     assert mon.check_measurement(low, tracking=True).startswith("geofence")
     assert mon.check_measurement(low, tracking=False) is None
-    assert mon.check_measurement(Measurement(0, [0, 0, -5], [1.0, 0, 0])).startswith("tilt")
+    assert mon.check_measurement(Measurement(0, [0, 0, -5], [1.2, 0, 0])).startswith("tilt")
     assert mon.check_measurement(Measurement(0, [np.nan, 0, -5], [0, 0, 0])).startswith("nan")
     assert mon.check_command(_cmd()) is None
     assert mon.check_command(_cmd(thrust=np.inf)).startswith("nan")

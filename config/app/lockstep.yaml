@@ -5,7 +5,7 @@ geofence:
   radius: 15.0          # m, horizontal distance from home
   altitude_min: 0.2     # m; checked only while tracking (missions may descend to 0.5 m)
   altitude_max: 15.0    # m
-tilt_limit: 45.0        # deg, |roll| or |pitch| beyond this -> failsafe
+tilt_limit: 60.0        # deg, |roll| or |pitch| beyond this -> failsafe (PX4 FD_FAIL_R/P default)
 stale:
   cycles: 25            # lockstep: the vehicle clock stops whenever the (shared) host stalls
   hold_time: 1.5        # s; the real-time default is 0.2
