@@ -270,3 +270,51 @@ def test_offboard_loss_with_no_hold_delay_lands_at_once():
     f.sp = None
     f.run(0.5)
     assert f.ap.mode == "AUTO.LAND" and f.ap.failsafe
+
+
+def test_random_command_and_setpoint_storm_never_breaks_the_autopilot():
+    """Random arm/disarm/mode/takeoff/land calls and random (often garbage) setpoints while
+    flying: no exception, results are CommandResults, rotor thrusts finite and in limits."""
+    rng = np.random.default_rng(7)
+    f = Flight(COM_OF_LOSS_T=0.2, COM_FAIL_ACT_T=0.3, COM_DISARM_PRFLT=1.0)
+    modes = ["POSCTL", "OFFBOARD", "AUTO.TAKEOFF", "AUTO.LOITER", "AUTO.LAND", "ACRO", ""]
+
+    def junk():
+        v = rng.choice([0.0, 1.0, -1.0, math.nan, math.inf, 1e9, 0.5])
+        scale = rng.choice([0.1, 1.0, 100.0])
+        return rng.normal(size=3) * scale + (v if rng.random() < 0.2 else 0.0)
+
+    armed_steps = airborne_steps = 0
+    for _ in range(600):
+        r = rng.random()
+        if r < 0.05:
+            res = f.ap.arm(f.t, force=bool(rng.random() < 0.3))
+        elif r < 0.08:
+            res = f.ap.disarm(f.t, force=bool(rng.random() < 0.2))
+        elif r < 0.15:
+            res = f.ap.set_mode(f.t, str(rng.choice(modes)))
+        elif r < 0.18:
+            res = f.ap.takeoff(f.t, float(rng.choice([math.nan, 1.0, 3.0, -2.0])))
+        elif r < 0.2:
+            res = f.ap.land(f.t)
+        else:
+            res = CommandResult.ACCEPTED
+            kind = rng.integers(4)
+            sp = [RatesSetpoint(junk(), float(rng.uniform(-0.2, 1.2))),
+                  AttitudeSetpoint(np.append(junk(), 1.0), float(rng.uniform(0, 1))),
+                  ActuatorSetpoint(np.append(junk() * 0.01, rng.uniform(0, 1))),
+                  PositionSetpoint(junk(), None, float(rng.normal()))][kind]
+            f.ap.offboard_setpoint(f.t, sp)
+        assert isinstance(res, CommandResult)
+        cmd = f.ap.update(f.t, f.state())
+        assert np.all(np.isfinite(cmd.rotor_thrust)) and np.isfinite(cmd.thrust)
+        assert np.all(cmd.rotor_thrust >= AF.rotor_min_thrust - 1e-9)
+        assert np.all(cmd.rotor_thrust <= AF.rotor_max_thrust + 1e-9)
+        f.plant.step(f.t, DT, rotor_thrust=cmd.rotor_thrust)
+        f.t += DT
+        assert f.ap.mode in ("POSCTL", "OFFBOARD", "AUTO.TAKEOFF", "AUTO.LOITER", "AUTO.LAND")
+        armed_steps += f.ap.armed
+        airborne_steps += not f.ap.landed
+    assert armed_steps > 100 and airborne_steps > 50  # the storm did fly
+    assert f.ap.stats["rejected"] > 0 and f.ap.stats["setpoints"] > 0
+    assert all(isinstance(s, int) and isinstance(t, str) for s, t in f.ap.pop_status_texts())
