@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 from pymavlink.dialects.v20 import common as mavlink
 
 MAX_DATAGRAM = 65535
+PEER_TIMEOUT = 2.0  # s wall: a silent partner can be replaced by another sender
 
 
 class PortInUse(OSError):
@@ -35,6 +36,7 @@ class LinkStats:
     rx_bad: int = 0            # garbage bytes runs, bad CRC, unknown ids, truncated packets
     rx_exceptions: int = 0     # parser raised something unexpected (still survived)
     rx_other_system: int = 0   # well-formed but addressed to another system id
+    peer_changes: int = 0      # the streaming partner moved to another address
     tx_messages: int = 0
     tx_bytes: int = 0
     tx_errors: int = 0         # sendto failed (peer gone, buffer full)
@@ -70,8 +72,9 @@ class Link:
         self.sock = open_udp(bind_addr, local_port, name)
         self.local_port: int = self.sock.getsockname()[1]
         self.default_remote = remote
-        self.remote = remote
-        self.peer_seen = False
+        self.remote = remote          # where streams go
+        self.peer: tuple[str, int] | None = None  # the locked partner, once one talked
+        self._peer_last = -1e9
         self.sysid = sysid
         self.stats = LinkStats()
         self._tx = mavlink.MAVLink(None, srcSystem=sysid, srcComponent=compid)
@@ -101,12 +104,24 @@ class Link:
             self.stats.rx_datagrams += 1
             self.stats.rx_bytes += len(data)
             msgs = self._parse(data)
-            if msgs and addr != self.remote:
-                self.remote = addr  # answer the peer where it really is
             if msgs:
-                self.peer_seen = True
+                self._note_peer(addr)
+            for m in msgs:
+                m._src_addr = addr  # replies (ACKs, params) go back to the sender
             out.extend(msgs)
         return out
+
+    def _note_peer(self, addr: tuple[str, int]) -> None:
+        """Like PX4's UDP link: the first sender of a valid message becomes the partner the
+        streams go to (wherever it really is); another sender takes over only after the
+        partner has been silent for PEER_TIMEOUT s, so a stray sender cannot steal the link."""
+        now = time.monotonic()
+        if self.peer is None or addr == self.peer or now - self._peer_last > PEER_TIMEOUT:
+            if addr != self.remote:
+                self.remote = addr
+                self.stats.peer_changes += 1
+            self.peer = addr
+            self._peer_last = now
 
     def _parse(self, data: bytes) -> list[mavlink.MAVLink_message]:
         p = self._rx
@@ -136,8 +151,13 @@ class Link:
         return good
 
     # --- send ----------------------------------------------------------------------------
-    def send(self, msg: mavlink.MAVLink_message) -> None:
-        if self.remote is None:
+    def reply(self, request: mavlink.MAVLink_message, msg: mavlink.MAVLink_message) -> None:
+        """Send msg to where `request` came from."""
+        self.send(msg, getattr(request, "_src_addr", None))
+
+    def send(self, msg: mavlink.MAVLink_message, addr: tuple[str, int] | None = None) -> None:
+        addr = addr or self.remote
+        if addr is None:
             return
         try:
             buf = msg.pack(self._tx)
@@ -146,7 +166,7 @@ class Link:
             return
         self._tx.seq = (self._tx.seq + 1) % 256
         try:
-            self.sock.sendto(buf, self.remote)
+            self.sock.sendto(buf, addr)
         except OSError:
             self.stats.tx_errors += 1
             return
@@ -181,30 +201,32 @@ class RawClient:
         self.close()
 
     def recv(self, timeout: float = 0.05) -> list[mavlink.MAVLink_message]:
-
-
-        end = time.monotonic() + timeout
+        """Messages that arrive within timeout s: returns as soon as at least one datagram
+        arrived and the socket has nothing more queued."""
         out: list[mavlink.MAVLink_message] = []
-        while True:
-            try:
-                data, addr = self.sock.recvfrom(MAX_DATAGRAM)
-            except TimeoutError:
-                if out or time.monotonic() >= end:
+        self.sock.settimeout(max(timeout, 1e-4))
+        try:
+            data, addr = self.sock.recvfrom(MAX_DATAGRAM)
+        except TimeoutError:
+            return out
+        self.sock.setblocking(False)
+        try:
+            while True:
+                self.peer = addr
+                for m in self.mav.parse_buffer(data) or []:
+                    t = m.get_type()
+                    self.received[t] = self.received.get(t, 0) + 1
+                    out.append(m)
+                    self.pending.append(m)
+                try:
+                    data, addr = self.sock.recvfrom(MAX_DATAGRAM)
+                except (BlockingIOError, InterruptedError):
                     return out
-                continue
-            self.peer = addr
-            for m in self.mav.parse_buffer(data) or []:
-                t = m.get_type()
-                self.received[t] = self.received.get(t, 0) + 1
-                out.append(m)
-                self.pending.append(m)
-            if time.monotonic() >= end:
-                return out
+        finally:
+            self.sock.settimeout(0.05)
 
     def wait_for(self, msg_type: str, timeout: float = 5.0, cond=None):
         """The first message of that type (satisfying cond) within timeout s, else None."""
-
-
         end = time.monotonic() + timeout
         while True:
             for m in list(self.pending):

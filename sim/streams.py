@@ -116,7 +116,7 @@ def _usec(t: float) -> int:
 
 
 def _ms(t: float) -> int:
-    return int(t * 1e3) & 0xFFFFFFFF
+    return int(round(t * 1e3)) & 0xFFFFFFFF
 
 
 def b_heartbeat(s: Snapshot) -> M.MAVLink_message:

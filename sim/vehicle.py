@@ -243,6 +243,8 @@ class Vehicle:
         self._last_sp: object | None = None
         self._telemetry_paused_until = -1.0
         self._hb_state: tuple[str, bool] | None = None
+        self._tr = None
+        self._tr_step = -1
         self._stop = threading.Event()
         self._open_links()
         self.ready = threading.Event()
@@ -291,16 +293,16 @@ class Vehicle:
 
     # --- state -----------------------------------------------------------------------------
     def _truth(self):
+        """(position, velocity, quaternion, body_rates, on_ground) of the plant, cached for the
+        current step (it is read several times per step)."""
+        if self._tr is not None and self._tr_step == self.timing.steps:
+            return self._tr
         p = self.plant
-        st = getattr(p, "state", None)
-        def get(name):
-            if hasattr(p, name):
-                v = getattr(p, name)
-                return v() if callable(v) else v
-            return getattr(st, name)
-        return (np.asarray(get("position"), float), np.asarray(get("velocity"), float),
-                np.asarray(get("quaternion"), float), np.asarray(get("body_rates"), float),
-                bool(get("on_ground")))
+        self._tr = (np.asarray(p.position, float), np.asarray(p.velocity, float),
+                    np.asarray(p.quaternion, float), np.asarray(p.body_rates, float),
+                    bool(p.on_ground))
+        self._tr_step = self.timing.steps
+        return self._tr
 
     def _vehicle_state(self, meas):
         pos, vel, q, w, on_ground = self._truth()
@@ -368,6 +370,7 @@ class Vehicle:
         state = self._vehicle_state(self._meas)
         cmd = self.autopilot.update(self.t, state)
         self._apply(cmd)
+        self.timing.steps += 1  # also invalidates the _truth() cache
         self.t = round(self.t + self.dt, 9)
         self._meas = self.plant.measurement(self.t)
         _, vel, q, _, on_ground = self._truth()
@@ -381,7 +384,6 @@ class Vehicle:
         el = time.perf_counter() - t0
         self.timing.step_time_sum += el
         self.timing.step_time_max = max(self.timing.step_time_max, el)
-        self.timing.steps += 1
 
     def _apply(self, cmd) -> None:
         dt = self.dt
@@ -514,10 +516,10 @@ class Vehicle:
         self.counters["commands"] += 1
         after = []  # messages to send after the ACK
         result = self._do_command(link, cmd, p, after)
-        link.send(M.MAVLink_command_ack_message(cmd, result, 0, 0, m.get_srcSystem(),
-                                                m.get_srcComponent()))
+        link.reply(m, M.MAVLink_command_ack_message(cmd, result, 0, 0, m.get_srcSystem(),
+                                                    m.get_srcComponent()))
         for msg in after:
-            link.send(msg)
+            link.reply(m, msg)
 
     def _result(self, r) -> int:
         name = getattr(r, "name", str(r)).upper()
@@ -587,7 +589,7 @@ class Vehicle:
 
     def on_param_request_list(self, link: Link, m) -> None:
         for i, name in enumerate(self.params.names):
-            link.send(self._param_value(name, i))
+            link.reply(m, self._param_value(name, i))
 
     def on_param_request_read(self, link: Link, m) -> None:
         idx = int(m.param_index)
@@ -599,7 +601,7 @@ class Vehicle:
             name = _param_name(m.param_id)
             if name not in self.params.values:
                 return  # PX4 stays silent for unknown names; the client times out
-        link.send(self._param_value(name, self.params.index(name)))
+        link.reply(m, self._param_value(name, self.params.index(name)))
 
     def on_param_set(self, link: Link, m) -> None:
         name = _param_name(m.param_id)
@@ -614,7 +616,7 @@ class Vehicle:
             self.counters["param_sets_rejected"] += 1
             self.send_statustext(M.MAV_SEVERITY_WARNING, f"param {e}"[:50])
         # PX4 answers with the value now in effect (the old one if the set was refused)
-        link.send(self._param_value(name, self.params.index(name)))
+        link.reply(m, self._param_value(name, self.params.index(name)))
 
     def _param_value(self, name: str, index: int):
         spec = self.params.specs[name]
@@ -623,7 +625,7 @@ class Vehicle:
 
     def on_timesync(self, link: Link, m) -> None:
         if int(m.tc1) == 0:
-            link.send(M.MAVLink_timesync_message(int(self.t * 1e9), int(m.ts1)))
+            link.reply(m, M.MAVLink_timesync_message(int(self.t * 1e9), int(m.ts1)))
 
     # --- the loop -------------------------------------------------------------------------
     def run(self, stop: threading.Event | None = None) -> TimingStats:
@@ -641,6 +643,8 @@ class Vehicle:
             self._poll(0.0)
             self._physics_step()
             if self.opts.lockstep:
+                # telemetry of the new step first, then wait for the client's answer to it
+                self._emit()
                 self._wait_lockstep(stop)
             else:
                 deadline = wall0 + self.t / speed
@@ -657,7 +661,7 @@ class Vehicle:
                     if remaining <= 0 or stop.is_set():
                         break
                     self._poll(remaining)
-            self._emit()
+                self._emit()
         tm.wall_end = time.perf_counter()
         return tm
 

@@ -1,0 +1,95 @@
+"""--lockstep and --speed: a client that answers every telemetry step with one setpoint flies
+the same trajectory twice (same seed, same wind), faster than real time when the round trip
+allows; a different seed flies a different wind; --speed F runs sim time F times wall time."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+from pymavlink.dialects.v20 import common as M
+
+from sim.mavlink_io import RawClient
+from sim.vehicle import VehicleOptions, start_vehicle
+
+RATES_ONLY = 128  # SET_ATTITUDE_TARGET type_mask: ignore the attitude quaternion
+
+
+def _fly(seed: int, steps: int = 900, config: str = "windy") -> tuple[np.ndarray, dict, float]:
+    """Arm in OFFBOARD from the ground and climb to 1 m on a P loop over body-rate + thrust
+    setpoints, one setpoint per LOCAL_POSITION_NED sample. Returns rows (t, x, y, z, roll,
+    pitch), the vehicle stats and the wall time of the flight."""
+    opts = VehicleOptions.ephemeral(lockstep=True, sim_config=config, seed=seed,
+                                    lockstep_timeout=0.5)
+    rows = []
+    with start_vehicle(opts) as ep, RawClient(ep.offboard_port) as c:
+        v = ep.vehicle
+        hover = v.airframe.hover_thrust
+        assert c.wait_for("HEARTBEAT", 5.0) is not None
+        for mid in (M.MAVLINK_MSG_ID_LOCAL_POSITION_NED, M.MAVLINK_MSG_ID_ATTITUDE):
+            assert c.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, mid, 4000).result == 0
+        att = (0.0, 0.0)
+        last_t = -1
+        armed = False
+        wall0 = time.perf_counter()
+        while len(rows) < steps:
+            assert c.recv(1.0) or c.pending, "vehicle stopped sending"
+            msgs = list(c.pending)  # including what c.command() saw while waiting for ACKs
+            c.pending.clear()
+            pos = None
+            for m in msgs:
+                if m.get_type() == "ATTITUDE":
+                    att = (m.roll, m.pitch)
+                elif m.get_type() == "LOCAL_POSITION_NED" and m.time_boot_ms > last_t:
+                    pos = m
+            if pos is None:
+                continue
+            last_t = pos.time_boot_ms
+            t = last_t * 1e-3
+            if t >= 3.0 and not armed:  # the setpoint stream is > 1 s old by then
+                assert c.command(M.MAV_CMD_DO_SET_MODE, 1, 6, 0).result == 0
+                assert c.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1).result == 0
+                armed = True
+            # altitude P-D loop on thrust, attitude P loop on body rates (level, heading 0)
+            thrust = hover + 0.08 * (pos.z + 1.0) + 0.06 * pos.vz
+            thrust = min(max(thrust, 0.0), 1.0) if armed else 0.0
+            rates = [-4.0 * att[0], -4.0 * att[1], 0.0]
+            c.send(M.MAVLink_set_attitude_target_message(
+                last_t, 1, 1, RATES_ONLY, [1, 0, 0, 0], *rates, thrust))
+            if armed:
+                rows.append((t, pos.x, pos.y, pos.z, att[0], att[1]))
+        wall = time.perf_counter() - wall0
+        stats = v.stats()
+    return np.array(rows), stats, wall
+
+
+def test_lockstep_is_deterministic_and_seeded():
+    a, sa, wall_a = _fly(seed=3)
+    b, sb, _ = _fly(seed=3)
+    c, _, _ = _fly(seed=4)
+    n = min(len(a), len(b))
+    assert n > 800
+    # one sample per 4 ms step, no gaps: lockstep never skipped a step
+    assert np.allclose(np.diff(a[:n, 0]), 0.004, atol=1e-6)
+    assert np.array_equal(a[:n], b[:n]), "same seed, different flight"
+    assert a[-1, 3] < -0.5, f"did not climb: z = {a[-1, 3]:.2f}"
+    assert not np.allclose(a[:n, 1:3], c[:n, 1:3]), "a different seed gave the same wind"
+    assert sa["lockstep_fresh"] > 800 and sa["lockstep_timeouts"] <= 2
+    # the plant never waited for the wall clock while the client streamed
+    sim = a[-1, 0] - a[0, 0]
+    print(f"lockstep: {sim:.2f} s sim in {wall_a:.2f} s wall ({sim / wall_a:.2f}x)")
+
+
+def test_speed_factor_runs_sim_time_faster_than_wall():
+    opts = VehicleOptions.ephemeral(speed=2.0)
+    with start_vehicle(opts) as ep, RawClient(ep.offboard_port) as c:
+        c.wait_for("HEARTBEAT", 5.0)
+        t0, w0 = ep.vehicle.t, time.perf_counter()
+        time.sleep(1.5)
+        t1, w1 = ep.vehicle.t, time.perf_counter()
+        # telemetry carries sim time
+        m = c.wait_for("ATTITUDE", 2.0, lambda m: m.time_boot_ms * 1e-3 > t1 - 0.1)
+        assert m is not None
+    factor = (t1 - t0) / (w1 - w0)
+    assert math.isclose(factor, 2.0, rel_tol=0.2), factor
