@@ -92,7 +92,7 @@ def run(args) -> int:
     for n in names:
         t.add_column(n, justify="right")
     for n in names[1:]:
-        t.add_column(f"{first} vs {n}", justify="right")
+        t.add_column(f"impr. vs {n}", justify="right")
     t.add_column("paper RLS-DI", justify="right", style="dim")
     t.add_column("paper FL", justify="right", style="dim")
     t.add_column("paper impr.", justify="right", style="dim")
@@ -107,6 +107,10 @@ def run(args) -> int:
             row.append(f"{imp[ax]:+.1f} %" if imp else "-")
         row += [f"{pr[ax]:.4f}", f"{pf[ax]:.4f}", f"{_improvement(pr[ax], pf[ax]):+.1f} %"]
         t.add_row(*row)
-    Console().print(t)
-    print(f"logs: {base_dir}")
+    out = Console()
+    if not out.is_terminal:
+        out = Console(width=140)
+    out.print(t)
+    out.print(f"improvement = 100 (baseline - {first}) / baseline; paper: EHGO-RLS-DI vs "
+              f"EHGO-FL, hardware, gusts averaging 3.2 m/s\nlogs: {base_dir}")
     return 0 if all(r.end == "complete" for r in results.values()) else 1

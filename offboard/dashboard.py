@@ -18,7 +18,7 @@ import time
 class Dashboard:
     """Context manager; update()/event() are cheap and never raise."""
 
-    def __init__(self, title: str = "offboard", refresh_hz: float = 10.0) -> None:
+    def __init__(self, title: str = "offboard", refresh_hz: float = 5.0) -> None:
         self.title = title
         self.min_dt = 1.0 / refresh_hz
         self._last = 0.0
@@ -129,7 +129,7 @@ def _child(conn, title: str) -> None:
     state, events = None, []
     console = Console(stderr=False)
     try:
-        with Live(_render(title, state, events), console=console, refresh_per_second=10,
+        with Live(_render(title, state, events), console=console, refresh_per_second=5,
                   transient=False) as live:
             while True:
                 if conn.poll(0.1):

@@ -88,6 +88,8 @@ def run(args) -> int:
         print(json.dumps({**res.summary_json(), "plot": plot}))
         return exit_code(res)
     out = Console()
+    if not out.is_terminal:
+        out = Console(width=120)
     print_rmse_table(res.rmse, title=f"Table 2 style RMSe: {args.controller} in "
                      f"{args.sim} air (bundled vehicle) vs the paper's hardware flight",
                      console=out)

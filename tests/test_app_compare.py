@@ -1,0 +1,37 @@
+"""`offboard compare` end to end: two controllers, each against a fresh bundled vehicle (same
+wind seed, lockstep), Table 2 style output with improvement percentages and paper values."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+pytestmark = pytest.mark.timeout(150)
+
+HOLD = "name: hold3\nframe: relative\nstart_altitude: 2.0\nsegments:\n" \
+       "  - {type: hold, duration: 3.0}\n"
+
+
+def test_compare_two_controllers_json(tmp_path):
+    m = tmp_path / "hold3.yaml"
+    m.write_text(HOLD)
+    p = subprocess.run([sys.executable, "-m", "offboard", "compare", "--mission", str(m),
+                        "--controllers", "ehgo-rls-di,pid", "--seed", "3", "--json", "--log",
+                        str(tmp_path / "cmp")], capture_output=True, text=True, timeout=140)
+    assert p.returncode == 0, p.stderr[-2000:]
+    d = json.loads(p.stdout)
+    assert set(d["controllers"]) == {"ehgo-rls-di", "pid"}
+    for c in d["controllers"].values():
+        assert c["end"] == "complete" and 0 < c["rmse"]["total"] < 1.5
+    imp = d["improvement_pct"]["ehgo-rls-di vs pid"]
+    r0, r1 = (d["controllers"][k]["rmse"]["total"] for k in ("ehgo-rls-di", "pid"))
+    assert imp["total"] == pytest.approx(100 * (r1 - r0) / r1, abs=0.06)
+    assert d["paper"]["ehgo-rls-di"]["total"] == 0.4776
+    assert (tmp_path / "cmp" / "compare.json").is_file()
+
+
+def test_compare_rejects_unknown_controller():
+    p = subprocess.run([sys.executable, "-m", "offboard", "compare", "--controllers",
+                        "ehgo-rls-di,nope"], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 2 and "nope" in p.stderr and "Traceback" not in p.stderr
