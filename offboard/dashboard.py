@@ -75,6 +75,10 @@ class Dashboard:
 
 
 # ---------------------------------------------------------------------- child process
+def _fmt(v: float) -> str:
+    return "-" if not math.isfinite(v) else f"{v:.4f}"
+
+
 def _render(title: str, st: dict | None, events: list):
     from rich.console import Group
     from rich.panel import Panel
@@ -98,13 +102,13 @@ def _render(title: str, st: dict | None, events: list):
         rm = st.get("rmse") or [math.nan] * 4
         pos, ref = st["pos"], st["ref"]
         for i, ax in enumerate("xyz"):
-            tab.add_row(f"{ax} [m]", f"{pos[i]:8.3f}", f"{ref[i]:8.3f}",
-                        f"{pos[i] - ref[i]:+8.3f}", f"{rm[i]:.4f}")
+            tab.add_row(f"{ax} (m)", f"{pos[i]:8.3f}", f"{ref[i]:8.3f}",
+                        f"{pos[i] - ref[i]:+8.3f}", _fmt(rm[i]))
         epsi = (st["psi"] - st["psir"] + math.pi) % (2 * math.pi) - math.pi
-        tab.add_row("psi [rad]", f"{st['psi']:8.3f}", f"{st['psir']:8.3f}", f"{epsi:+8.3f}",
-                    f"{rm[3]:.4f}")
+        tab.add_row("psi (rad)", f"{st['psi']:8.3f}", f"{st['psir']:8.3f}", f"{epsi:+8.3f}",
+                    _fmt(rm[3]))
         tot = sum(rm) if st.get("rmse") else math.nan
-        tab.add_row("total", "", "", "", f"{tot:.4f}", style="bold")
+        tab.add_row("total", "", "", "", _fmt(tot), style="bold")
         tq = st.get("torque", [0, 0, 0])
         inputs = Text(f"thrust {st.get('thrust', 0):6.2f} N   torque "
                       f"{tq[0]:+.4f} {tq[1]:+.4f} {tq[2]:+.4f} N m")

@@ -89,5 +89,5 @@ def test_dashboard_renders_state_and_failsafe():
     Console(file=buf, width=120).print(_render("demo", st, [(1.0, "armed")]))
     s = buf.getvalue()
     assert "circle" in s and "OFFBOARD" in s and "FAILSAFE: geofence" in s and "armed" in s
-    assert "-0.100" in s and "0.3600" in s  # x error, total running RMSe
+    assert "-0.100" in s and "0.3600" in s and "x (m)" in s  # x error, running RMSe
     assert not math.isnan(np.sum(st["rmse"]))
