@@ -79,8 +79,6 @@ class EhgoController:
         self._kx1, self._kx2 = gains.kx1, gains.kx2
         self._kt1, self._kt2 = gains.k_theta1, gains.k_theta2
         self._velocity_output = gains.observer.output == "velocity"
-        self._last_u1 = self.m * self.g
-        self._last_tau = (0.0, 0.0, 0.0)
 
     # ------------------------------------------------------------ rotational-law hooks
     def _reset_rotational(self) -> None:
