@@ -9,7 +9,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from offboard.airframe import load_airframe
-from offboard.control import build_controller
+from offboard.control import build_controller, load_gains
 from offboard.mission import load_mission
 from offboard.types import Measurement, Reference
 from sim.environment import load_environment
@@ -115,3 +115,35 @@ def test_continuous_form_under_a_stiff_solver():
     assert eT < 0.3 * e0, (e0, eT)
     # the observer has converged to the true position
     assert np.allclose(zT[n_p + np.array([0, 2, 4])], zT[0:3], atol=1e-3)
+
+
+def _hold_in_wind(gains, seconds=20.0):
+    af = load_airframe("paper_hw")
+    plant = Plant(af, load_environment("windy"), 0, position=(0.0, 0.0, -5.0))
+    c = build_controller("ehgo-rls-di", af, gains)
+    ref = Reference([0.0, 0.0, -5.0])
+    c.reset(plant.measurement(0.0), ref)
+    err, sig = [], []
+    for k in range(int(seconds / 0.004)):
+        t = k * 0.004
+        cmd = c.update(plant.measurement(t), ref)
+        plant.step(t, 0.004, thrust=cmd.thrust, torque=cmd.torque)
+        if t > seconds / 2:
+            err.append(plant.position - ref.position)
+            sig.append(cmd.estimates["sigma_X"].copy())
+    return np.mean(err, axis=0), np.mean(sig, axis=0)
+
+
+def test_the_two_section_6_4_readings_in_mean_wind():
+    """paper_hw_ekf (velocity, sigma) rejects the mean drag of a 3.2 m/s wind; paper_hw
+    (position, velocity; no sigma) holds with the offset its steady state predicts:
+    velocity-estimate bias eps3 a1/a2 sigma, so offset = sigma (1 + kx2 eps3 a1/a2) / kx1."""
+    e_ekf, sigma = _hold_in_wind("paper_hw_ekf")
+    assert np.all(np.abs(e_ekf) < 0.03), e_ekf
+    e_pos, _ = _hold_in_wind("paper_hw")
+    g = load_gains("paper_hw")
+    a1, a2 = g.observer.alpha_translational
+    gain = (1.0 + np.array(g.kx2) * g.eps3 * a1 / a2) / np.array(g.kx1)
+    predicted = gain * sigma  # error = x - x_r is along the disturbance
+    assert abs(predicted[1]) > 0.2
+    assert e_pos[1] == pytest.approx(predicted[1], rel=0.2), (e_pos, predicted)
