@@ -323,9 +323,12 @@ def run(args) -> int:
     mission = load_mission(args.mission)
     sim_name = args.sim or ("paper_sim" if mission.frame == "absolute" else "default")
     env = load_environment(sim_name, wind=args.wind, seed=None)
-    res = simulate(args.controller, mission, args.airframe, env, t_end=args.t_end, dt=args.dt,
-                   seed=args.seed, output=args.output, log=args.log, gains=args.gains,
-                   rmse_window=window)
+    try:
+        res = simulate(args.controller, mission, args.airframe, env, t_end=args.t_end,
+                       dt=args.dt, seed=args.seed, output=args.output, log=args.log,
+                       gains=args.gains, rmse_window=window)
+    except OSError as e:
+        raise UserError(f"--log: cannot write {args.log}: {e.strerror}") from None
     if args.plot:
         from offboard.report import plot_flight
 

@@ -122,6 +122,9 @@ def test_cli_json_and_errors(tmp_path, capsys):
     assert "unknown controller" in capsys.readouterr().err
     assert main(["simulate", "--mission", "hold_circle_hold", "--controller", "pid",
                  "--wind", "-1"]) == 2
+    assert main(["simulate", "--mission", "hold_circle_hold", "--controller", "pid",
+                 "--log", "/proc/no/such.csv"]) == 2
+    assert "--log: cannot write" in capsys.readouterr().err
     bad = tmp_path / "bad.yaml"
     bad.write_text("noise: {position: -1}\n")
     assert main(["simulate", "--mission", "hold_circle_hold", "--controller", "pid",
