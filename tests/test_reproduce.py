@@ -149,7 +149,7 @@ def test_bundled_settings_load():
     (("window: [0.0, 10.0]", "window: [5.0, 1.0]"), "window: expected [t0, t1]"),
     (("perturbation: 0.5", "perturbation: -2"), "perturbation: expected a number >= -0.99"),
     (("method: Radau", "method: RK45"), "solver.method: expected one of Radau, BDF, LSODA"),
-    (("t_end: 20.0", "t_end: 20.0\nbogus: 1"), "bogus: unknown key"),
+    (("t_end: 10.0", "t_end: 10.0\nbogus: 1"), "bogus: unknown key"),
     (("controllers: [ehgo-rls-di, ehgo-fl, dob-csmc]", "controllers: [lqr]"),
      "controllers: expected a non-empty list"),
 ])

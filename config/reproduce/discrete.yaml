@@ -1,12 +1,13 @@
 # `offboard reproduce discrete`: Section 6.1 of Lee et al. (discrete controller, T = 0.004 s).
 # ASSUMED values are marked with the reason; the paper's results are under `paper:`.
 gains: paper_discrete      # k = 22 / 6, k1 = 50, k2 = 10, eps = (0.21, 0.03, 0.025), P0 = I
-# Literal form of (27) for the divergence evidence; job 1 keeps it selectable in a gains file.
+# The literal form of (27) (one DI step per period, P stepped with T/eps2), flown beside.
 literal_gains: paper_discrete_literal
-# ASSUMED: the vehicle. Section 6.1 is the discretization "for the hardware implementation",
-# so the hardware airframe of Section 6.3 is used. (A translational step with feedback
-# linearization (12) does not depend on the mass; the DI contraction does depend on I.)
-airframe: paper_hw
+# ASSUMED: the vehicle. Section 6.1 does not restate it; like config/gains/paper_discrete.yaml
+# we pair it with the Section 5 airframe (Section 6.1 is a numerical simulation, as Section 5).
+# A translational step with feedback linearization (12) does not depend on the mass; the DI
+# contraction factor (T/eps2) P B_d does depend on I (about 14 here, 10 with paper_hw).
+airframe: paper_sim
 sim: default               # calm, no disturbance, no noise (Section 6.1 mentions none)
 dt: 0.004                  # s, T of Section 6.1
 physics_dt: 0.001          # s, plant RK4 step

@@ -16,15 +16,17 @@ controllers: [ehgo-rls-di, ehgo-fl, dob-csmc]
 # stability (FL with a fast disturbance estimate is stable for perturbation > -1); the sweep
 # below shows the whole range.
 perturbation: 0.5
-sweep: [-0.9, -0.75, -0.5, 0.0, 0.5, 1.0, 2.0, 4.0]
+sweep: [-0.9, -0.75, -0.5, 0.0, 0.5, 1.0, 2.0, 4.0]   # 0.5 reuses the headline runs
 
 # ASSUMED: the RMSe window. The paper says "over the experiment time duration" without giving
-# it. We integrate t_end = 20 s and report RMSe over [0, 10] s (the window the headline and
-# the sweep use, about 1.6 periods of the 2 pi s reference, including the initial transient
-# from the printed initial conditions), and also over the extra windows for comparison.
-t_end: 20.0
+# it. We integrate t_end = 10 s and report RMSe over [0, 10] s (about 1.6 periods of the 2 pi s
+# reference, including the initial transient from the printed initial conditions, which
+# dominates the sum), and also over the extra windows: [0, 5] (more transient) and [5, 10]
+# (steady tracking only). missions/paper_sim.yaml runs 20 s; 10 s keeps the whole table,
+# sweep included, inside the 60 s budget.
+t_end: 10.0
 window: [0.0, 10.0]
-extra_windows: [[0.0, 5.0], [0.0, 20.0], [5.0, 20.0]]
+extra_windows: [[0.0, 5.0], [5.0, 10.0]]
 sweep_t_end: 10.0
 
 # Section 5 initial conditions as printed: x1 = y1 = z1 = 1, x2 = 0.2, y2 = -0.1, z2 = 0.1,
@@ -35,16 +37,20 @@ initial_state:
   euler: [0.0, 0.0, 0.0]
   euler_rates: [0.0, 0.0, 0.0]
 
-# Stiff solver (see offboard/repro/continuous.py). The accuracy check (--check-accuracy)
-# re-runs the headline with rtol and atol halved and reports the relative RMSe change.
+# Stiff solver (see offboard/repro/continuous.py). Radau (implicit, L-stable, order 5); BDF
+# and LSODA were 10-100x slower here (the saturations (11) and the tilt limit make the
+# right-hand side non-smooth, which the multistep methods handle badly). Tolerance study
+# (p = 0.5, RMSe over 0-10 s): rtol = atol from 1e-3 down to 1e-6 changed the RMSe of every
+# controller by < 1e-4 relative (EHGO-RLS-DI 1.49687 at 1e-3, 1.49689 at 5e-5), so the cheap
+# 1e-3 is used; --check-accuracy re-runs the headline with both halved and prints the change.
 solver:
   method: Radau
-  rtol: 1.0e-6
-  atol: 1.0e-6
+  rtol: 1.0e-3
+  atol: 1.0e-3
   max_step: 0.05           # s
-  sample_dt: 0.002         # s, output grid for RMSe and plots
-  wall_budget_s: 15.0      # a run that needs longer is stopped and reported as diverged
-  divergence_m: 50.0       # position error that counts as diverged
+  sample_dt: 0.004         # s, output grid for RMSe and plots (the 250 Hz control grid)
+  wall_budget_s: 20.0      # a run that needs longer is stopped and reported as unfinished
+  divergence_m: 50.0       # position error that counts as diverged (also: tilt > 90 deg)
 
 paper:                     # Table 1 (RMSe, sum of four rms terms)
   ehgo-rls-di: 3.1233

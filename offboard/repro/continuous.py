@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
-from scipy.integrate import solve_ivp
+from scipy.integrate import BDF, LSODA, Radau
 
 from offboard.types import Command, Measurement, Reference
 
@@ -43,6 +43,9 @@ class ContinuousPlant(Protocol):
         (sigma_Theta is the Euler-angle acceleration), for comparison with the estimates."""
         ...
 
+    # Optional: failure(t, x) -> str | None, a reason to stop (e.g. "flipped over"); checked
+    # after every accepted solver step.
+
 
 class ContinuousController(Protocol):
     name: str
@@ -60,9 +63,9 @@ class ContinuousController(Protocol):
 class SolverSettings:
     """method: a solve_ivp method name (Radau, BDF, LSODA); rtol, atol: tolerances;
     max_step s; sample_dt s: output grid (RMSe and plots are computed on it);
-    wall_budget_s: a run that takes longer is stopped and reported as diverged (a controller
-    that blows up drives the step size to zero); divergence_m: stop when the position error
-    exceeds it."""
+    wall_budget_s: a run that takes longer is stopped and reported as unfinished (a
+    controller that blows up drives the step size to zero); divergence_m: stop when the
+    position error exceeds it."""
 
     method: str = "Radau"
     rtol: float = 1e-6
@@ -95,12 +98,20 @@ class Trajectory:
     euler_rates: np.ndarray | None = None
     diverged: bool = False
     reason: str = ""
+    unfinished: bool = False  # stopped by the wall-clock budget, not by a divergence test
     nfev: int = 0
     wall_s: float = 0.0
 
 
+METHODS = {"Radau": Radau, "BDF": BDF, "LSODA": LSODA}
+
+
 class _Stop(Exception):
     """Raised from the right-hand side to abort a run that blew up or ran out of time."""
+
+    def __init__(self, reason: str, budget: bool = False) -> None:
+        super().__init__(reason)
+        self.budget = budget
 
 
 def simulate_continuous(
@@ -133,7 +144,8 @@ def simulate_continuous(
         if not np.all(np.isfinite(z)):
             raise _Stop(f"non-finite state at t = {t:.4f} s")
         if nfev % 256 == 0 and time.perf_counter() - start > s.wall_budget_s:
-            raise _Stop(f"solver budget {s.wall_budget_s:g} s exceeded at t = {t:.4f} s")
+            raise _Stop(f"solver budget {s.wall_budget_s:g} s exceeded at t = {t:.4f} s",
+                        budget=True)
         xp = z[:n_p]
         meas = plant.measure(t, xp)
         ref = reference(t)
@@ -141,30 +153,45 @@ def simulate_continuous(
         dxp = plant.rhs(t, xp, cmd.thrust, cmd.torque)
         return np.concatenate([dxp, dxc])
 
-    def blowup(t: float, z: np.ndarray) -> float:
-        err = np.linalg.norm(z[:3] - reference(t).position)
-        return s.divergence_m - err
-
-    blowup.terminal = True  # type: ignore[attr-defined]
-
+    failure = getattr(plant, "failure", None)
     n_s = int(round(t_end / s.sample_dt)) + 1
     t_eval = np.linspace(0.0, t_end, n_s)
-    diverged, reason = False, ""
-    try:
-        sol = solve_ivp(rhs, (0.0, t_end), z0, method=s.method, t_eval=t_eval, rtol=s.rtol,
-                        atol=s.atol, max_step=s.max_step, events=blowup)
-        ts, zs = sol.t, sol.y.T
-        if sol.status == -1:
-            diverged, reason = True, f"solver failed: {sol.message}"
-        elif sol.status == 1:
+    # Step the solver ourselves (instead of solve_ivp) so that a run which blows up keeps its
+    # samples up to the last good step: the plot of a diverging controller shows how it went.
+    ode = METHODS[s.method](rhs, 0.0, z0, t_end, rtol=s.rtol, atol=s.atol, max_step=s.max_step)
+    out_t: list[float] = []
+    out_z: list[np.ndarray] = []
+    k = 0
+    diverged, reason, unfinished = False, "", False
+    while ode.status == "running":
+        try:
+            msg = ode.step()
+        except _Stop as e:
+            diverged, unfinished, reason = not e.budget, e.budget, str(e)
+            break
+        if ode.status == "failed":
+            diverged, reason = True, f"solver failed at t = {ode.t:.4f} s: {msg}"
+            break
+        dense = ode.dense_output()
+        while k < n_s and t_eval[k] <= ode.t + 1e-12:
+            out_t.append(float(t_eval[k]))
+            out_z.append(dense(t_eval[k]))
+            k += 1
+        err = float(np.linalg.norm(ode.y[:3] - reference(ode.t).position))
+        if not np.isfinite(err) or err > s.divergence_m:
             diverged = True
-            reason = f"position error > {s.divergence_m:g} m at t = {sol.t_events[0][0]:.3f} s"
-    except _Stop as e:
-        diverged, reason = True, str(e)
-        ts, zs = np.zeros(0), np.zeros((0, z0.size))
+            reason = f"position error > {s.divergence_m:g} m at t = {ode.t:.3f} s"
+            break
+        bad = failure(ode.t, ode.y[:n_p]) if failure is not None else None
+        if bad:
+            diverged, reason = True, f"{bad} at t = {ode.t:.3f} s"
+            break
+    ts = np.array(out_t)
+    zs = np.array(out_z).reshape(len(out_t), z0.size)
     wall = time.perf_counter() - start
     traj = _sample(controller, plant, reference, ts, zs, n_p)
     traj.diverged, traj.reason, traj.nfev, traj.wall_s = diverged, reason, nfev, wall
+    traj.unfinished = unfinished
     return traj
 
 
