@@ -1,0 +1,157 @@
+"""`offboard bench`: controller step time and offline closed-loop simulation speed.
+
+What is measured (all in one process, one run, so the ratios are comparable):
+- step_us: wall time of one `Controller.update(meas, ref)` call (the full discrete step: for
+  EHGO-RLS-DI observer (26) + translational FL (12) + RLS-DI (27)) at the 250 Hz parameters
+  (config/gains/paper_hw.yaml for the EHGO controllers, each baseline's default file), with the
+  paper_hw airframe, fed a hover-and-circle measurement sequence so no branch is trivially
+  skipped. Median and 99th percentile over `--steps` calls after a warm-up, in microseconds,
+  time.perf_counter_ns, garbage collector left on (as in the real-time loop).
+- sim_steps_per_s and mission_realtime_factor: offboard.simulate flying EHGO-RLS-DI on
+  missions/hold_circle_hold.yaml (70 s, 17,500 control steps at 4 ms, physics at 1 kHz) in the
+  environment given by --sim (default: windy, the paper's outdoor conditions: Dryden gusts,
+  rotor-level plant, sensor noise). steps/s = control steps / wall s; real-time factor =
+  simulated s / wall s.
+Numbers are reported as measured; the targets (EHGO-RLS-DI <= 25 us median, >= 10,000 closed-loop
+steps/s) are printed beside them, never asserted.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+
+import numpy as np
+
+from offboard.types import Measurement, Reference
+
+CONTROLLERS = ("ehgo-rls-di", "ehgo-fl", "dob-csmc", "pid")
+EHGO_CONTROLLERS = ("ehgo-rls-di", "ehgo-fl")
+TARGET_STEP_US = 25.0
+TARGET_STEPS_PER_S = 10_000.0
+
+
+def add_arguments(p) -> None:
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--steps", type=int, default=5000,
+                   help="timed controller steps per controller (default 5000)")
+    p.add_argument("--controllers", default=",".join(CONTROLLERS),
+                   help="comma-separated controller names")
+    p.add_argument("--airframe", default="paper_hw")
+    p.add_argument("--gains", default="paper_hw", help="gains for the EHGO controllers")
+    p.add_argument("--mission", default="hold_circle_hold")
+    p.add_argument("--sim", default="windy", help="config/sim file for the closed-loop run")
+    p.add_argument("--no-sim", action="store_true", help="skip the closed-loop simulation")
+
+
+def _inputs(n: int, dt: float, hover_z: float = -5.0):
+    """A hover-then-circle measurement/reference sequence with small attitude motion."""
+    out = []
+    for k in range(n):
+        t = k * dt
+        w = 2 * math.pi / 20.0
+        ref = Reference(position=np.array([2.5 * math.cos(w * t), 2.5 * math.sin(w * t), hover_z]),
+                        velocity=np.array([-2.5 * w * math.sin(w * t), 2.5 * w * math.cos(w * t),
+                                           0.0]),
+                        acceleration=np.array([-2.5 * w * w * math.cos(w * t),
+                                               -2.5 * w * w * math.sin(w * t), 0.0]))
+        pos = ref.position + 0.05 * np.array([math.sin(3 * t), math.cos(2 * t), math.sin(t)])
+        eul = np.array([0.02 * math.sin(5 * t), 0.02 * math.cos(4 * t), 0.01 * math.sin(t)])
+        meas = Measurement(t=t, position=pos, euler=eul, velocity=ref.velocity.copy(),
+                           body_rates=np.array([0.1 * math.cos(5 * t), -0.08 * math.sin(4 * t),
+                                                0.01 * math.cos(t)]))
+        out.append((meas, ref))
+    return out
+
+
+def time_controller(name: str, airframe, gains: str | None, steps: int = 5000,
+                    dt: float = 0.004, warmup: int = 500) -> dict[str, float]:
+    """Median and p99 microseconds of controller.update() over `steps` calls."""
+    from offboard.control import build_controller
+
+    ctrl = build_controller(name, airframe, gains=gains if name in EHGO_CONTROLLERS else None,
+                            dt=dt)
+    seq = _inputs(steps + warmup, dt)
+    ctrl.reset(*seq[0])
+    ns = np.empty(steps)
+    clock = time.perf_counter_ns
+    update = ctrl.update
+    for k, (m, r) in enumerate(seq):
+        t0 = clock()
+        cmd = update(m, r)
+        t1 = clock()
+        if k >= warmup:
+            ns[k - warmup] = t1 - t0
+    if not cmd.is_finite():
+        raise RuntimeError(f"{name}: non-finite command during the benchmark")
+    us = ns / 1000.0
+    return {"median": float(np.median(us)), "p99": float(np.percentile(us, 99)),
+            "mean": float(np.mean(us))}
+
+
+def time_simulation(airframe, gains: str, mission_name: str, sim_name: str) -> dict[str, float]:
+    """Fly EHGO-RLS-DI over the whole mission offline; steps/s and real-time factor."""
+    from offboard.control import build_controller
+    from offboard.mission import load_mission
+    from offboard.simulate import simulate
+    from sim.environment import load_environment
+
+    mission = load_mission(mission_name)
+    env = load_environment(sim_name)
+    ctrl = build_controller("ehgo-rls-di", airframe, gains=gains, dt=0.004)
+    res = simulate(ctrl, mission, airframe, env, dt=0.004, physics_dt=0.001, seed=0)
+    # SimResult times only the loop (plant + controller + mission + recording), not the setup.
+    t = np.asarray(res.arrays["t"], dtype=float)
+    return {"sim_steps_per_s": res.steps_per_s, "mission_realtime_factor": res.realtime_factor,
+            "sim_s": float(t[-1] - t[0]) if t.size > 1 else 0.0, "wall_s": res.wall_s,
+            "control_steps": res.steps, "diverged": bool(res.diverged),
+            "rmse_total": res.rmse.get("total")}
+
+
+def run_bench(args) -> dict:
+    from offboard.airframe import load_airframe
+
+    af = load_airframe(args.airframe)
+    names = [n.strip() for n in args.controllers.split(",") if n.strip()]
+    step_us = {}
+    for n in names:
+        step_us[n] = time_controller(n, af, args.gains, steps=args.steps)
+    out: dict = {"step_us": step_us, "sim_steps_per_s": None, "mission_realtime_factor": None,
+                 "targets": {"ehgo-rls-di_median_us": TARGET_STEP_US,
+                             "sim_steps_per_s": TARGET_STEPS_PER_S},
+                 "setup": {"airframe": args.airframe, "gains": args.gains, "dt_s": 0.004,
+                           "steps": args.steps, "mission": args.mission, "sim": args.sim}}
+    if not args.no_sim:
+        sim = time_simulation(af, args.gains, args.mission, args.sim)
+        out["sim_steps_per_s"] = sim["sim_steps_per_s"]
+        out["mission_realtime_factor"] = sim["mission_realtime_factor"]
+        out["simulation"] = sim
+    return out
+
+
+def format_bench(res: dict) -> str:
+    lines = ["controller step time (update(), 250 Hz parameters), microseconds:",
+             f"{'controller':<13}{'median':>9}{'p99':>9}{'mean':>9}"]
+    for n, d in res["step_us"].items():
+        lines.append(f"{n:<13}{d['median']:>9.1f}{d['p99']:>9.1f}{d['mean']:>9.1f}")
+    lines.append(f"target: ehgo-rls-di median <= {TARGET_STEP_US:g} us")
+    if res.get("sim_steps_per_s") is not None:
+        s = res["simulation"]
+        lines.append("")
+        lines.append(f"offline closed loop (ehgo-rls-di, {res['setup']['mission']}, "
+                     f"sim {res['setup']['sim']}): {s['control_steps']} control steps in "
+                     f"{s['wall_s']:.2f} s")
+        lines.append(f"  {res['sim_steps_per_s']:,.0f} control steps/s (target >= "
+                     f"{TARGET_STEPS_PER_S:,.0f}), real-time factor "
+                     f"{res['mission_realtime_factor']:.1f}x")
+    return "\n".join(lines)
+
+
+def run(args) -> int:
+    res = run_bench(args)
+    if args.json:
+        print(json.dumps(res, indent=2))
+    else:
+        print(format_bench(res))
+    return 0
