@@ -163,3 +163,129 @@ def test_bad_table1_settings_fail_with_one_line(tmp_path, edit, message):
     with pytest.raises(ConfigError) as e:
         load_table1(p)
     assert message in str(e.value) and str(p) in str(e.value) and "\n" not in str(e.value)
+
+
+# ---------------------------------------------------------------- closed loop (quick versions)
+
+
+@pytest.fixture(scope="module")
+def table1_json(tmp_path_factory):
+    """`offboard reproduce table1 --json --no-sweep` on a 6 s version of the bundled settings
+    (same perturbation, parameters and initial conditions; window 0-6 s, plus 3-6 s)."""
+    import json
+    import subprocess
+    import sys
+
+    from offboard.repro.settings import REPRO_DIR
+
+    text = (REPRO_DIR / "table1.yaml").read_text()
+    for a, b in (("sweep_t_end: 10.0", "sweep_t_end: 6.0"), ("\nt_end: 10.0", "\nt_end: 6.0"),
+                 ("window: [0.0, 10.0]", "window: [0.0, 6.0]"),
+                 ("extra_windows: [[0.0, 5.0], [5.0, 10.0]]", "extra_windows: [[3.0, 6.0]]")):
+        assert a in text
+        text = text.replace(a, b)
+    p = tmp_path_factory.mktemp("repro") / "table1_quick.yaml"
+    p.write_text(text)
+    out = subprocess.run([sys.executable, "-m", "offboard", "reproduce", "table1", "--json",
+                          "--no-sweep", "--settings", str(p)], capture_output=True, text=True,
+                         timeout=120)
+    assert out.returncode == 0, out.stderr
+    return json.loads(out.stdout)
+
+
+def test_table1_every_controller_tracks_the_section5_reference(table1_json):
+    res = table1_json
+    assert res["window_s"] == [0.0, 6.0] and res["perturbation"]["relative"] == 0.5
+    for name in ("ehgo-rls-di", "ehgo-fl", "dob-csmc"):
+        c = res["controllers"][name]
+        assert c["status"] == "ok" and c["diverged"] is False, (name, c["reason"])
+        # bounded over the whole window (includes the 4 m initial y error of Section 5)...
+        assert c["rmse"] < 3.5, name
+        # ...and converged to the reference after the transient
+        # (DOB-CSMC's observer, 15 rad/s translational, converges more slowly)
+        assert c["windows"]["3-6"] < (0.15 if name.startswith("ehgo") else 1.5), name
+
+
+def test_table1_rls_di_versus_fl_under_the_perturbation(table1_json):
+    """The paper: EHGO-RLS-DI 15.78 % better than EHGO-FL. The equations, integrated
+    accurately, give the two the same RMSe: the EHGO absorbs the Jacobian mismatch D tau into
+    sigma_Theta_hat within ~1e-4 s, and the DI loop (gain P B_d / eps2 ~ 1e5 1/s) settles
+    U_R on the FL solution of (5), so RLS-DI reduces to FL. EHGO-RLS-DI must not be worse
+    (it is the proposed controller); the tie is asserted so a change to either is noticed
+    (see /work/notes/readme_repro.md)."""
+    c = table1_json["controllers"]
+    rls, fl = c["ehgo-rls-di"]["rmse"], c["ehgo-fl"]["rmse"]
+    assert rls <= fl * 1.01
+    assert abs(table1_json["improvement_pct"]) < 1.0
+    # Table 1's other claim holds: DOB-CSMC is the worst of the three
+    assert c["dob-csmc"]["rmse"] > 1.1 * max(rls, fl)
+    assert table1_json["paper"]["improvement_pct"] == 15.78
+
+
+def _hover(name: str):
+    from offboard.control import build_controller
+    from offboard.repro.discrete import StepMission
+    from offboard.simulate import simulate
+
+    ctrl = build_controller(name, "paper_hw", gains="paper_hw" if name.startswith("ehgo")
+                            else None)
+    return simulate(ctrl, StepMission(np.zeros(3), 3.0, 5.0), "paper_hw", "default")
+
+
+@pytest.mark.parametrize("name", ["ehgo-rls-di", "ehgo-fl", "dob-csmc", "pid"])
+def test_every_controller_holds_hover_offline(name):
+    r = _hover(name)
+    assert not r.diverged, r.reason
+    a = r.arrays
+    err = np.abs(np.column_stack([a["x"] - a["xr"], a["y"] - a["yr"], a["z"] - a["zr"]]))
+    assert np.max(err) < 0.01  # m: started at rest at the reference, nothing disturbs it
+    assert np.max(np.abs(a["psi"])) < 0.01
+    assert abs(float(np.mean(a["thrust"][-100:])) - 1.164 * 9.81) < 0.05  # u1 = m g
+
+
+def test_pid_flies_the_section5_reference_bounded():
+    """The PX4-style cascade (offboard.control.pid) cannot follow z_r = 5 sin t (5 m/s
+    vertical) with PX4's MPC_Z_VEL_MAX_UP/DN = 3 / 1.5 m/s and 45 deg tilt limit; it must stay
+    bounded and on the reference's side (documented bound, total RMSe < 8 over 0-10 s)."""
+    from offboard.control import build_controller
+    from offboard.simulate import simulate
+
+    r = simulate(build_controller("pid", "paper_sim"), "paper_sim", "paper_sim", "paper_sim",
+                 t_end=10.0)
+    assert not r.diverged, r.reason
+    assert r.rmse["total"] < 8.0
+    assert r.rmse["y"] < 2.0  # y is not velocity-limited: it tracks
+
+
+def test_discrete_controller_flies_hold_circle_hold_in_wind():
+    """Section 6.4's mission offline at 250 Hz (paper_hw gains and airframe) in the windy
+    environment (3.2 m/s mean + Dryden gusts, rotor-level plant with motor lag, sensor noise).
+    Documented bound: total RMSe < 1.0 over 0-70 s. (The paper's hardware flight: 0.4776; the
+    literal mission jumps 2.5 m in y at t = 15 s, which alone gives y about 0.6.)"""
+    from offboard.control import build_controller
+    from offboard.simulate import simulate
+
+    r = simulate(build_controller("ehgo-rls-di", "paper_hw", gains="paper_hw"),
+                 "hold_circle_hold", "paper_hw", "windy", seed=0)
+    assert not r.diverged, r.reason
+    assert r.rmse["total"] < 1.0
+    assert r.rmse["x"] < 0.3 and r.rmse["z"] < 0.2 and r.rmse["psi"] < 0.05
+
+
+def test_discrete_reproduction_times_and_literal_divergence():
+    from offboard.repro.discrete import run_discrete
+
+    res, curves = run_discrete(load_discrete())
+    z = res["steps"]["z"]
+    assert z["remedy"]["diverged"] is False
+    # 0-100 % rise time within 5 % of the paper's 0.628 s; peak within 10 % of 0.848 s
+    assert z["remedy"]["rise_0_100"] == pytest.approx(0.628, rel=0.05)
+    assert z["remedy"]["peak"] == pytest.approx(0.848, rel=0.10)
+    # the literal (27) diverges when the attitude loop is excited (x step) before P has
+    # decayed (step one period after the start); after 0.5 s of hover P ~ 0.06 and it
+    # contracts: the DESIGN.md trap is real and transient
+    x = res["steps"]["x"]
+    assert x["literal_at_once"]["diverged"] is True
+    assert x["literal"]["diverged"] is False and x["remedy"]["diverged"] is False
+    assert x["literal"]["rise_0_100"] == pytest.approx(x["remedy"]["rise_0_100"], abs=0.01)
+    assert "z step, remedy" in curves

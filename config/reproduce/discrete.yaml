@@ -11,7 +11,8 @@ airframe: paper_sim
 sim: default               # calm, no disturbance, no noise (Section 6.1 mentions none)
 dt: 0.004                  # s, T of Section 6.1
 physics_dt: 0.001          # s, plant RK4 step
-t_end: 5.0                 # s after the step
+t_step: 0.5                # s of hover before the reference steps (the controller settles)
+t_end: 5.0                 # s recorded after the step
 hover_altitude: 5.0        # m above the origin where the step starts
 # ASSUMED: which response the times are measured on. The paper does not say. A unit position
 # step from hover (reference jumps by 1 m, zero reference velocity/acceleration) on the z axis

@@ -28,12 +28,14 @@ from offboard.types import Reference
 
 @dataclass
 class StepMission:
-    """A mission (offboard.mission contract) that holds `offset` (NED m) from its origin from
-    t = 0 on: a position step of the reference with zero reference velocity/acceleration."""
+    """A mission (offboard.mission contract): hold the origin until t_step, then hold
+    origin + `offset` (NED m): a position step of the reference with zero reference velocity
+    and acceleration. (offboard.simulate starts the vehicle at rest on reference(0).)"""
 
     offset: np.ndarray
     duration: float
     start_altitude: float
+    t_step: float = 0.0
     origin: np.ndarray | None = None
     yaw0: float = 0.0
     name: str = "step"
@@ -41,19 +43,25 @@ class StepMission:
 
     def with_origin(self, origin_ned, yaw0: float = 0.0) -> StepMission:
         return StepMission(np.asarray(self.offset, float), self.duration, self.start_altitude,
-                           np.asarray(origin_ned, float).reshape(3), float(yaw0), self.name,
-                           self.frame)
+                           self.t_step, np.asarray(origin_ned, float).reshape(3), float(yaw0),
+                           self.name, self.frame)
 
     def reference(self, t: float) -> Reference:
         o = np.zeros(3) if self.origin is None else self.origin
-        return Reference(position=o + self.offset, yaw=self.yaw0)
+        return Reference(position=o + self.offset if t >= self.t_step else o.copy(),
+                         yaw=self.yaw0)
 
     def segment_at(self, t: float) -> str:
-        return "step"
+        return "step" if t >= self.t_step else "hover"
 
 
-def fly_step(settings: DiscreteSettings, axis: str, literal: bool) -> dict:
-    """Fly one step; returns metrics and the normalized curve."""
+FORMS = ("remedy", "literal", "literal_at_once")
+
+
+def fly_step(settings: DiscreteSettings, axis: str, form: str) -> dict:
+    """Fly one step; returns metrics and the normalized curve. form: "remedy" or "literal"
+    (step after settings.t_step s of hover), or "literal_at_once" (the literal form with the
+    step one period after the start, before P has decayed)."""
     import warnings
 
     from offboard.airframe import load_airframe
@@ -63,28 +71,31 @@ def fly_step(settings: DiscreteSettings, axis: str, literal: bool) -> dict:
 
     af = load_airframe(settings.airframe)
     env = load_environment(settings.sim)
-    gains = settings.literal_gains if literal else settings.gains
+    gains = settings.gains if form == "remedy" else settings.literal_gains
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the literal form warns (one line) by design
         ctrl = build_controller("ehgo-rls-di", af, gains=gains, dt=settings.dt)
     offset = settings.steps[axis]
-    mission = StepMission(offset, settings.t_end, settings.hover_altitude)
-    res = simulate(ctrl, mission, af, env, t_end=settings.t_end, dt=settings.dt,
+    ts = settings.dt if form == "literal_at_once" else settings.t_step
+    mission = StepMission(offset, ts + settings.t_end, settings.hover_altitude, ts)
+    res = simulate(ctrl, mission, af, env, t_end=ts + settings.t_end, dt=settings.dt,
                    physics_dt=settings.physics_dt, seed=0)
     a = res.arrays
-    t = np.asarray(a["t"], float)
-    pos = np.column_stack([a["x"], a["y"], a["z"]]).astype(float)
+    keep = np.asarray(a["t"], float) >= ts - 1e-9  # measured from the step instant
+    t = np.asarray(a["t"], float)[keep]
+    pos = np.column_stack([a["x"], a["y"], a["z"]]).astype(float)[keep]
     u = offset / np.linalg.norm(offset)
     y = ((pos - pos[0]) @ u) / np.linalg.norm(offset) if t.size else np.zeros(0)
-    diverged = bool(getattr(res, "diverged", False)) or not np.all(np.isfinite(y)) or (
-        t.size and np.max(np.abs(y)) > 10.0)
-    m = step_metrics(t - t[0], y, settings.settling_band) if t.size and not diverged else \
+    diverged = bool(getattr(res, "diverged", False) or not np.all(np.isfinite(y)) or (
+        t.size and np.max(np.abs(y)) > 10.0))
+    m = step_metrics(t - ts, y, settings.settling_band) if t.size and not diverged else \
         step_metrics(np.zeros(0), np.zeros(0))
     info = {"diverged": diverged, **m}
     if diverged:
         info["max_abs_response"] = float(np.nanmax(np.abs(y))) if y.size else None
-        info["stopped_at_s"] = float(t[-1] - t[0]) if t.size else 0.0
-    return {"metrics": info, "t": t - (t[0] if t.size else 0.0), "y": y}
+        info["stopped_at_s"] = float(t[-1] - ts) if t.size else 0.0
+        info["reason"] = getattr(res, "reason", "")
+    return {"metrics": info, "t": t - ts, "y": y}
 
 
 def run_discrete(settings: DiscreteSettings) -> tuple[dict, dict[str, tuple[np.ndarray,
@@ -101,8 +112,8 @@ def run_discrete(settings: DiscreteSettings) -> tuple[dict, dict[str, tuple[np.n
                              band=settings.settling_band)
         entry = {"step_m": [float(v) for v in settings.steps[axis]],
                  "ideal_second_order": {**ideal, "k1": g.kx1[idx], "k2": g.kx2[idx]}}
-        for form, literal in (("remedy", False), ("literal", True)):
-            r = fly_step(settings, axis, literal)
+        for form in FORMS:
+            r = fly_step(settings, axis, form)
             entry[form] = r["metrics"]
             if not r["metrics"]["diverged"]:
                 curves[f"{axis} step, {form}"] = (r["t"], r["y"])
@@ -116,6 +127,7 @@ def run_discrete(settings: DiscreteSettings) -> tuple[dict, dict[str, tuple[np.n
         "rise_definition": "rise_0_100 = first time the response reaches the target "
                            "(matches the paper's 0.628 s); rise_10_90 also given",
         "settling_band": settings.settling_band,
+        "t_step_s": settings.t_step,
         "paper": {"rise_s": settings.paper["rise_s"], "peak_s": settings.paper["peak_s"],
                   "settling_s": settings.paper["settling_s"]},
         "primary": primary,
@@ -142,22 +154,24 @@ def format_discrete(res: dict) -> str:
              f"airframe {res['airframe']}",
              f"measured on: {res['measured_on']}; settling band "
              f"{100 * res['settling_band']:g} %",
+             f"remedy / literal: step after {res['t_step_s']:g} s of hover; literal at once: "
+             f"step one period after the start (P0 = I not yet decayed)",
              "",
              f"{'response':<28}{'rise 0-100':>12}{'rise 10-90':>12}{'peak':>9}{'overshoot':>11}"
              f"{'settling':>10}",
              f"{'paper':<28}{_f(p['rise_s']):>12}{'':>12}{_f(p['peak_s']):>9}{'':>11}"
              f"{_f(p['settling_s']):>10}"]
     for axis, e in res["steps"].items():
-        for form in ("remedy", "literal", "ideal_second_order"):
+        for form in (*FORMS, "ideal_second_order"):
             m = e[form]
             ideal = e["ideal_second_order"]
-            label = {"remedy": f"{axis} step, remedy (27)", "literal": f"{axis} step, literal (27)",
+            label = {"remedy": f"{axis} step, remedy", "literal": f"{axis} step, literal (27)",
+                     "literal_at_once": f"{axis} literal, at once",
                      "ideal_second_order": f"{axis} ideal s^2+{ideal['k2']:g}s+"
                                            f"{ideal['k1']:g}"}[form]
             if m.get("diverged"):
-                lines.append(f"{label:<28}  DIVERGED (|response| up to "
-                             f"{_f(m.get('max_abs_response'), 1)}, stopped at "
-                             f"{_f(m.get('stopped_at_s'), 2)} s)")
+                lines.append(f"{label:<28}  DIVERGED: {m.get('reason') or 'response blew up'}"
+                             f" ({_f(m.get('stopped_at_s'), 3)} s after the step)")
                 continue
             lines.append(f"{label:<28}{_f(m['rise_0_100']):>12}{_f(m['rise_10_90']):>12}"
                          f"{_f(m['peak']):>9}{_f(m['overshoot_pct'], 1) + ' %':>11}"

@@ -110,6 +110,7 @@ class DiscreteSettings:
     dt: float
     physics_dt: float
     t_end: float
+    t_step: float
     hover_altitude: float
     steps: dict[str, np.ndarray]
     settling_band: float
@@ -135,7 +136,7 @@ def load_discrete(path: str | Path = "discrete") -> DiscreteSettings:
     out = DiscreteSettings(
         file=str(p), gains=s.string("gains"), literal_gains=s.string("literal_gains", ""),
         airframe=s.string("airframe"), sim=s.string("sim"), dt=dt, physics_dt=phys,
-        t_end=s.number("t_end", positive=True),
+        t_end=s.number("t_end", positive=True), t_step=s.number("t_step", 0.5, min=0.0),
         hover_altitude=s.number("hover_altitude", positive=True), steps=steps,
         settling_band=s.number("settling_band", positive=True, max=0.5), paper=paper)
     s.done()
