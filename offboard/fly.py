@@ -133,14 +133,31 @@ def prepare(opts: FlyOptions):
     return airframe, mission, controller, limits
 
 
-async def _wait_for(pred, timeout: float, what: str, poll: float = 0.02) -> None:
+class Interrupted(Exception):
+    """SIGINT / SIGTERM while waiting for a flight step (str: the signal name)."""
+
+
+async def _wait_for(pred, timeout: float, what: str, poll: float = 0.02,
+                    signals=None) -> None:
     from offboard.link.mavsdk_link import LinkError
 
     t_end = time.perf_counter() + timeout
     while not pred():
+        if signals is not None and signals.name:
+            raise Interrupted(signals.name)
         if time.perf_counter() > t_end:
             raise LinkError(f"timed out after {timeout:g} s waiting for {what}")
         await asyncio.sleep(poll)
+
+
+class _Waits:
+    """_wait_for bound to the flight's signal flag."""
+
+    def __init__(self, signals) -> None:
+        self.signals = signals
+
+    async def __call__(self, pred, timeout: float, what: str) -> None:
+        await _wait_for(pred, timeout, what, signals=self.signals)
 
 
 def _altitude(link, home) -> float:
@@ -153,7 +170,7 @@ async def fly(opts: FlyOptions, on_state=None, events: Events | None = None) -> 
     no vehicle; after takeoff every problem ends in a failsafe and a FlightResult."""
     from offboard.link.mavsdk_link import LinkError, MavsdkLink
     from offboard.log import FlightLog
-    from offboard.runtime import ControlLoop
+    from offboard.runtime import ControlLoop, SignalFlag
     from offboard.tlog import TlogWriter
 
     airframe, mission, controller, limits = prepare(opts)
@@ -169,28 +186,29 @@ async def fly(opts: FlyOptions, on_state=None, events: Events | None = None) -> 
     tlog = None
     loop_result = None
     end, failsafe = "error", None
-    aloop = asyncio.get_running_loop()
+    signals = SignalFlag().install(asyncio.get_running_loop())
+    waits = _Waits(signals)
     try:
         ev(f"connected to {opts.url}: autopilot found in "
            f"{time.perf_counter() - t_connect:.2f} s")
         tlog = TlogWriter.attach(link, run_dir / "flight.tlog")
         await link.set_rates(TELEMETRY_HZ)
         ev(f"telemetry: attitude + local position requested at {TELEMETRY_HZ:g} Hz")
-        await _wait_for(link.position_ok, 20.0, "a healthy local position estimate")
+        await waits(link.position_ok, 20.0, "a healthy local position estimate")
         home = np.array(link.posvel.sample.value.position)
         ev(f"position estimate healthy: home NED {np.round(home, 2).tolist()}")
 
         if link.value("in_air", False):
             raise LinkError("vehicle is already in the air; land it first")
         await link.arm()
-        await _wait_for(lambda: link.value("armed", False), 5.0, "armed state")
+        await waits(lambda: link.value("armed", False), 5.0, "armed state")
         ev("armed")
         alt = float(mission.start_altitude)
         await link.takeoff(alt)
         ev(f"takeoff to {alt:g} m")
-        await _wait_for(lambda: _altitude(link, home) > alt - 0.15, limits.takeoff_timeout,
+        await waits(lambda: _altitude(link, home) > alt - 0.15, limits.takeoff_timeout,
                         f"takeoff to {alt:g} m")
-        await _wait_for(lambda: abs(np.linalg.norm(link.posvel.sample.value.velocity)) < 0.15,
+        await waits(lambda: abs(np.linalg.norm(link.posvel.sample.value.velocity)) < 0.15,
                         10.0, "the vehicle to settle after takeoff")
         await asyncio.sleep(0.5)
         origin = np.array(link.posvel.sample.value.position)
@@ -206,14 +224,10 @@ async def fly(opts: FlyOptions, on_state=None, events: Events | None = None) -> 
         with FlightLog(log_path, extra_columns=extra, meta=meta) as log:
             cl = ControlLoop(link, controller, mission, out, limits, home, log=log,
                              on_event=ev, on_state=on_state,
-                             inject_nan_at=opts.inject_nan_at)
-            cl.install_signals(aloop)
-            try:
-                loop_result = await cl.run()
-            finally:
-                cl.remove_signals(aloop)
+                             inject_nan_at=opts.inject_nan_at, signals=signals)
+            loop_result = await cl.run()
             end, failsafe = loop_result.end, loop_result.failsafe
-            if cl.signal:
+            if signals.name:
                 end = "interrupted"
         if end == "link_lost":
             ev("link lost: exiting; the autopilot's failsafe (COM_OBL_RC_ACT) is in charge")
@@ -221,12 +235,19 @@ async def fly(opts: FlyOptions, on_state=None, events: Events | None = None) -> 
             await _land_and_disarm(link, limits, ev)
         else:
             ev("failsafe: vehicle left in Hold (land_on_failsafe: false)")
+    except Interrupted as e:
+        # Ctrl-C / SIGTERM before offboard (arming, takeoff): land and disarm, then exit
+        end, failsafe = "interrupted", f"interrupted ({e})"
+        ev(f"{failsafe} before offboard")
+        if link.value("armed", False):
+            await _land_and_disarm(link, limits, ev)
     except LinkError as e:
         if loop_result is None and not link.value("in_air", False):
             raise
         ev(f"error: {e}")
         failsafe = failsafe or f"error: {e}"
     finally:
+        signals.remove()
         if tlog is not None:
             tlog.close()
         link.close()

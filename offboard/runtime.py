@@ -143,13 +143,45 @@ class Trigger:
             await self._sleep_until_notify(limit - now)
 
 
+class SignalFlag:
+    """SIGINT / SIGTERM turned into a flag the flight checks (instead of an exception that
+    could leave the vehicle in offboard with nobody streaming)."""
+
+    def __init__(self) -> None:
+        self.name: str | None = None
+        self._loop: asyncio.AbstractEventLoop | None = None
+
+    def install(self, loop: asyncio.AbstractEventLoop) -> SignalFlag:
+        self._loop = loop
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            try:
+                loop.add_signal_handler(sig, self._on_signal, sig.name)
+            except (NotImplementedError, RuntimeError, ValueError):
+                pass
+        return self
+
+    def remove(self) -> None:
+        if self._loop is None:
+            return
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            try:
+                self._loop.remove_signal_handler(sig)
+            except (NotImplementedError, RuntimeError, ValueError):
+                pass
+        self._loop = None
+
+    def _on_signal(self, name: str) -> None:
+        self.name = self.name or name
+
+
 class ControlLoop:
     """The 250 Hz loop of one flight. `run()` is the data path, top to bottom."""
 
     def __init__(self, link, controller, mission, output, limits: SafetyLimits,
                  home: np.ndarray, log=None, on_event: Callable[[str], None] | None = None,
                  on_state: Callable[[dict], None] | None = None,
-                 inject_nan_at: float | None = None) -> None:
+                 inject_nan_at: float | None = None,
+                 signals: SignalFlag | None = None) -> None:
         self.link = link
         self.controller = controller
         self.mission = mission
@@ -163,29 +195,15 @@ class ControlLoop:
         self.inject_nan_at = inject_nan_at if inject_nan_at is not None else (
             float(env) if env else None)
         self.timing = TimingStats()
-        self.signal: str | None = None
+        self.signals = signals or SignalFlag()
         self.sq_err = np.zeros(4)  # running sums for the dashboard's RMSe
         self.n_err = 0
         self._t_pre: float | None = None
         self._t_track: float | None = None
 
-    # ------------------------------------------------------------------ signals
-    def install_signals(self, loop: asyncio.AbstractEventLoop) -> None:
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            try:
-                loop.add_signal_handler(sig, self._on_signal, sig.name)
-            except (NotImplementedError, RuntimeError, ValueError):
-                pass
-
-    def remove_signals(self, loop: asyncio.AbstractEventLoop) -> None:
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            try:
-                loop.remove_signal_handler(sig)
-            except (NotImplementedError, RuntimeError, ValueError):
-                pass
-
-    def _on_signal(self, name: str) -> None:
-        self.signal = name
+    @property
+    def signal(self) -> str | None:
+        return self.signals.name
 
     # ------------------------------------------------------------------ the loop
     async def run(self) -> LoopResult:
