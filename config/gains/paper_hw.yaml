@@ -41,4 +41,9 @@ rls_di:
   P0: 0.18                    # P0 = 0.18 I3
   p_law: continuous           # P' = -P^T P as printed with (7)
   U_R0: [0.0, 0.0, 0.0]       # N m
-rate_lookahead: 0.02          # s, t_r of the body-rate setpoint (Command.body_rates)
+# t_r of the body-rate setpoint omega_sp = omega^ + t_r I^-1 (tau - omega^ x I omega^), s (not in
+# the paper). Ideally 1/K of the autopilot's rate loop: PX4's MC_ROLLRATE_P = 0.15 on normalized
+# torque, 1.75 N m per unit at hover (offboard.allocation.Normalizer) and Ixx = 0.0134 give
+# K ~ 20 1/s (yaw ~ 10 1/s); 0.02 s is a shorter lead, the rate loop's integral closes the rest
+# (the rates-output flight against the bundled vehicle passes its RMSe bound with it).
+rate_lookahead: 0.02
