@@ -37,6 +37,7 @@ class LinkStats:
     rx_exceptions: int = 0     # parser raised something unexpected (still survived)
     rx_other_system: int = 0   # well-formed but addressed to another system id
     peer_changes: int = 0      # the streaming partner moved to another address
+    rx_deferred: int = 0       # polls that hit the parsing time budget (a flood)
     tx_messages: int = 0
     tx_bytes: int = 0
     tx_errors: int = 0         # sendto failed (peer gone, buffer full)
@@ -88,11 +89,18 @@ class Link:
         self.sock.close()
 
     # --- receive -------------------------------------------------------------------------
-    def receive(self, max_datagrams: int = 256) -> list[mavlink.MAVLink_message]:
-        """Drain up to max_datagrams pending datagrams; returns the well-formed messages that
-        are for us (target system 0 or ours, or untargeted). Never raises on bad input."""
+    def receive(self, max_datagrams: int = 256,
+                budget: float = 0.002) -> list[mavlink.MAVLink_message]:
+        """Drain pending datagrams (at most max_datagrams, or `budget` s of parsing, so a flood
+        cannot stall the vehicle's loop: the rest waits in the socket buffer for the next poll,
+        and the kernel drops what overflows); returns the well-formed messages that are for
+        us (target system 0 or ours, or untargeted). Never raises on bad input."""
         out: list[mavlink.MAVLink_message] = []
+        t_end = time.perf_counter() + budget
         for _ in range(max_datagrams):
+            if time.perf_counter() > t_end:
+                self.stats.rx_deferred += 1
+                break
             try:
                 data, addr = self.sock.recvfrom(MAX_DATAGRAM)
             except (BlockingIOError, InterruptedError):
@@ -124,6 +132,14 @@ class Link:
             self._peer_last = now
 
     def _parse(self, data: bytes) -> list[mavlink.MAVLink_message]:
+        # skip a garbage prefix at C speed (pymavlink would walk it byte by byte in Python)
+        starts = [i for i in (data.find(b"\xfd"), data.find(b"\xfe")) if i >= 0]
+        if not starts:
+            self.stats.rx_bad += 1
+            return []
+        if min(starts) > 0:
+            self.stats.rx_bad += 1
+            data = data[min(starts):]
         p = self._rx
         p.buf = bytearray()
         p.buf_index = 0
@@ -182,6 +198,9 @@ class RawClient:
     def __init__(self, port: int, host: str = "127.0.0.1", sysid: int = 255,
                  compid: int = 190) -> None:
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        # a big buffer: the kernel charges ~1 kB per small datagram, so the default 208 kB
+        # holds well under a second of 250 Hz telemetry for a client that pauses reading
+        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4 << 20)
         self.sock.bind((host, port))
         self.sock.settimeout(0.05)
         self.mav = mavlink.MAVLink(None, srcSystem=sysid, srcComponent=compid)

@@ -245,6 +245,7 @@ class Vehicle:
         self._hb_state: tuple[str, bool] | None = None
         self._tr = None
         self._tr_step = -1
+        self.last_error = ""  # the last exception a message caused (survived), for debugging
         self._stop = threading.Event()
         self._open_links()
         self.ready = threading.Event()
@@ -439,8 +440,9 @@ class Vehicle:
             for msg in link.receive():
                 try:
                     self._handle(link, msg)
-                except Exception:  # one bad message must never stop the vehicle
+                except Exception as e:  # one bad message must never stop the vehicle
                     link.stats.rx_exceptions += 1
+                    self.last_error = f"{msg.get_type()}: {type(e).__name__}: {e}"
         return bool(r)
 
     def _handle(self, link: Link, msg) -> None:
@@ -515,7 +517,12 @@ class Vehicle:
     def _command(self, link: Link, m, cmd: int, p: list[float]) -> None:
         self.counters["commands"] += 1
         after = []  # messages to send after the ACK
-        result = self._do_command(link, cmd, p, after)
+        try:
+            result = self._do_command(link, cmd, p, after)
+        except Exception as e:  # never leave a client without an answer
+            self.counters["command_errors"] = self.counters.get("command_errors", 0) + 1
+            self.last_error = f"command {cmd}: {type(e).__name__}: {e}"
+            result, after = M.MAV_RESULT_FAILED, []
         link.reply(m, M.MAVLink_command_ack_message(cmd, result, 0, 0, m.get_srcSystem(),
                                                     m.get_srcComponent()))
         for msg in after:

@@ -1,0 +1,230 @@
+"""Robustness: a fuzzer sends thousands of random, truncated, CRC-broken, foreign and absurd
+packets while a client reads 250 Hz telemetry, and the rate holds; NaN setpoints are refused
+and counted; a client that vanishes mid-offboard triggers the PX4-like failsafe (hold, then
+land) with a STATUSTEXT; instances and the GCS link; SIGTERM exits 0 with a summary."""
+
+from __future__ import annotations
+
+import json
+import math
+import random
+import socket
+import threading
+import time
+
+from pymavlink.dialects.v20 import common as M
+
+from sim.mavlink_io import RawClient
+from sim.streams import px4_custom_mode
+from sim.vehicle import VehicleOptions, spawn_vehicle, start_vehicle
+
+RATES_ONLY = 128
+
+
+def _valid_packets(mav: M.MAVLink, rng: random.Random) -> list[bytes]:
+    """Well-formed packets with hostile contents (NaN, inf, absurd, other systems, random
+    commands except the stream-rate ones, which a fuzzer may legitimately change)."""
+    nan, inf = float("nan"), float("inf")
+    cmds = [c for c in (400, 176, 22, 21, 31337, 0, 65535, 183, 20) if c not in (511, 512)]
+    msgs = [
+        M.MAVLink_set_attitude_target_message(0, 1, 1, RATES_ONLY, [1, 0, 0, 0], nan, 0, 0,
+                                              0.5),
+        M.MAVLink_set_attitude_target_message(0, 1, 1, RATES_ONLY, [1, 0, 0, 0], 1e9, 0, 0,
+                                              inf),
+        M.MAVLink_set_attitude_target_message(0, 1, 1, 0, [nan, 0, 0, 0], 0, 0, 0, 0.5),
+        M.MAVLink_set_actuator_control_target_message(0, 0, 1, 1, [nan, 0, 0, 7e7, 0, 0, 0,
+                                                                   0]),
+        M.MAVLink_set_position_target_local_ned_message(0, 1, 1, 1, 0, inf, 0, -1e12, 0, 0, 0,
+                                                         0, 0, 0, nan, 0),
+        M.MAVLink_command_long_message(1, 1, rng.choice(cmds), 0,
+                                       *[rng.choice([nan, inf, -1e30, 0.0, 1.0]) for _ in
+                                         range(7)]),
+        M.MAVLink_command_long_message(7, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0),  # other system
+        M.MAVLink_param_set_message(1, 1, b"COM_OF_LOSS_T", nan, 9),
+        M.MAVLink_param_set_message(1, 1, bytes(rng.randrange(1, 255) for _ in range(16)),
+                                    1.0, 9),
+        M.MAVLink_param_request_read_message(1, 1, b"", rng.randrange(-5, 5000)),
+        M.MAVLink_timesync_message(0, rng.randrange(1 << 62)),
+        M.MAVLink_heartbeat_message(6, 8, 0, 0, 0, 3),
+    ]
+    return [m.pack(mav) for m in msgs]
+
+
+def _mutate(pkt: bytes, rng: random.Random) -> bytes:
+    b = bytearray(pkt)
+    kind = rng.randrange(4)
+    if kind == 0:  # truncated
+        return bytes(b[: rng.randrange(1, len(b))])
+    if kind == 1:  # flipped bits (CRC or header broken)
+        for _ in range(rng.randrange(1, 4)):
+            i = rng.randrange(len(b))
+            b[i] ^= 1 << rng.randrange(8)
+        return bytes(b)
+    if kind == 2:  # two packets glued, second one cut
+        return bytes(b) + bytes(b[: len(b) // 2])
+    return bytes(b[:3]) + bytes(rng.randrange(256) for _ in range(rng.randrange(0, 300)))
+
+
+def _fuzz_pool(n: int, seed: int = 1) -> list[bytes]:
+    """n hostile datagrams, made up front so the fuzzer thread costs little CPU while the
+    telemetry is being timed."""
+    rng = random.Random(seed)
+    mav = M.MAVLink(None, srcSystem=66, srcComponent=1)
+    pool = []
+    while len(pool) < n:
+        valid = _valid_packets(mav, rng)
+        for _ in range(20):
+            r = rng.random()
+            if r < 0.3:
+                pool.append(bytes(rng.randrange(256) for _ in range(rng.randrange(1, 600))))
+            elif r < 0.7:
+                pool.append(_mutate(rng.choice(valid), rng))
+            else:
+                pool.append(rng.choice(valid))
+    return pool
+
+
+def _fuzz(port: int, seconds: float, pool: list[bytes], counter: list[int]) -> None:
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    end = time.monotonic() + seconds
+    i = 0
+    try:
+        while time.monotonic() < end:
+            for _ in range(20):  # 20 datagrams every ~4 ms: ~5000 per second
+                sock.sendto(pool[i % len(pool)], ("127.0.0.1", port))
+                i += 1
+            counter[0] = i
+            time.sleep(0.004)
+    finally:
+        sock.close()
+
+
+def test_fuzz_does_not_crash_or_slow_the_telemetry():
+    # made before connecting: a client silent for > 2 s may lose the link to another sender
+    pool = _fuzz_pool(4000)
+    with spawn_vehicle(["--json"]) as ep:
+        with RawClient(ep.offboard_port) as c:
+            assert c.wait_for("HEARTBEAT", 10.0) is not None
+            c.send(M.MAVLink_heartbeat_message(6, 8, 0, 0, 0, 3))  # become the partner
+            ack = c.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, M.MAVLINK_MSG_ID_ATTITUDE, 4000)
+            assert ack.result == M.MAV_RESULT_ACCEPTED
+            c.recv(0.5)
+            sent = [0]
+            fz = threading.Thread(target=_fuzz, args=(ep.local_offboard_port, 4.0, pool, sent))
+            fz.start()
+            t_end = time.monotonic() + 4.0
+            times = []
+            walls = []
+            last_hb = time.monotonic()
+            while time.monotonic() < t_end:
+                for m in c.recv(0.1):
+                    if m.get_type() == "ATTITUDE":
+                        times.append(m.time_boot_ms)
+                        walls.append(time.perf_counter())
+                if time.monotonic() - last_hb > 0.5:
+                    c.send(M.MAVLink_heartbeat_message(6, 8, 0, 0, 0, 3))
+                    last_hb = time.monotonic()
+                c.pending.clear()
+            fz.join()
+            ok = c.command(M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_AUTOPILOT_VERSION)
+            assert ok is not None and ok.result == M.MAV_RESULT_ACCEPTED  # still answering
+        ep.process.terminate()
+        out, err = ep.process.communicate(timeout=20)
+    assert ep.process.returncode == 0, err[-2000:]
+    assert sent[0] > 2000
+    span = (times[-1] - times[0]) * 1e-3
+    rate = (len(times) - 1) / span
+    assert rate >= 240.0, f"ATTITUDE {rate:.1f} Hz (sim time) under fuzz"
+    # and in wall time (tolerance for a loaded 2-core machine: the vehicle's loop catches up
+    # late steps, so a short stall costs jitter, not messages)
+    wall_rate = (len(walls) - 1) / (walls[-1] - walls[0])
+    assert wall_rate >= 235.0, f"ATTITUDE {wall_rate:.1f} Hz wall under fuzz"
+    stats = json.loads(out.strip().splitlines()[-1])
+    link = stats["links"]["offboard"]
+    assert link["rx_bad"] > 100 and link["rx_other_system"] > 10
+    assert link["peer_changes"] == 0  # the fuzzer never stole the telemetry stream
+    assert stats["counters"]["setpoints_rejected"] > 100
+    assert "Vehicle 1" in err and "ignored" in err  # the exit summary
+    print(f"fuzz: {sent[0]} packets, ATTITUDE {rate:.1f} Hz sim / {wall_rate:.1f} Hz wall, "
+          f"link {link}")
+
+
+def test_nan_setpoints_are_refused_and_counted():
+    with start_vehicle(VehicleOptions.ephemeral()) as ep, RawClient(ep.offboard_port) as c:
+        c.wait_for("HEARTBEAT", 5.0)
+        v = ep.vehicle
+        nan = float("nan")
+        c.send(M.MAVLink_set_attitude_target_message(0, 1, 1, RATES_ONLY, [1, 0, 0, 0], nan, 0,
+                                                     0, 0.5))
+        c.send(M.MAVLink_set_actuator_control_target_message(0, 0, 1, 1, [0, 0, 0, nan] +
+                                                             [0] * 4))
+        deadline = time.monotonic() + 2.0
+        while v.counters["setpoints_rejected"] < 2 and time.monotonic() < deadline:
+            time.sleep(0.02)
+        assert v.counters["setpoints_rejected"] == 2
+        assert v.autopilot.stats["setpoints"] == 0
+
+
+def test_client_lost_mid_offboard_triggers_hold_then_land():
+    with start_vehicle(VehicleOptions.ephemeral()) as ep, RawClient(ep.offboard_port) as c:
+        c.wait_for("HEARTBEAT", 5.0)
+        v = ep.vehicle
+        # shorten PX4's hold before the failsafe action (COM_FAIL_ACT_T) to keep the test quick
+        c.send(M.MAVLink_param_set_message(1, 1, b"COM_FAIL_ACT_T", 1.0, 9))
+        assert c.wait_for("PARAM_VALUE", 2.0, lambda m: m.param_id == "COM_FAIL_ACT_T")
+        assert c.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1).result == 0
+        assert c.command(M.MAV_CMD_NAV_TAKEOFF, *[math.nan] * 7).result == 0
+        assert c.wait_for("HEARTBEAT", 15.0,
+                          lambda m: m.custom_mode == px4_custom_mode("AUTO.LOITER"))
+        hover = v.airframe.hover_thrust
+        end = time.monotonic() + 1.5
+        while time.monotonic() < end:  # proof of life, then OFFBOARD
+            c.send(M.MAVLink_set_attitude_target_message(0, 1, 1, RATES_ONLY, [1, 0, 0, 0], 0,
+                                                         0, 0, hover))
+            time.sleep(0.02)
+        assert c.command(M.MAV_CMD_DO_SET_MODE, 1, 6, 0).result == 0
+        t_lost = time.monotonic()  # the client "disappears": no more setpoints
+        hb = c.wait_for("HEARTBEAT", 5.0,
+                        lambda m: m.custom_mode != px4_custom_mode("OFFBOARD"))
+        assert hb is not None and time.monotonic() - t_lost < 3.0
+        assert hb.system_status == M.MAV_STATE_CRITICAL  # failsafe active
+        assert hb.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED
+        z_lost = v.plant.position[2]
+        land = c.wait_for("HEARTBEAT", 10.0,
+                          lambda m: m.custom_mode == px4_custom_mode("AUTO.LAND"))
+        assert land is not None, "failsafe never landed"
+        texts = [m.text for m in list(c.pending) if m.get_type() == "STATUSTEXT"]
+        texts += [t for t in _statustexts(c)]
+        assert any("offboard" in t.lower() or "failsafe" in t.lower() for t in texts), texts
+        assert abs(v.plant.position[2] - z_lost) < 1.0  # it held, it did not fly away
+
+
+def _statustexts(c: RawClient) -> list[str]:
+    out = []
+    while (m := c.wait_for("STATUSTEXT", 0.2)) is not None:
+        out.append(m.text)
+    return out
+
+
+def test_instance_and_gcs_link():
+    opts = VehicleOptions.ephemeral(instance=2, gcs=True)
+    with start_vehicle(opts) as ep, RawClient(ep.offboard_port) as c, \
+            RawClient(ep.gcs_port) as g:
+        hb = c.wait_for("HEARTBEAT", 5.0)
+        assert hb.get_srcSystem() == 3 == ep.system_id
+        hb = g.wait_for("HEARTBEAT", 5.0)
+        assert hb is not None and hb.get_srcSystem() == 3
+        assert g.wait_for("ATTITUDE", 2.0) is not None
+        # the GCS link has its own rates: commands on one link do not change the other
+        assert g.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1, target=1, timeout=0.5) is None
+        ack = g.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, M.MAVLINK_MSG_ID_ATTITUDE, -1, target=3)
+        assert ack.result == M.MAV_RESULT_ACCEPTED
+        g.recv(0.3)
+        g.pending.clear()
+        c.pending.clear()
+        end = time.monotonic() + 0.6
+        while time.monotonic() < end:
+            g.recv(0.05)
+            c.recv(0.05)
+        assert not any(m.get_type() == "ATTITUDE" for m in g.pending)
+        assert any(m.get_type() == "ATTITUDE" for m in c.pending)
