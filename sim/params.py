@@ -128,8 +128,9 @@ def _spec_from_yaml(name: str, v: Any, file: Path, base: ParamSpec | None) -> Pa
     kind = s.string("type", base.kind if base else "float", choices=["int", "float", "int32",
                                                                       "real32"])
     kind = "int" if kind in ("int", "int32") else "float"
-    lo = s.number("min", base.min if base else -math.inf)
-    hi = s.number("max", base.max if base else math.inf)
+    lo = s.number("min") if s.has("min") else (base.min if base else -math.inf)
+    hi = s.number("max") if s.has("max") else (base.max if base else math.inf)
+    s.check("max", lo <= default <= hi, f"expected min <= default <= max, got {default:g}")
     desc = s.string("description", base.description if base else "")
     for k in ("unit", "units", "help"):
         s.raw(k, None)

@@ -339,6 +339,11 @@ class Vehicle:
             return M.MAV_STATE_CRITICAL
         return M.MAV_STATE_ACTIVE if ap.armed else M.MAV_STATE_STANDBY
 
+    def home_ned(self) -> np.ndarray:
+        """Home (NED m): where the autopilot armed (PX4 sets home on arming), else the start."""
+        h = getattr(self.autopilot, "home", None)
+        return self.home if h is None else np.asarray(h, float)
+
     def snapshot(self) -> streams.Snapshot:
         meas = self._meas
         q = _quat_from_euler(meas.euler)
@@ -351,7 +356,7 @@ class Vehicle:
             euler=meas.euler, body_rates=np.asarray(mw, float), accel=self._accel,
             armed=bool(self.autopilot.armed), mode=str(self.autopilot.mode),
             landed_state=self.landed_state(), system_status=self.system_status(),
-            thrust_sp=thrust_sp, q_sp=q_sp, rates_sp=rates_sp, home_ned=self.home)
+            thrust_sp=thrust_sp, q_sp=q_sp, rates_sp=rates_sp, home_ned=self.home_ned())
 
     def _attitude_target(self) -> tuple[float, np.ndarray, np.ndarray]:
         """(thrust 0..1, q, body rates rad/s) the autopilot aims at, for ATTITUDE_TARGET."""
@@ -553,7 +558,7 @@ class Vehicle:
         if cmd == M.MAV_CMD_NAV_TAKEOFF:
             alt = None
             if math.isfinite(p[6]):  # PX4: param7 is the AMSL altitude; NaN = MIS_TAKEOFF_ALT
-                rel = p[6] - (streams.HOME_ALT - self.home[2])
+                rel = p[6] - (streams.HOME_ALT - self.home_ned()[2])
                 alt = rel if rel > 0 else None
             return self._result(ap.takeoff(now, altitude=alt))
         if cmd == M.MAV_CMD_NAV_LAND:

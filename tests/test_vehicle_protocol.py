@@ -55,9 +55,11 @@ def test_command_acks_accepted_denied_unsupported(vehicle_client):
     # offboard without a setpoint stream -> TEMPORARILY_REJECTED (as PX4)
     ack = c.command(M.MAV_CMD_DO_SET_MODE, 1, 6, 0)
     assert ack.result == M.MAV_RESULT_TEMPORARILY_REJECTED
-    # a PX4 main mode that does not exist -> DENIED
+    # a PX4 main mode that does not exist -> DENIED; one this vehicle does not fly (MANUAL)
     ack = c.command(M.MAV_CMD_DO_SET_MODE, 1, 42, 0)
     assert ack.result == M.MAV_RESULT_DENIED
+    ack = c.command(M.MAV_CMD_DO_SET_MODE, 1, 1, 0)
+    assert ack.result == M.MAV_RESULT_UNSUPPORTED
     # arm on the ground -> ACCEPTED, heartbeat shows it
     ack = c.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1)
     assert ack.result == M.MAV_RESULT_ACCEPTED
@@ -198,6 +200,12 @@ def test_cli_bad_flags_and_config_are_one_line_errors(tmp_path):
     bad.write_text("name: bad\nwind: {mean_speed: -3}\n")
     r = _cli("--config", str(bad))
     assert r.returncode == 2 and "wind.mean_speed" in r.stderr and "Traceback" not in r.stderr
+    badp = tmp_path / "params.yaml"
+    badp.write_text("COM_OF_LOSS_T: {default: 1, mni: 0}\n")
+    r = _cli("--params", str(badp))
+    assert r.returncode == 2 and "COM_OF_LOSS_T.mni" in r.stderr and "Traceback" not in r.stderr
+    r = _cli("--port-offboard", "70000")
+    assert r.returncode == 2 and "--port-offboard" in r.stderr
 
 
 def test_cli_port_in_use_names_the_port():

@@ -1,0 +1,138 @@
+"""Unit tests of the vehicle's pieces: parameter store and its YAML, PX4 INT32 encoding,
+stream scheduling (SET_MESSAGE_INTERVAL semantics), message builders, link parsing."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from pymavlink.dialects.v20 import common as M
+
+from offboard.airframe import load_airframe
+from offboard.config import ConfigError
+from sim import streams
+from sim.mavlink_io import Link
+from sim.params import ParamError, load_params
+
+
+def test_default_params_have_the_px4_names_and_the_airframe_hover():
+    af = load_airframe("paper_hw")
+    p = load_params(hover_thrust=af.hover_thrust)
+    for name in ("COM_OF_LOSS_T", "COM_OBL_RC_ACT", "MIS_TAKEOFF_ALT", "MPC_THR_HOVER",
+                 "MPC_LAND_SPEED", "COM_DISARM_LAND"):
+        assert name in p.values
+    assert p.get("MPC_THR_HOVER") == pytest.approx(af.hover_thrust)
+    assert p.specs["COM_OBL_RC_ACT"].mav_type == M.MAV_PARAM_TYPE_INT32
+    assert p.specs["COM_OF_LOSS_T"].mav_type == M.MAV_PARAM_TYPE_REAL32
+    assert all(len(n) <= 16 for n in p.names)
+
+
+def test_param_set_validates_and_int_params_travel_bytewise():
+    p = load_params()
+    assert p.set("COM_OF_LOSS_T", 3.0) == 3.0
+    with pytest.raises(ParamError):
+        p.set("COM_OF_LOSS_T", 1e6)
+    with pytest.raises(ParamError):
+        p.set("COM_OF_LOSS_T", math.nan)
+    with pytest.raises(ParamError):
+        p.set("NOPE", 1.0)
+    assert p.set("COM_OBL_RC_ACT", 4.6) == 5.0  # ints are rounded
+    wire = p.encode("COM_OBL_RC_ACT")
+    assert wire != 5.0  # bytewise: the float field carries the int's 4 bytes
+    assert p.decode("COM_OBL_RC_ACT", wire, M.MAV_PARAM_TYPE_INT32) == 5.0
+    assert p.decode("COM_OF_LOSS_T", 2.5, M.MAV_PARAM_TYPE_REAL32) == 2.5
+
+
+def test_params_yaml_forms_and_errors(tmp_path):
+    f = tmp_path / "p.yaml"
+    f.write_text("COM_OF_LOSS_T: 0.5\nMY_PARAM: {default: 3, type: int, min: 0, max: 9}\n")
+    p = load_params(f)
+    assert p.get("COM_OF_LOSS_T") == 0.5 and p.get("MY_PARAM") == 3.0
+    assert p.specs["MY_PARAM"].kind == "int"
+    f.write_text("params:\n  MY_PARAM: {default: 3, typo: 1}\n")
+    with pytest.raises(ConfigError, match=r"p\.yaml: MY_PARAM\.typo: unknown key"):
+        load_params(f)
+    f.write_text("bad_name: 1\n")
+    with pytest.raises(ConfigError, match="bad_name"):
+        load_params(f)
+    f.write_text("MY_PARAM: {default: abc}\n")
+    with pytest.raises(ConfigError, match=r"MY_PARAM\.default: expected a number"):
+        load_params(f)
+
+
+def test_stream_table_rates_follow_set_message_interval():
+    table = streams.StreamTable("offboard", 0.004)
+    att = M.MAVLINK_MSG_ID_ATTITUDE
+    assert table.set_interval_us(att, 4000, 0.0)
+
+    def count(mid, t0, seconds):
+        n = 0
+        for k in range(int(round(seconds / 0.004))):
+            n += mid in table.due(round(t0 + 0.004 * (k + 1), 9))
+        return n
+
+    assert count(att, 0.0, 1.0) == 250
+    assert table.set_interval_us(att, 100, 1.0)  # 10 kHz asked: one per step at most
+    assert table.interval_us(att) == 4000
+    assert table.set_interval_us(att, 20000, 1.0)  # 50 Hz
+    assert count(att, 1.0, 1.0) in (50, 51)  # the first one goes out at once
+    assert table.set_interval_us(att, -1, 2.0)
+    assert count(att, 2.0, 0.5) == 0 and table.interval_us(att) == -1
+    assert table.set_interval_us(att, 0, 2.5)  # default again
+    assert table.interval_us(att) == int(1e6 / streams.DEFAULT_RATES["offboard"]["ATTITUDE"])
+    assert not table.set_interval_us(M.MAVLINK_MSG_ID_VFR_HUD, 1000, 0.0)
+    assert not table.set_interval_us(att, math.nan, 0.0)
+
+
+def _snapshot(t=1.234):
+    return streams.Snapshot(
+        t=t, position=np.array([1.0, -2.0, -3.0]), velocity=np.array([0.5, 0.1, -0.2]),
+        quaternion=np.array([1.0, 0, 0, 0]), euler=np.array([0.1, -0.05, 1.0]),
+        body_rates=np.array([0.01, 0.02, 0.03]), accel=np.array([0.0, 0.0, -9.81]),
+        armed=True, mode="OFFBOARD", landed_state=M.MAV_LANDED_STATE_IN_AIR,
+        system_status=M.MAV_STATE_ACTIVE)
+
+
+def test_every_builder_packs_and_carries_sim_time_and_values():
+    mav = M.MAVLink(None, srcSystem=1, srcComponent=1)
+    parser = M.MAVLink(None)
+    s = _snapshot()
+    for mid, build in streams.BUILDERS.items():
+        buf = build(s).pack(mav)
+        (msg,) = parser.parse_buffer(buf)
+        assert msg.get_msgId() == mid
+        if hasattr(msg, "time_boot_ms"):
+            assert msg.time_boot_ms == 1234
+        if hasattr(msg, "time_usec") and msg.get_type() != "HOME_POSITION":
+            assert msg.time_usec == 1234000
+    att = parser.parse_buffer(streams.b_attitude(s).pack(mav))[0]
+    assert (att.roll, att.yaw) == pytest.approx((0.1, 1.0))
+    lp = parser.parse_buffer(streams.b_local_position_ned(s).pack(mav))[0]
+    assert (lp.x, lp.y, lp.z, lp.vz) == pytest.approx((1.0, -2.0, -3.0, -0.2))
+    gp = parser.parse_buffer(streams.b_global_position_int(s).pack(mav))[0]
+    assert gp.relative_alt == 3000 and gp.lat > streams.HOME_LAT * 1e7
+    hb = parser.parse_buffer(streams.b_heartbeat(s).pack(mav))[0]
+    assert hb.custom_mode == 6 << 16 and hb.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED
+
+
+def test_link_counts_garbage_truncated_crc_bad_and_foreign_packets():
+    link = Link("t", "127.0.0.1", 0, None, sysid=1)
+    try:
+        mav = M.MAVLink(None, srcSystem=9, srcComponent=1)
+        good = M.MAVLink_command_long_message(1, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0).pack(mav)
+        other = M.MAVLink_command_long_message(5, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0).pack(mav)
+        bad_crc = bytearray(good)
+        bad_crc[-1] ^= 0xFF
+        assert len(link._parse(good)) == 1
+        assert link._parse(good[:10]) == [] and link.stats.rx_bad == 1
+        assert link._parse(bytes(bad_crc)) == [] and link.stats.rx_bad == 2
+        assert link._parse(b"hello world") == [] and link.stats.rx_bad == 3
+        assert link._parse(other) == [] and link.stats.rx_other_system == 1
+        # a garbage prefix before a good packet still yields the packet
+        assert len(link._parse(b"\x00\x01junk" + good)) == 1
+        # a truncated packet does not swallow the next datagram
+        assert link._parse(good[:15]) == []
+        assert len(link._parse(good)) == 1
+    finally:
+        link.close()
