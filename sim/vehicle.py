@@ -187,20 +187,11 @@ def _warm_up(plant_mod, airframe, env) -> None:
 
 
 def _load_backend():
-    """The real plant and autopilot if they exist and import, else the stand-ins."""
-    try:
-        from sim import autopilot as ap_mod
-        ap_name = "sim.autopilot"
-    except ImportError:
-        from sim import standin as ap_mod
-        ap_name = "sim.standin"
-    try:
-        from sim import plant as plant_mod
-        plant_name = "sim.plant"
-    except ImportError:
-        from sim import standin as plant_mod
-        plant_name = "sim.standin"
-    return ap_mod, plant_mod, f"{plant_name} + {ap_name}"
+    """The plant (sim/plant.py) and the autopilot (sim/autopilot.py)."""
+    from sim import autopilot as ap_mod
+    from sim import plant as plant_mod
+
+    return ap_mod, plant_mod, "sim.plant + sim.autopilot"
 
 
 class Vehicle:
