@@ -23,6 +23,7 @@ compute = send time - wake time, latency = send time - arrival of the ATTITUDE s
 from __future__ import annotations
 
 import asyncio
+import gc
 import math
 import os
 import signal
@@ -210,11 +211,16 @@ class ControlLoop:
         # MAVSDK's receive threads call into Python for every message and the .tlog writer
         # encodes in a thread; a short GIL switch interval (default 5 ms) bounds how long the
         # loop can wait for the GIL after a native call.
+        # Everything allocated so far (libraries, configs) goes to the permanent generation,
+        # so the collector's passes during the flight stay short (a full pass took ~26 ms).
         old_switch = sys.getswitchinterval()
         sys.setswitchinterval(SWITCH_INTERVAL)
+        gc.collect()
+        gc.freeze()
         try:
             return await self._run()
         finally:
+            gc.unfreeze()
             sys.setswitchinterval(old_switch)
 
     async def _run(self) -> LoopResult:
