@@ -35,7 +35,7 @@ class SafetyLimits:
     altitude_max: float = 15.0
     tilt_limit: float = math.radians(60.0)
     stale_cycles: int = 5
-    stale_hold_time: float = 0.2
+    stale_hold_time: float = 0.5
     link_lost_time: float = 3.0
     land_on_failsafe: bool = True
     takeoff_timeout: float = 30.0

@@ -6,7 +6,7 @@ geofence:
 tilt_limit: 60.0        # deg, |roll| or |pitch| beyond this -> failsafe (PX4 FD_FAIL_R/P default)
 stale:
   cycles: 5             # telemetry older than this many 4 ms cycles is stale: hold last command
-  hold_time: 0.2        # s of stale telemetry before leaving offboard (-> Hold)
+  hold_time: 0.5        # s of stale telemetry before leaving offboard (-> Hold); < PX4 COM_OF_LOSS_T (1 s)
 link_lost_time: 3.0     # s without any telemetry: the autopilot's own failsafe owns the vehicle
 land_on_failsafe: true  # after leaving offboard to Hold: land and disarm
 takeoff_timeout: 30.0   # s to reach the mission start altitude

@@ -8,7 +8,7 @@ geofence:
 tilt_limit: 60.0        # deg, |roll| or |pitch| beyond this -> failsafe (PX4 FD_FAIL_R/P default)
 stale:
   cycles: 25            # lockstep: the vehicle clock stops whenever the (shared) host stalls
-  hold_time: 1.5        # s; the real-time default is 0.2
+  hold_time: 1.5        # s; the real-time default is 0.5
 link_lost_time: 5.0     # s
 land_on_failsafe: true  # after leaving offboard to Hold: land and disarm
 takeoff_timeout: 30.0   # s to reach the mission start altitude
