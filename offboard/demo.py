@@ -56,18 +56,23 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--log", dest="log_dir", default=None, metavar="DIR")
     p.add_argument("--no-dashboard", action="store_true")
     p.add_argument("--json", action="store_true", help="print one JSON object at the end")
+    p.add_argument("--rt-priority", type=int, default=None, metavar="N",
+                   help="SCHED_FIFO priority N for the app and the vehicle (needs root)")
     p.add_argument("--no-plot", action="store_true", help=argparse.SUPPRESS)
 
 
 def run(args) -> int:
     from rich.console import Console
 
-    from offboard.fly import use_dashboard
+    from offboard.fly import set_rt_priority, use_dashboard
     from offboard.report import plot_flight, print_rmse_table, print_timing
 
     con = Console(stderr=True)
     run_dir = new_run_dir(args.log_dir, tag="demo")
     dash = use_dashboard(args)
+    note = set_rt_priority(args.rt_priority)  # before the vehicle starts: it inherits it
+    if note and not args.json:
+        con.print(note)
     if not args.json:
         con.print(f"[bold]offboard demo[/]: the bundled PX4-like vehicle (real time, "
                   f"{args.sim} environment, seed {args.seed}) flies [bold]{args.mission}[/] "

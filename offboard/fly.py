@@ -18,6 +18,7 @@ import argparse
 import asyncio
 import json
 import math
+import os
 import sys
 import time
 from dataclasses import asdict, dataclass, field
@@ -311,6 +312,9 @@ def add_common(p: argparse.ArgumentParser) -> None:
                    help="directory for flight.csv, flight.tlog, events.txt (default runs/<time>)")
     p.add_argument("--no-dashboard", action="store_true", help="plain event lines instead")
     p.add_argument("--json", action="store_true", help="print one JSON object at the end")
+    p.add_argument("--rt-priority", type=int, default=None, metavar="N",
+                   help="run with SCHED_FIFO priority N (1-99; needs CAP_SYS_NICE/root): the "
+                        "way to meet the timing targets on a busy companion computer")
     # test hook (hidden): inject NaN into the controller's thrust at mission time T s
     p.add_argument("--inject-nan", type=float, default=None, help=argparse.SUPPRESS)
 
@@ -326,6 +330,22 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "rates: body rates + thrust (current PX4)")
     p.add_argument("--timeout", type=float, default=10.0, help="connect timeout, s")
     add_common(p)
+
+
+def set_rt_priority(prio: int | None) -> str | None:
+    """SCHED_FIFO for this process (threads and children started later inherit it).
+    Returns a one-line note, or None when not asked."""
+    if prio is None:
+        return None
+    from offboard.config import ConfigError
+
+    if not 1 <= prio <= 99:
+        raise ConfigError(f"--rt-priority: expected 1..99, got {prio}")
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(prio))
+    except (PermissionError, AttributeError, OSError) as e:
+        return f"--rt-priority {prio}: not applied ({getattr(e, 'strerror', e)}); normal priority"
+    return f"running with SCHED_FIFO priority {prio}"
 
 
 def use_dashboard(args) -> bool:
@@ -382,6 +402,9 @@ def run(args) -> int:
                       inject_nan_at=args.inject_nan)
     dash = use_dashboard(args)
     opts.echo_events = not dash
+    note = set_rt_priority(args.rt_priority)
+    if note:
+        print(f"offboard fly: {note}", file=sys.stderr)
     res = run_flight(opts, dash)
     print_result(res, args.json)
     if res.end == "link_lost":
