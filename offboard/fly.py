@@ -49,6 +49,7 @@ class FlyOptions:
     connect_timeout: float = 10.0
     inject_nan_at: float | None = None
     echo_events: bool = True  # print events to stderr (off when the dashboard shows them)
+    tlog: bool = True  # write flight.tlog (the raw MAVLink traffic)
     title: str = ""
 
 
@@ -192,7 +193,8 @@ async def fly(opts: FlyOptions, on_state=None, events: Events | None = None) -> 
     try:
         ev(f"connected to {opts.url}: autopilot found in "
            f"{time.perf_counter() - t_connect:.2f} s")
-        tlog = TlogWriter.attach(link, run_dir / "flight.tlog")
+        if opts.tlog:
+            tlog = TlogWriter.attach(link, run_dir / "flight.tlog")
         await link.set_rates(TELEMETRY_HZ)
         ev(f"telemetry: attitude + local position requested at {TELEMETRY_HZ:g} Hz")
         await waits(link.position_ok, 20.0, "a healthy local position estimate")
@@ -312,6 +314,8 @@ def add_common(p: argparse.ArgumentParser) -> None:
                    help="directory for flight.csv, flight.tlog, events.txt (default runs/<time>)")
     p.add_argument("--no-dashboard", action="store_true", help="plain event lines instead")
     p.add_argument("--json", action="store_true", help="print one JSON object at the end")
+    p.add_argument("--no-tlog", action="store_true",
+                   help="do not record the raw MAVLink traffic (saves ~5 %% CPU)")
     p.add_argument("--rt-priority", type=int, default=None, metavar="N",
                    help="run with SCHED_FIFO priority N (1-99; needs CAP_SYS_NICE/root): the "
                         "way to meet the timing targets on a busy companion computer")
@@ -399,7 +403,7 @@ def run(args) -> int:
     opts = FlyOptions(url=args.connect, mission=args.mission, controller=args.controller,
                       output=args.output, airframe=args.airframe, gains=args.gains,
                       safety=args.safety, log_dir=args.log_dir, connect_timeout=args.timeout,
-                      inject_nan_at=args.inject_nan)
+                      inject_nan_at=args.inject_nan, tlog=not args.no_tlog)
     dash = use_dashboard(args)
     opts.echo_events = not dash
     note = set_rt_priority(args.rt_priority)

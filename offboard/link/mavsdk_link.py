@@ -275,7 +275,10 @@ class MavsdkLink:
         if a is None or pv is None:
             return None
         r = self.rates.sample
-        return Measurement(a.value.t, np.array(pv.value.position), np.array(a.value.euler),
+        # vehicle time of the sample; an autopilot that leaves time_boot_ms at 0 gets the
+        # arrival time (the mission clock must advance either way)
+        t = a.value.t if a.value.t > 0.0 else a.t_arrival
+        return Measurement(t, np.array(pv.value.position), np.array(a.value.euler),
                            velocity=np.array(pv.value.velocity),
                            body_rates=np.array(r.value) if (with_rates and r) else None)
 
