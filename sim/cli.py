@@ -4,6 +4,7 @@ Ctrl-C or SIGTERM, then print a one-paragraph timing summary and exit 0."""
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import math
 import signal
@@ -135,6 +136,10 @@ def run(args: argparse.Namespace) -> int:
           file=sys.stderr, flush=True)
     if args.ready_json:
         print(READY_PREFIX + json.dumps(ep.as_dict()), flush=True)
+    # the vehicle process holds few long-lived objects: freeze them out of the collector so
+    # a full collection cannot pause the real-time loop for milliseconds
+    gc.collect()
+    gc.freeze()
     try:
         vehicle.run(stop)
     finally:

@@ -287,6 +287,9 @@ class StreamTable:
         self.interval: dict[int, float] = dict(self.defaults)
         self.next_due: dict[int, float] = {k: 0.0 for k in self.interval}
         self.sent: dict[int, int] = {k: 0 for k in self.interval}
+        # for the achieved-rate report: sim time of the last rate change and count since
+        self.since_t: dict[int, float] = {k: 0.0 for k in self.interval}
+        self.since_n: dict[int, int] = {k: 0 for k in self.interval}
 
     def set_interval_us(self, mid: int, interval_us: float, now: float) -> bool:
         """MAV_CMD_SET_MESSAGE_INTERVAL semantics: -1 disable, 0 default, > 0 interval in us
@@ -302,6 +305,8 @@ class StreamTable:
         self.interval[mid] = iv
         self.next_due[mid] = now
         self.sent.setdefault(mid, 0)
+        self.since_t[mid] = now
+        self.since_n[mid] = 0
         return True
 
     def interval_us(self, mid: int) -> int:
@@ -329,4 +334,16 @@ class StreamTable:
                     nd = now + iv
                 self.next_due[mid] = nd
                 self.sent[mid] = self.sent.get(mid, 0) + 1
+                self.since_n[mid] = self.since_n.get(mid, 0) + 1
+        return out
+
+    def achieved(self, now: float) -> dict[int, tuple[float, float]]:
+        """message id -> (requested Hz, achieved Hz in sim time since the last rate change)."""
+        out = {}
+        for mid, iv in self.interval.items():
+            if iv <= 0:
+                continue
+            span = now - self.since_t.get(mid, 0.0)
+            n = self.since_n.get(mid, 0)
+            out[mid] = (1.0 / iv, n / span if span > 0 else 0.0)
         return out

@@ -158,6 +158,7 @@ class TimingStats:
     steps: int = 0
     late_steps: int = 0          # step finished after its deadline by more than 1 ms
     max_late: float = 0.0        # s
+    max_late_t: float = 0.0      # sim time of the latest step, s
     resyncs: int = 0             # fell > 0.2 s behind: skipped ahead instead of bursting
     lockstep_fresh: int = 0      # lockstep steps released by a fresh setpoint
     lockstep_timeouts: int = 0   # lockstep steps released by the timeout
@@ -655,7 +656,8 @@ class Vehicle:
                 late = now - deadline
                 if late > 0.001:
                     tm.late_steps += 1
-                    tm.max_late = max(tm.max_late, late)
+                    if late > tm.max_late:
+                        tm.max_late, tm.max_late_t = late, self.t
                 if late > 0.2:  # suspended or starved: skip ahead instead of bursting
                     tm.resyncs += 1
                     wall0 += late
@@ -701,19 +703,23 @@ class Vehicle:
         tm = self.timing
         wall = (tm.wall_end or time.perf_counter()) - tm.wall_start
         sim = self.t
-        rates = {}
+        rates, achieved = {}, {}
         for name, table in self.tables.items():
             rates[name] = {M.mavlink_map[mid].msgname: round(n / wall, 1) if wall > 0 else 0.0
                            for mid, n in table.sent.items() if n}
+            achieved[name] = {M.mavlink_map[mid].msgname: [round(req, 2), round(got, 2)]
+                              for mid, (req, got) in table.achieved(self.t).items()}
         return {
             "backend": self.backend, "sim_time": round(sim, 3), "wall_time": round(wall, 3),
             "real_time_factor": round(sim / wall, 3) if wall > 0 else 0.0,
             "steps": tm.steps, "late_steps": tm.late_steps, "max_late_ms": round(
-                tm.max_late * 1e3, 2), "resyncs": tm.resyncs,
+                tm.max_late * 1e3, 2), "max_late_at_s": round(tm.max_late_t, 3),
+            "resyncs": tm.resyncs,
             "step_ms_mean": round(tm.step_time_sum / tm.steps * 1e3, 3) if tm.steps else 0.0,
             "step_ms_max": round(tm.step_time_max * 1e3, 3),
             "lockstep_fresh": tm.lockstep_fresh, "lockstep_timeouts": tm.lockstep_timeouts,
-            "rates_hz_wall": rates, "counters": dict(self.counters),
+            "rates_hz_wall": rates, "rates_hz_requested_achieved": achieved,
+            "counters": dict(self.counters),
             "links": {lk.name: lk.stats.as_dict() for lk in self.links},
             "autopilot_stats": dict(getattr(self.autopilot, "stats", {}) or {}),
         }
@@ -721,8 +727,11 @@ class Vehicle:
     def summary(self) -> str:
         """One paragraph for the end of `offboard sim`."""
         s = self.stats()
-        off = s["rates_hz_wall"].get("offboard", {})
-        top = ", ".join(f"{k} {v:g}" for k, v in sorted(off.items(), key=lambda kv: -kv[1])[:4])
+        off = s["rates_hz_requested_achieved"].get("offboard", {})
+        fastest = sorted(off.items(), key=lambda kv: -kv[1][0])[:4]
+        wall_rates = s["rates_hz_wall"].get("offboard", {})
+        top = ", ".join(f"{k} {got:.1f}/{req:g} ({wall_rates.get(k, 0.0):.1f} wall avg)"
+                        for k, (req, got) in fastest)
         rx = s["links"].get("offboard", {})
         bad = sum(lk["rx_bad"] + lk["rx_exceptions"] for lk in s["links"].values())
         other = sum(lk["rx_other_system"] for lk in s["links"].values())
@@ -731,9 +740,11 @@ class Vehicle:
         text = (f"Vehicle {self.sysid} ({s['backend']}, {mode}) ran {s['sim_time']:.2f} s sim "
                 f"in {s['wall_time']:.2f} s wall (factor {s['real_time_factor']:.2f}), "
                 f"{s['steps']} steps of {self.dt * 1e3:g} ms: {s['late_steps']} late > 1 ms "
-                f"(max {s['max_late_ms']:.1f} ms), {s['resyncs']} resyncs, step compute "
+                f"(max {s['max_late_ms']:.1f} ms at t = {s['max_late_at_s']:.2f} s), "
+                f"{s['resyncs']} resyncs, step compute "
                 f"{s['step_ms_mean']:.3f} ms mean / {s['step_ms_max']:.2f} ms max. "
-                f"Offboard link rates (Hz wall): {top or 'none'}. Received "
+                f"Offboard link rates, achieved/requested Hz in sim time since set: "
+                f"{top or 'none'}. Received "
                 f"{rx.get('rx_messages', 0)} messages, {c['setpoints']} setpoints "
                 f"({c['setpoints_rejected']} rejected), {c['commands']} commands "
                 f"({c['commands_unsupported']} unsupported); ignored {bad} bad packets and "
