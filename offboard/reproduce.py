@@ -29,6 +29,8 @@ def add_arguments(p) -> None:
                    help="also re-run the headline with rtol/atol halved and report the change")
     t.add_argument("--perturbation", type=float, default=None,
                    help="override the headline relative perturbation p (effectiveness 1 + p)")
+    t.add_argument("--sweep", default=None, metavar="P1,P2,...",
+                   help="override the sweep's relative perturbations (each > -1)")
     t.add_argument("--jobs", type=int, default=None, help="worker processes (default: 2)")
     d = sub.add_parser("discrete", help="Section 6.1: discrete controller step response",
                        description="Section 6.1: rise, peak and settling times at T = 0.004 s")
@@ -63,6 +65,17 @@ def _run_table1(args) -> int:
 
             raise UserError("--perturbation: expected a number > -1")
         s = replace(s, perturbation=float(args.perturbation))
+    if args.sweep is not None:
+        from offboard.cli import UserError
+
+        try:
+            vals = [float(v) for v in args.sweep.split(",") if v.strip()]
+        except ValueError:
+            raise UserError(f"--sweep: expected comma-separated numbers, got {args.sweep!r}")\
+                from None
+        if not vals or any(not v > -1 for v in vals):
+            raise UserError("--sweep: expected numbers > -1")
+        s = replace(s, sweep=vals)
     res, trajs = run_table1(s, sweep=not args.no_sweep, check_accuracy=args.check_accuracy,
                             jobs=args.jobs)
     if args.plot:

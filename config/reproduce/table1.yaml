@@ -16,7 +16,7 @@ controllers: [ehgo-rls-di, ehgo-fl, dob-csmc]
 # stability (FL with a fast disturbance estimate is stable for perturbation > -1); the sweep
 # below shows the whole range.
 perturbation: 0.5
-sweep: [-0.9, -0.75, -0.5, 0.0, 0.5, 1.0, 2.0, 4.0]   # 0.5 reuses the headline runs
+sweep: [-0.9, -0.75, -0.65, -0.6, -0.5, 0.0, 0.5, 1.0, 2.0, 3.0, 4.0]  # 0.5: headline runs
 
 # ASSUMED: the RMSe window. The paper says "over the experiment time duration" without giving
 # it. We integrate t_end = 10 s and report RMSe over [0, 10] s (about 1.6 periods of the 2 pi s
@@ -49,7 +49,11 @@ solver:
   atol: 1.0e-3
   max_step: 0.05           # s
   sample_dt: 0.004         # s, output grid for RMSe and plots (the 250 Hz control grid)
-  wall_budget_s: 20.0      # a run that needs longer is stopped and reported as unfinished
+  max_evals: 200000        # right-hand-side evaluations; a run that needs more is stopped and
+                           # reported as unfinished (normal 10 s runs need 10-35k, the long
+                           # oscillatory transients at p = 6..9 up to 165k; a sustained ~kHz
+                           # torque oscillation collapses the step size and uses them up)
+  wall_budget_s: 60.0      # wall-clock backstop for the same
   divergence_m: 50.0       # position error that counts as diverged (also: tilt > 90 deg)
 
 paper:                     # Table 1 (RMSe, sum of four rms terms)

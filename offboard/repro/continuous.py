@@ -63,16 +63,19 @@ class ContinuousController(Protocol):
 class SolverSettings:
     """method: a solve_ivp method name (Radau, BDF, LSODA); rtol, atol: tolerances;
     max_step s; sample_dt s: output grid (RMSe and plots are computed on it);
-    wall_budget_s: a run that takes longer is stopped and reported as unfinished (a
-    controller that blows up drives the step size to zero); divergence_m: stop when the
-    position error exceeds it."""
+    max_evals: right-hand-side evaluations (Jacobian columns included) after which a run is
+    stopped and reported as unfinished: a sustained fast oscillation drives the step size
+    to microseconds (a well-behaved 10 s run needs 10-35k); counted, so the verdict does not
+    depend on the machine's load; wall_budget_s: the same in wall-clock seconds, a backstop;
+    divergence_m: stop when the position error exceeds it."""
 
     method: str = "Radau"
     rtol: float = 1e-6
     atol: float = 1e-6
     max_step: float = 0.05
     sample_dt: float = 0.002
-    wall_budget_s: float = 20.0
+    wall_budget_s: float = 60.0
+    max_evals: int = 80_000
     divergence_m: float = 50.0
 
 
@@ -137,18 +140,28 @@ def simulate_continuous(
     z0 = np.concatenate([x0, xc0])
     nfev = 0
     start = time.perf_counter()
+    memo: list = [None, None]
+
+    def ref_at(t: float) -> Reference:
+        # the solver evaluates many trial states at one t (a Jacobian is n columns at the
+        # same t): the reference depends on t only, so compute it once per t
+        if memo[0] != t:
+            memo[0], memo[1] = t, reference(t)
+        return memo[1]
 
     def rhs(t: float, z: np.ndarray) -> np.ndarray:
         nonlocal nfev
         nfev += 1
         if not np.all(np.isfinite(z)):
             raise _Stop(f"non-finite state at t = {t:.4f} s")
+        if nfev > s.max_evals:
+            raise _Stop(f"{s.max_evals} evaluations used up at t = {t:.4f} s", budget=True)
         if nfev % 256 == 0 and time.perf_counter() - start > s.wall_budget_s:
             raise _Stop(f"solver budget {s.wall_budget_s:g} s exceeded at t = {t:.4f} s",
                         budget=True)
         xp = z[:n_p]
         meas = plant.measure(t, xp)
-        ref = reference(t)
+        ref = ref_at(t)
         dxc, cmd = controller.derivative(t, z[n_p:], meas, ref)
         dxp = plant.rhs(t, xp, cmd.thrust, cmd.torque)
         return np.concatenate([dxp, dxc])
@@ -168,6 +181,8 @@ def simulate_continuous(
             msg = ode.step()
         except _Stop as e:
             diverged, unfinished, reason = not e.budget, e.budget, str(e)
+            if e.budget and ode.step_size is not None:
+                reason += f" (step size down to {ode.step_size:.1e} s: a fast oscillation)"
             break
         if ode.status == "failed":
             diverged, reason = True, f"solver failed at t = {ode.t:.4f} s: {msg}"

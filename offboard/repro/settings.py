@@ -83,7 +83,8 @@ def load_table1(path: str | Path = "table1") -> Table1Settings:
         atol=so.number("atol", 1e-6, positive=True),
         max_step=so.number("max_step", 0.05, positive=True),
         sample_dt=so.number("sample_dt", 0.002, positive=True),
-        wall_budget_s=so.number("wall_budget_s", 15.0, positive=True),
+        wall_budget_s=so.number("wall_budget_s", 60.0, positive=True),
+        max_evals=so.number("max_evals", 80_000, integer=True, min=1000),
         divergence_m=so.number("divergence_m", 50.0, positive=True))
     so.done()
     paper_s = s.section("paper", {})

@@ -96,8 +96,12 @@ def run_table1(settings: Table1Settings, *, sweep: bool = True, check_accuracy: 
                   for c in settings.controllers]
     results: list[tuple[str, float, Trajectory]] = []
     if jobs > 1:
+        # largest perturbations first: they are the slow ones (long oscillatory transients),
+        # so starting them early keeps both workers busy until the end
+        order = sorted(range(len(tasks)), key=lambda i: -abs(tasks[i][2]))
         with ProcessPoolExecutor(max_workers=jobs) as ex:
-            results = list(ex.map(_run_job, tasks))
+            futs = {i: ex.submit(_run_job, tasks[i]) for i in order}
+            results = [futs[i].result() for i in range(len(tasks))]
     else:
         results = [_run_job(t) for t in tasks]
     n_c = len(settings.controllers)
