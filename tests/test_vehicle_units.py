@@ -136,3 +136,17 @@ def test_link_counts_garbage_truncated_crc_bad_and_foreign_packets():
         assert len(link._parse(good)) == 1
     finally:
         link.close()
+
+
+def test_vehicle_options_wind_seed_and_validation():
+    from sim.vehicle import Vehicle, VehicleOptions
+
+    v = Vehicle(VehicleOptions.ephemeral(wind=5.0, seed=9))
+    try:
+        assert v.env.wind.mean_speed == 5.0 and v.env.wind.gusts and v.env.wind.seed == 9
+        assert v.env.ground_contact  # the vehicle always stands on the ground
+    finally:
+        v.close()
+    for bad in ({"speed": 0.0}, {"instance": -1}, {"port_offboard": 0}, {"step": 1.0}):
+        with pytest.raises(ValueError):
+            VehicleOptions(**bad).validate()
