@@ -619,8 +619,13 @@ class Vehicle:
         except ParamError as e:
             self.counters["param_sets_rejected"] += 1
             self.send_statustext(M.MAV_SEVERITY_WARNING, f"param {e}"[:50])
-        # PX4 answers with the value now in effect (the old one if the set was refused)
-        link.reply(m, self._param_value(name, self.params.index(name)))
+        # PX4 answers with the value now in effect (the old one if the set was refused), and
+        # tells the other links about a change
+        pv = self._param_value(name, self.params.index(name))
+        link.reply(m, pv)
+        for other in self.links:
+            if other is not link:
+                other.send(pv)
 
     def _param_value(self, name: str, index: int):
         spec = self.params.specs[name]
