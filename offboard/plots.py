@@ -15,7 +15,8 @@ import numpy as np
 
 _AX = ("x", "y", "z")
 _ANG = ("phi", "theta", "psi")
-_COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red")
+_COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown",
+           "tab:pink", "tab:gray", "tab:olive", "tab:cyan")
 
 
 def _pyplot():
@@ -143,11 +144,16 @@ def step_plot(curves: dict[str, tuple[np.ndarray, np.ndarray]], path: str | Path
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(8, 4.5))
     for j, (name, (t, y)) in enumerate(curves.items()):
-        ax.plot(t, y, color=_COLORS[j % 4], lw=1.2, label=name)
+        style = "k:" if name.startswith("ideal") else None
+        if style:
+            ax.plot(t, y, style, lw=1.5, label=name)
+        else:
+            ax.plot(t, y, color=_COLORS[j % len(_COLORS)], lw=1.2, label=name)
     ax.axhline(1.0, color="k", ls="--", lw=0.8)
     for b in (0.98, 1.02):
         ax.axhline(b, color="grey", ls=":", lw=0.6)
-    ax.set_ylim(-0.2, 1.6)
+    ax.set_ylim(-0.2, 1.4)
+    ax.set_xlim(0.0, min(3.0, max(float(t[-1]) for t, _ in curves.values())))
     ax.set_xlabel("t (s)")
     ax.set_ylabel("normalized response")
     ax.legend(fontsize=8)

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from offboard.repro.settings import DiscreteSettings
-from offboard.repro.stepinfo import second_order, step_metrics
+from offboard.repro.stepinfo import second_order, second_order_response, step_metrics
 from offboard.types import Reference
 
 
@@ -118,6 +118,10 @@ def run_discrete(settings: DiscreteSettings) -> tuple[dict, dict[str, tuple[np.n
             if not r["metrics"]["diverged"]:
                 curves[f"{axis} step, {form}"] = (r["t"], r["y"])
         axes[axis] = entry
+        if axis == next(iter(settings.steps)):
+            tt = np.linspace(0.0, settings.t_end, 1001)
+            curves[f"ideal s^2+{g.kx2[idx]:g}s+{g.kx1[idx]:g}"] = (
+                tt, second_order_response(g.kx1[idx], g.kx2[idx], tt))
     primary = next(iter(settings.steps))
     out = {
         "T_s": settings.dt,

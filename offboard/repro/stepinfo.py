@@ -50,25 +50,28 @@ def step_metrics(t, y, band: float = 0.02) -> dict[str, float | None]:
             "settling": opt(m.settling_time)}
 
 
+def second_order_response(k1: float, k2: float, t) -> np.ndarray:
+    """Unit-step response of s^2 + k2 s + k1 (exact), at times t (s)."""
+    t = np.asarray(t, dtype=float)
+    wn = math.sqrt(k1)
+    z = k2 / (2 * wn)
+    if z < 1:
+        wd = wn * math.sqrt(1 - z * z)
+        return 1 - np.exp(-z * wn * t) * (np.cos(wd * t) + z / math.sqrt(1 - z * z)
+                                          * np.sin(wd * t))
+    s1 = -wn * (z - math.sqrt(z * z - 1))
+    s2 = -wn * (z + math.sqrt(z * z - 1))
+    if abs(s1 - s2) < 1e-12:  # critically damped
+        return 1 - np.exp(s1 * t) * (1 - s1 * t)
+    return 1 + (s2 * np.exp(s1 * t) - s1 * np.exp(s2 * t)) / (s1 - s2)
+
+
 def second_order(k1: float, k2: float, t_end: float = 5.0, dt: float = 1e-4,
                  band: float = 0.02) -> dict[str, float | None]:
     """The same metrics for the ideal closed loop e'' + k2 e' + k1 e = 0 (the translational
     error dynamics of (12) with exact states): unit step of s^2 + k2 s + k1, exact solution."""
-    wn = math.sqrt(k1)
-    z = k2 / (2 * wn)
     t = np.arange(0.0, t_end + dt / 2, dt)
-    if z < 1:
-        wd = wn * math.sqrt(1 - z * z)
-        y = 1 - np.exp(-z * wn * t) * (np.cos(wd * t) + z / math.sqrt(1 - z * z)
-                                       * np.sin(wd * t))
-    else:  # critically/over-damped: numerical via the two real poles
-        s1 = -wn * (z - math.sqrt(z * z - 1))
-        s2 = -wn * (z + math.sqrt(z * z - 1))
-        if abs(s1 - s2) < 1e-12:
-            y = 1 - np.exp(s1 * t) * (1 - s1 * t)
-        else:
-            y = 1 + (s2 * np.exp(s1 * t) - s1 * np.exp(s2 * t)) / (s1 - s2)
-    out = step_metrics(t, y, band)
-    out["zeta"] = z
-    out["omega_n"] = wn
+    out = step_metrics(t, second_order_response(k1, k2, t), band)
+    out["zeta"] = k2 / (2 * math.sqrt(k1))
+    out["omega_n"] = math.sqrt(k1)
     return out
