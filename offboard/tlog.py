@@ -13,14 +13,19 @@ original field values; the bytes are a faithful re-encoding (sequence numbers ar
 counters of the re-encoder, not the originals; signing, if any, is not kept). Messages
 pymavlink's common dialect does not know are counted and skipped.
 
-The writer encodes in small chunks and sleeps between them so it never holds the GIL for long
-next to the 250 Hz loop.
+The re-encoding (JSON parsing + pymavlink packing, ~1000 messages/s) runs in a child process:
+in the flight process it measurably lengthened the control loop's latency tail (GIL), so the
+flight process only appends tuples to a deque and ships them in batches through a pipe.
+TlogWriter is the encoder (also usable in-process); TlogCapture is the flight-side capture.
 """
 
 from __future__ import annotations
 
 import ctypes
 import json
+import pickle
+import subprocess
+import sys
 import threading
 import time
 from collections import deque
@@ -53,36 +58,10 @@ class TlogWriter:
         self._unsub: list = []
         self._cb_refs: list = []
 
-    # ------------------------------------------------------------------ capture
     @classmethod
-    def attach(cls, link, path: str | Path) -> TlogWriter:
-        """Start capturing the traffic of a connected MavsdkLink."""
-        from mavsdk.cmavsdk_loader import _cmavsdk_lib as lib
-        from mavsdk.types import InterceptJsonCallback, MavsdkMessage
-
-        w = cls(path)
-        handle = link.mavsdk._mavsdk._handle
-        own = (link.mavsdk._mavsdk, )  # keep the instance referenced while subscribed
-        for direction in ("incoming", "outgoing"):
-            sub = getattr(lib, f"mavsdk_subscribe_{direction}_messages_json")
-            unsub = getattr(lib, f"mavsdk_unsubscribe_{direction}_messages_json")
-            sub.argtypes = [ctypes.c_void_p, InterceptJsonCallback, ctypes.c_void_p]
-            sub.restype = ctypes.c_void_p
-            unsub.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
-            unsub.restype = None
-            q = w._q
-
-            def on_msg(m: MavsdkMessage, _ud, q=q) -> int:
-                q.append((time.time(), m.message_name, m.system_id, m.component_id,
-                          m.fields_json))
-                return 1  # 1 = let the message through (0 would drop it)
-
-            cb = InterceptJsonCallback(on_msg)
-            w._cb_refs.append(cb)
-            h = sub(handle, cb, None)
-            w._unsub.append((unsub, handle, h, own))
-        w._thread.start()
-        return w
+    def attach(cls, link, path: str | Path) -> TlogCapture:
+        """Start capturing the traffic of a connected MavsdkLink (encoded in a subprocess)."""
+        return TlogCapture(link, path)
 
     # ------------------------------------------------------------------ encoding
     def _cls(self, name: str):
@@ -164,3 +143,103 @@ class TlogWriter:
         if not self._f.closed:
             self._drain()
             self._f.close()
+
+
+def _encoder_main(path: str) -> None:
+    """Child process (`python -c ...`, no multiprocessing, so scripts without a __main__ guard
+    work): length-prefixed pickled batches on stdin -> .tlog; prints "written skipped"."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the flight process decides when to stop
+    w = TlogWriter(path)
+    inp = sys.stdin.buffer
+    last_flush = time.monotonic()
+    while True:
+        head = inp.read(4)
+        if len(head) < 4:
+            break
+        data = inp.read(int.from_bytes(head, "big"))
+        w._q.extend(pickle.loads(data))
+        w._drain()
+        if time.monotonic() - last_flush > 1.0:
+            w._f.flush()
+            last_flush = time.monotonic()
+    w._drain()
+    w._f.close()
+    print(w.written, w.skipped, flush=True)
+
+
+class TlogCapture:
+    """Flight side: MAVSDK's JSON intercepts -> deque -> batches to the encoder process."""
+
+    def __init__(self, link, path: str | Path) -> None:
+        from mavsdk.cmavsdk_loader import _cmavsdk_lib as lib
+        from mavsdk.types import InterceptJsonCallback, MavsdkMessage
+
+        self.path = Path(path)
+        self.written = 0
+        self.skipped = 0
+        self._q: deque = deque()
+        self._proc = subprocess.Popen(
+            [sys.executable, "-c", "import sys; from offboard.tlog import _encoder_main; "
+             "_encoder_main(sys.argv[1])", str(self.path)],
+            stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._forward, name="tlog-forward", daemon=True)
+        self._unsub: list = []
+        self._cb_refs: list = []
+        handle = link.mavsdk._mavsdk._handle
+        own = (link.mavsdk._mavsdk, )  # keep the instance referenced while subscribed
+        q = self._q
+        for direction in ("incoming", "outgoing"):
+            sub = getattr(lib, f"mavsdk_subscribe_{direction}_messages_json")
+            unsub = getattr(lib, f"mavsdk_unsubscribe_{direction}_messages_json")
+            sub.argtypes = [ctypes.c_void_p, InterceptJsonCallback, ctypes.c_void_p]
+            sub.restype = ctypes.c_void_p
+            unsub.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
+            unsub.restype = None
+
+            def on_msg(m: MavsdkMessage, _ud, q=q) -> int:
+                q.append((time.time(), m.message_name, m.system_id, m.component_id,
+                          m.fields_json))
+                return 1  # 1 = let the message through (0 would drop it)
+
+            cb = InterceptJsonCallback(on_msg)
+            self._cb_refs.append(cb)
+            h = sub(handle, cb, None)
+            self._unsub.append((unsub, handle, h, own))
+        self._thread.start()
+
+    def _ship(self) -> None:
+        q = self._q
+        batch = [q.popleft() for _ in range(len(q))]
+        if batch:
+            data = pickle.dumps(batch, protocol=pickle.HIGHEST_PROTOCOL)
+            try:
+                self._proc.stdin.write(len(data).to_bytes(4, "big") + data)
+                self._proc.stdin.flush()
+            except (BrokenPipeError, OSError, ValueError):
+                pass
+
+    def _forward(self) -> None:
+        while not self._stop.wait(0.25):
+            self._ship()
+
+    def close(self) -> None:
+        """Stop capturing, let the encoder write everything, collect its counts. Idempotent."""
+        for unsub, handle, h, _own in self._unsub:
+            try:
+                unsub(handle, h)
+            except Exception:  # noqa: BLE001
+                pass
+        self._unsub.clear()
+        if self._stop.is_set():
+            return
+        self._stop.set()
+        self._thread.join(timeout=5.0)
+        self._ship()
+        try:
+            out, _ = self._proc.communicate(timeout=30.0)  # closes stdin: the child finishes
+            self.written, self.skipped = (int(x) for x in out.split()[:2])
+        except (subprocess.TimeoutExpired, ValueError, OSError):
+            self._proc.kill()
