@@ -29,6 +29,9 @@ def add_arguments(p) -> None:
                    help="also re-run the headline with rtol/atol halved and report the change")
     t.add_argument("--perturbation", type=float, default=None,
                    help="override the headline relative perturbation p (effectiveness 1 + p)")
+    t.add_argument("--gains", default=None, metavar="FILE",
+                   help="gains file for the EHGO controllers (default: the settings' "
+                        "paper_sim), e.g. a variant with rls_di.p_law: discrete")
     t.add_argument("--sweep", default=None, metavar="P1,P2,...",
                    help="override the sweep's relative perturbations (each > -1)")
     t.add_argument("--jobs", type=int, default=None, help="worker processes (default: 2)")
@@ -65,6 +68,11 @@ def _run_table1(args) -> int:
 
             raise UserError("--perturbation: expected a number > -1")
         s = replace(s, perturbation=float(args.perturbation))
+    if args.gains is not None:
+        from offboard.control.gains import load_gains
+
+        load_gains(args.gains)  # validate up front: one-line error before any worker starts
+        s = replace(s, gains=str(args.gains))
     if args.sweep is not None:
         from offboard.cli import UserError
 

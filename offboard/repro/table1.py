@@ -127,6 +127,8 @@ def run_table1(settings: Table1Settings, *, sweep: bool = True, check_accuracy: 
         },
         "controllers": controllers,
         "paper": dict(settings.paper),
+        "setup": {"airframe": settings.airframe, "gains": settings.gains, "sim": settings.sim,
+                  "mission": settings.mission, "settings": settings.file},
         "solver": {"method": settings.solver.method, "rtol": settings.solver.rtol,
                    "atol": settings.solver.atol, "max_step": settings.solver.max_step},
     }
@@ -179,6 +181,8 @@ def format_table1(res: dict) -> str:
         "Table 1 (Section 5): RMSe = rms(x1-xr) + rms(y1-yr) + rms(z1-zr) + rms(psi_r-psi1)",
         f"window {w[0]:g}-{w[1]:g} s; input-Jacobian perturbation: true torque effectiveness "
         f"x{1 + p['relative']:g} (D = {p['added_to_B_d']} 1/(kg m^2) added to B_d)",
+        f"airframe {res['setup']['airframe']}, EHGO gains {res['setup']['gains']}, "
+        f"sim {res['setup']['sim']}, mission {res['setup']['mission']}",
         "",
         f"{'controller':<13}{'paper':>10}{'ours':>10}{'diff':>9}   x / y / z / psi terms",
     ]
