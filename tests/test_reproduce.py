@@ -289,3 +289,19 @@ def test_discrete_reproduction_times_and_literal_divergence():
     assert x["literal"]["diverged"] is False and x["remedy"]["diverged"] is False
     assert x["literal"]["rise_0_100"] == pytest.approx(x["remedy"]["rise_0_100"], abs=0.01)
     assert "z step, remedy" in curves
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["table1", "--perturbation", "-3"], "--perturbation: expected a number > -1"),
+    (["table1", "--sweep", "a,b"], "--sweep: expected comma-separated numbers"),
+    (["table1", "--sweep", "0,-1"], "--sweep: expected numbers > -1"),
+    (["table1", "--gains", "no_such_gains"], "no_such_gains: file not found"),
+    (["table1", "--settings", "no_such_settings"], "no_such_settings: file not found"),
+    (["discrete", "--settings", "no_such_settings"], "no_such_settings: file not found"),
+])
+def test_reproduce_bad_input_is_one_line_and_exit_2(capsys, argv, message):
+    from offboard.cli import main
+
+    assert main(["reproduce", *argv]) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and "\n" not in err and "Traceback" not in err
