@@ -103,10 +103,38 @@ def time_simulation(airframe, gains: str, mission_name: str, sim_name: str) -> d
     res = simulate(ctrl, mission, airframe, env, dt=0.004, physics_dt=0.001, seed=0)
     # SimResult times only the loop (plant + controller + mission + recording), not the setup.
     t = np.asarray(res.arrays["t"], dtype=float)
-    return {"sim_steps_per_s": res.steps_per_s, "mission_realtime_factor": res.realtime_factor,
-            "sim_s": float(t[-1] - t[0]) if t.size > 1 else 0.0, "wall_s": res.wall_s,
-            "control_steps": res.steps, "diverged": bool(res.diverged),
-            "rmse_total": res.rmse.get("total")}
+    out = {"sim_steps_per_s": res.steps_per_s, "mission_realtime_factor": res.realtime_factor,
+           "sim_s": float(t[-1] - t[0]) if t.size > 1 else 0.0, "wall_s": res.wall_s,
+           "control_steps": res.steps, "diverged": bool(res.diverged),
+           "rmse_total": res.rmse.get("total")}
+    out["components_us"] = _components(airframe, env, mission)
+    out["components_us"]["loop_total"] = 1e6 / res.steps_per_s if res.steps_per_s else None
+    return out
+
+
+def _components(airframe, env, mission, n: int = 2000) -> dict[str, float]:
+    """Median us of the pieces of one closed-loop step besides the controller: the plant's
+    4 ms step (RK4 substeps at 1 kHz), its measurement, and the mission reference."""
+    from sim.plant import Plant
+
+    plant = Plant(airframe, env, rng_seed=0, position=(0.0, 0.0, -5.0))
+    hover = airframe.mass * airframe.g
+    clock = time.perf_counter_ns
+    tq = np.zeros(3)
+    pieces = {"plant_step": lambda k: plant.step(k * 0.004, 0.004, thrust=hover, torque=tq,
+                                                 max_substep=0.001),
+              "measurement": lambda k: plant.measurement(k * 0.004),
+              "reference": lambda k: mission.reference((k * 0.004) % max(mission.duration, 1.0))}
+    out = {}
+    for name, fn in pieces.items():
+        fn(0)  # warm (numba dispatch, caches)
+        ns = np.empty(n)
+        for k in range(n):
+            t0 = clock()
+            fn(k)
+            ns[k] = clock() - t0
+        out[name] = float(np.median(ns) / 1000.0)
+    return out
 
 
 def run_bench(args) -> dict:
@@ -145,6 +173,12 @@ def format_bench(res: dict) -> str:
         lines.append(f"  {res['sim_steps_per_s']:,.0f} control steps/s (target >= "
                      f"{TARGET_STEPS_PER_S:,.0f}), real-time factor "
                      f"{res['mission_realtime_factor']:.1f}x")
+        c = s.get("components_us", {})
+        if c:
+            lines.append("  per step, median us: " + ", ".join(
+                f"{k} {v:.1f}" for k, v in c.items() if v is not None)
+                + f" (+ controller {res['step_us'].get('ehgo-rls-di', {}).get('median', 0):.1f}"
+                  " in the table above)")
     return "\n".join(lines)
 
 

@@ -22,6 +22,9 @@ def test_bench_json_structure_and_finite_numbers(capsys):
     # the whole 70 s mission was flown at 4 ms, without diverging
     assert sim["control_steps"] == 17501 and abs(sim["sim_s"] - 70.0) < 1e-6
     assert not sim["diverged"]
+    comp = sim["components_us"]
+    assert set(comp) == {"plant_step", "measurement", "reference", "loop_total"}
+    assert all(v > 0 and math.isfinite(v) for v in comp.values())
     # steps/s and the real-time factor describe the same run: RTF = steps/s * dt (one step
     # more than periods flown)
     assert abs(res["mission_realtime_factor"] - res["sim_steps_per_s"] * 0.004) < (
