@@ -45,10 +45,26 @@ def _est(traj, key: str, cols: Sequence[int]) -> np.ndarray | None:
     return v[:, list(cols)]
 
 
-def fig3(traj, path: str | Path, title: str = "") -> Path:
+class _Window:
+    """A view of a trajectory restricted to t <= t_max (the paper enlarges the start of each
+    Fig. 3 panel to show the observer's peaking)."""
+
+    def __init__(self, traj, t_max: float) -> None:
+        m = traj.t <= t_max + 1e-12
+        for k, v in vars(traj).items():
+            if isinstance(v, np.ndarray) and v.shape[:1] == traj.t.shape:
+                v = v[m]
+            setattr(self, k, v)
+        self.estimates = {k: v[m] for k, v in getattr(traj, "estimates", {}).items()}
+
+
+def fig3(traj, path: str | Path, title: str = "", t_max: float | None = None) -> Path:
     """Nine panels like the paper's Fig. 3 (a)-(i) for one run; saves a PNG and returns its
-    path. Solid: truth / states; dashed: references or estimates."""
+    path. Solid: truth / states; dashed: references or estimates. t_max: plot only t <= t_max
+    (the enlarged start of the paper's figure)."""
     plt = _pyplot()
+    if t_max is not None:
+        traj = _Window(traj, t_max)
     t = traj.t
     fig, axs = plt.subplots(3, 3, figsize=(15, 10), sharex=True)
     a = axs.ravel()

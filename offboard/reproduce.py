@@ -23,7 +23,7 @@ def add_arguments(p) -> None:
     t.add_argument("--json", action="store_true", help="print one JSON object")
     t.add_argument("--plot", metavar="FILE.png",
                    help="write Fig. 4 style comparison to FILE.png and Fig. 3 style panels "
-                        "of EHGO-RLS-DI to FILE_fig3.png")
+                        "of EHGO-RLS-DI to FILE_fig3.png (first 0.5 s: FILE_fig3_start.png)")
     t.add_argument("--no-sweep", action="store_true", help="only the headline perturbation")
     t.add_argument("--check-accuracy", action="store_true",
                    help="also re-run the headline with rtol/atol halved and report the change")
@@ -96,7 +96,10 @@ def _run_table1(args) -> int:
         if "ehgo-rls-di" in trajs and trajs["ehgo-rls-di"].t.size:
             f3 = out.with_name(out.stem + "_fig3" + (out.suffix or ".png"))
             fig3(trajs["ehgo-rls-di"], f3, title="Fig. 3 style: EHGO-RLS-DI (Section 5)")
-            plots.append(str(f3))
+            f3s = out.with_name(out.stem + "_fig3_start" + (out.suffix or ".png"))
+            fig3(trajs["ehgo-rls-di"], f3s, t_max=0.5,
+                 title="Fig. 3 style, first 0.5 s enlarged (observer peaking, tilt limit)")
+            plots += [str(f3), str(f3s)]
         res["plots"] = plots
     if args.json:
         print(json.dumps(_clean(res), indent=2))
