@@ -305,3 +305,19 @@ def test_reproduce_bad_input_is_one_line_and_exit_2(capsys, argv, message):
     assert main(["reproduce", *argv]) == 2
     err = capsys.readouterr().err.strip()
     assert message in err and "\n" not in err and "Traceback" not in err
+
+
+def test_plots_write_png_files(tmp_path):
+    from offboard.plots import fig3, fig4, step_plot
+
+    t = np.linspace(0, 2, 201)
+    ref = np.column_stack([np.sin(t), np.cos(t), np.sin(t)])
+    tr = _traj(t, ref + 0.1, ref, np.zeros(t.size), np.zeros(t.size))
+    tr.estimates = {"X_hat": np.zeros((t.size, 6)), "sigma_Theta": np.ones((t.size, 3))}
+    tr.euler_rates = np.zeros((t.size, 3))
+    paths = [fig3(tr, tmp_path / "a.png"), fig3(tr, tmp_path / "b.png", t_max=0.5),
+             fig4([tr, tr], tmp_path / "c.png"),
+             step_plot({"y": (t, 1 - np.exp(-3 * t))}, tmp_path / "d.png")]
+    for p in paths:
+        data = p.read_bytes()
+        assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
