@@ -137,6 +137,12 @@ def run_discrete(settings: DiscreteSettings) -> tuple[dict, dict[str, tuple[np.n
         "primary": primary,
         "steps": axes,
     }
+    prim = axes[primary]["remedy"]
+    pp = settings.paper
+    out["primary_vs_paper_pct"] = {
+        k: (100.0 * (prim[m] - pp[q]) / pp[q] if prim.get(m) is not None else None)
+        for k, m, q in (("rise", "rise_0_100", "rise_s"), ("peak", "peak", "peak_s"),
+                        ("settling", "settling", "settling_s"))}
     return out, curves
 
 

@@ -137,6 +137,10 @@ def run_table1(settings: Table1Settings, *, sweep: bool = True, check_accuracy: 
     af = load_airframe(settings.airframe)
     out["perturbation"]["added_to_B_d"] = [round(float(v), 6) for v in
                                            perturbation_vector(af, settings.perturbation)]
+    for name, d in controllers.items():
+        pv = settings.paper.get(name)
+        d["vs_paper_pct"] = (100.0 * (d["rmse"] - pv) / pv if isinstance(pv, (int, float))
+                             and not isinstance(pv, bool) and d["rmse"] is not None else None)
     a, b = controllers.get("ehgo-rls-di"), controllers.get("ehgo-fl")
     if a and b and a["rmse"] is not None and b["rmse"] is not None:
         out["improvement_pct"] = 100.0 * (b["rmse"] - a["rmse"]) / b["rmse"]
