@@ -62,6 +62,10 @@ def _run_table1(args) -> int:
     from offboard.repro.table1 import format_table1, run_table1
 
     s = load_table1(args.settings)
+    if args.jobs is not None and args.jobs < 1:
+        from offboard.cli import UserError
+
+        raise UserError("--jobs: expected an integer >= 1")
     if args.perturbation is not None:
         if not args.perturbation > -1:
             from offboard.cli import UserError

@@ -296,6 +296,7 @@ def test_discrete_reproduction_times_and_literal_divergence():
     (["table1", "--sweep", "a,b"], "--sweep: expected comma-separated numbers"),
     (["table1", "--sweep", "0,-1"], "--sweep: expected numbers > -1"),
     (["table1", "--gains", "no_such_gains"], "no_such_gains: file not found"),
+    (["table1", "--jobs", "0"], "--jobs: expected an integer >= 1"),
     (["table1", "--settings", "no_such_settings"], "no_such_settings: file not found"),
     (["discrete", "--settings", "no_such_settings"], "no_such_settings: file not found"),
 ])
