@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import contextlib
 import json
 import math
 import os
@@ -245,10 +246,19 @@ async def fly(opts: FlyOptions, on_state=None, events: Events | None = None) -> 
         if link.value("armed", False):
             await _land_and_disarm(link, limits, ev)
     except LinkError as e:
-        if loop_result is None and not link.value("in_air", False):
-            raise
+        if loop_result is None and not link.value("armed", False):
+            raise  # nothing flying yet: a one-line error
         ev(f"error: {e}")
-        failsafe = failsafe or f"error: {e}"
+        end, failsafe = "failsafe", failsafe or f"error: {e}"
+        if link.value("armed", False):
+            await _land_and_disarm(link, limits, ev)
+    except Exception as e:  # a bug: still try to get the vehicle down, then show it
+        ev(f"internal error: {e!r}; leaving offboard and landing")
+        with contextlib.suppress(Exception):
+            await link.stop_offboard()
+        with contextlib.suppress(Exception):
+            await _land_and_disarm(link, limits, ev)
+        raise
     finally:
         signals.remove()
         if tlog is not None:
