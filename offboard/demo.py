@@ -95,9 +95,8 @@ def run(args) -> int:
     out = Console()
     if not out.is_terminal:
         out = Console(width=120)
-    print_rmse_table(res.rmse, title=f"Table 2 style RMSe: {args.controller} in "
-                     f"{args.sim} air (bundled vehicle) vs the paper's hardware flight",
-                     console=out)
+    print_rmse_table(res.rmse, title=f"RMSe, {args.controller}, {args.sim} air "
+                     "| paper Table 2 (hardware)", console=out)
     print_timing(res.timing, console=out)
     if res.failsafe:
         out.print(f"[red]failsafe: {res.failsafe}[/]")
