@@ -117,6 +117,15 @@ def new_run_dir(base: str | Path | None = None, tag: str = "") -> Path:
     return p
 
 
+def flight_gains(opts: FlyOptions) -> str | None:
+    """--gains, else FLIGHT_GAINS (paper_hw_ekf) for the EHGO controllers, else the baseline's."""
+    from offboard.control.factory import EHGO_CONTROLLERS, FLIGHT_GAINS
+
+    if opts.gains is None and opts.controller in EHGO_CONTROLLERS:
+        return FLIGHT_GAINS
+    return opts.gains
+
+
 def prepare(opts: FlyOptions):
     """Load and validate every input before touching the vehicle (ConfigError on bad input)."""
     from offboard.airframe import load_airframe
@@ -131,7 +140,7 @@ def prepare(opts: FlyOptions):
         raise ConfigError(f"--output: expected one of {', '.join(OUTPUTS)}, got {opts.output!r}")
     airframe = load_airframe(opts.airframe)
     mission = load_mission(opts.mission)
-    controller = build_controller(opts.controller, airframe, opts.gains, dt=0.004)
+    controller = build_controller(opts.controller, airframe, flight_gains(opts), dt=0.004)
     limits = load_safety(opts.safety)
     return airframe, mission, controller, limits
 
@@ -223,7 +232,8 @@ async def fly(opts: FlyOptions, on_state=None, events: Events | None = None) -> 
         extra = ["t_vehicle", *out.columns, "period_ms", "compute_ms", "latency_ms", "phase",
                  "failsafe"]
         meta = {"controller": controller.name, "mission": mission.name, "output": out.name,
-                "airframe": airframe.name, "url": opts.url, "gains": opts.gains or "default",
+                "airframe": airframe.name, "url": opts.url,
+                "gains": flight_gains(opts) or "default",
                 "rmse_window": "phase == tracking (offboard active, mission time 0..duration)"}
         with FlightLog(log_path, extra_columns=extra, meta=meta) as log:
             cl = ControlLoop(link, controller, mission, out, limits, home, log=log,
@@ -275,7 +285,7 @@ async def fly(opts: FlyOptions, on_state=None, events: Events | None = None) -> 
                        loop_result.track_time if loop_result else 0.0)
     (run_dir / "result.json").write_text(json.dumps(
         {**res.summary_json(), "end": end, "timing_full": timing,
-         "options": asdict(opts)}, indent=1))
+         "options": {**asdict(opts), "gains": flight_gains(opts)}}, indent=1))
     if events is None:
         ev.close()
     return res
@@ -318,7 +328,9 @@ def _rmse(log_path: Path) -> dict | None:
 # ---------------------------------------------------------------------- CLI
 def add_common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--airframe", default="paper_hw", help="airframe YAML (default paper_hw)")
-    p.add_argument("--gains", default=None, help="gains YAML (default: the controller's own)")
+    p.add_argument("--gains", default=None,
+                   help="gains YAML or name (default: paper_hw_ekf for the EHGO controllers, "
+                   "the baseline's own file otherwise)")
     p.add_argument("--safety", default="default", help="safety limits YAML in config/app/")
     p.add_argument("--log", dest="log_dir", default=None, metavar="DIR",
                    help="directory for flight.csv, flight.tlog, events.txt (default runs/<time>)")
@@ -339,9 +351,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "tcpout://HOST:PORT")
     p.add_argument("--mission", required=True, help="mission YAML or bundled name")
     p.add_argument("--controller", default="ehgo-rls-di", choices=CONTROLLERS)
-    p.add_argument("--output", default="actuator", choices=OUTPUTS,
-                   help="actuator: normalized torques (bundled vehicle, PX4 <= 1.13); "
-                        "rates: body rates + thrust (current PX4)")
+    # rates by default: PX4 v1.14+ ignores SET_ACTUATOR_CONTROL_TARGET in offboard
+    p.add_argument("--output", default="rates", choices=OUTPUTS,
+                   help="rates (default): body rates + thrust (current PX4); actuator: "
+                        "normalized torques + thrust (bundled vehicle, PX4 <= 1.13)")
     p.add_argument("--timeout", type=float, default=10.0, help="connect timeout, s")
     add_common(p)
 

@@ -22,8 +22,9 @@ class Measurement:
     """What the controller is allowed to see (output feedback: position and attitude only).
 
     t: time, s. position: NED, m. euler: (phi, theta, psi), rad.
-    velocity (NED, m/s) and body_rates (FRD, rad/s) are optional; only the PX4-style cascade
-    and DOB-CSMC may use them, the EHGO controllers never do.
+    velocity (NED, m/s) and body_rates (FRD, rad/s) are optional: the PX4-style cascade uses
+    them, and so does the EHGO's velocity-output variant (gains paper_hw_ekf: the paper's
+    hardware set, fed by the autopilot's EKF); the strict output-feedback gains never read them.
     """
 
     t: float

@@ -6,3 +6,9 @@ extends: paper_hw
 name: paper_hw_ekf
 observer:
   output: velocity
+# t_r of Command.body_rates must match the rate loop that tracks the setpoint (README, "Rates
+# output"): t_r = I / (MC_ROLLRATE_P * torque scale) = 0.0134 / (0.15 * 1.747 N m) = 0.051 s for
+# the bundled vehicle's PX4-default roll/pitch rate gains (yaw: 0.0235 / (0.2 * 1.142) = 0.10 s;
+# one scalar here, roll/pitch dominate tracking). Measured, hold/circle/hold, rates output,
+# lockstep, calm: RMSe total 0.87 with paper_hw's 0.02 s, 0.444 with 0.05 s, 0.440 with 0.1 s.
+rate_lookahead: 0.05

@@ -17,6 +17,12 @@ from offboard.config import ConfigError
 
 CONTROLLERS = ("ehgo-rls-di", "ehgo-fl", "dob-csmc", "pid")
 DEFAULT_GAINS = "paper_hw"
+# What the flying commands (fly, demo, compare) use for the EHGO controllers when no --gains is
+# given: the paper's hardware set as flown in Section 6.4, whose second-order EHGO observes
+# (velocity, sigma) from the EKF's velocities (Section 6.2). Every PX4 streams them, and without
+# the disturbance estimate (paper_hw) the vehicle sits ~0.35 m downwind in a 3.2 m/s wind.
+FLIGHT_GAINS = "paper_hw_ekf"
+EHGO_CONTROLLERS = ("ehgo-rls-di", "ehgo-fl")
 _BASELINES = {"dob-csmc": "offboard.control.dob_csmc", "pid": "offboard.control.pid"}
 
 
@@ -27,7 +33,7 @@ def build_controller(name: str, airframe, gains=None, dt: float = 0.004):
         from offboard.airframe import load_airframe
 
         airframe = load_airframe(airframe)
-    if name in ("ehgo-rls-di", "ehgo-fl"):
+    if name in EHGO_CONTROLLERS:
         from offboard.control.gains import Gains, load_gains
 
         g = gains if isinstance(gains, Gains) else load_gains(
