@@ -15,7 +15,7 @@ def _run(*args, timeout=40):
     return p.returncode, p.stdout, p.stderr
 
 
-def _one_line_error(rc, err, *words):
+def assert_one_line_error(rc, err, *words):
     assert rc == 2, err
     assert "Traceback" not in err
     lines = [ln for ln in err.splitlines() if ln.strip()]
@@ -30,13 +30,13 @@ def test_bad_mission_file(tmp_path):
                    "  - {type: hold, duration: -1}\n")
     rc, _, err = _run("fly", "--connect", "udpin://127.0.0.1:9", "--mission", str(bad),
                       "--no-dashboard")
-    _one_line_error(rc, err, "bad.yaml", "duration")
+    assert_one_line_error(rc, err, "bad.yaml", "duration")
 
 
 def test_missing_mission(tmp_path):
     rc, _, err = _run("fly", "--connect", "udpin://127.0.0.1:9", "--mission", "no_such_mission",
                       "--no-dashboard")
-    _one_line_error(rc, err, "no_such_mission")
+    assert_one_line_error(rc, err, "no_such_mission")
 
 
 def test_bad_gains(tmp_path):
@@ -44,7 +44,7 @@ def test_bad_gains(tmp_path):
     bad.write_text("this: [is, not, a, gains, file\n")
     rc, _, err = _run("fly", "--connect", "udpin://127.0.0.1:9", "--mission", "hold_circle_hold",
                       "--gains", str(bad), "--no-dashboard")
-    _one_line_error(rc, err, "gains.yaml")
+    assert_one_line_error(rc, err, "gains.yaml")
 
 
 def test_bad_safety_file(tmp_path):
@@ -52,13 +52,13 @@ def test_bad_safety_file(tmp_path):
     bad.write_text("geofence: {radius: -3, altitude_min: 0, altitude_max: 5}\n")
     rc, _, err = _run("fly", "--connect", "udpin://127.0.0.1:9", "--mission", "square",
                       "--safety", str(bad), "--no-dashboard")
-    _one_line_error(rc, err, "s.yaml", "radius")
+    assert_one_line_error(rc, err, "s.yaml", "radius")
 
 
 @pytest.mark.parametrize("url", ["bogus://x", "udpin://0.0.0.0:99999", "serial:///dev/nonexistent:57600"])
 def test_bad_url(url):
     rc, _, err = _run("fly", "--connect", url, "--mission", "square", "--no-dashboard")
-    _one_line_error(rc, err, "cannot open", url)
+    assert_one_line_error(rc, err, "cannot open", url)
 
 
 def test_no_vehicle_times_out():
@@ -69,13 +69,13 @@ def test_no_vehicle_times_out():
         port = s.getsockname()[1]
     rc, _, err = _run("fly", "--connect", f"udpin://127.0.0.1:{port}", "--mission", "square",
                       "--timeout", "1.5", "--no-dashboard")
-    _one_line_error(rc, err, "no autopilot", "1.5 s")
+    assert_one_line_error(rc, err, "no autopilot", "1.5 s")
 
 
 def test_report_bad_log(tmp_path):
     p = tmp_path / "x.csv"
     p.write_text("a,b\n1,2\n")
     rc, _, err = _run("report", str(p))
-    _one_line_error(rc, err, "x.csv", "not a flight log")
+    assert_one_line_error(rc, err, "x.csv", "not a flight log")
     rc, _, err = _run("report", str(tmp_path / "missing.csv"))
-    _one_line_error(rc, err, "missing.csv")
+    assert_one_line_error(rc, err, "missing.csv")
