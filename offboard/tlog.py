@@ -40,7 +40,8 @@ def _num(v, ftype: str):
 
 
 class TlogWriter:
-    """Collects MAVSDK's in/out traffic and writes it to `path`. Use attach() / close()."""
+    """Re-encodes queued (time, name, sysid, compid, fields JSON) records into a .tlog at `path`
+    (runs in the encoder child process). attach() starts capturing a live link."""
 
     def __init__(self, path: str | Path) -> None:
         from pymavlink.dialects.v20 import common as mavlink2
@@ -53,10 +54,6 @@ class TlogWriter:
         self._classes: dict[str, type | None] = {}
         self.written = 0
         self.skipped = 0
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, name="tlog-writer", daemon=True)
-        self._unsub: list = []
-        self._cb_refs: list = []
 
     @classmethod
     def attach(cls, link, path: str | Path) -> TlogCapture:
@@ -118,28 +115,8 @@ class TlogWriter:
             self._f.write(int(t * 1e6).to_bytes(8, "big") + pkt)
             self.written += 1
 
-    def _run(self) -> None:
-        last_flush = time.monotonic()
-        while not self._stop.is_set():
-            while self._q and not self._stop.is_set():
-                self._drain(16)
-                time.sleep(0.0005)  # give the GIL back to the control loop
-            if time.monotonic() - last_flush > 1.0:
-                self._f.flush()
-                last_flush = time.monotonic()
-            self._stop.wait(0.1)
-
     def close(self) -> None:
-        """Stop capturing, write what is queued, close the file. Idempotent."""
-        for unsub, handle, h, _own in self._unsub:
-            try:
-                unsub(handle, h)
-            except Exception:  # noqa: BLE001
-                pass
-        self._unsub.clear()
-        self._stop.set()
-        if self._thread.is_alive():
-            self._thread.join(timeout=5.0)
+        """Write what is queued and close the file. Idempotent."""
         if not self._f.closed:
             self._drain()
             self._f.close()

@@ -99,7 +99,6 @@ def test_tlog_reencodes_json_messages_readable_by_pymavlink(tmp_path):
                  '{"time_usec": 5, "group_mlx": 0, "target_system": 1, "target_component": 1,'
                  ' "controls": [0.1, 0.2, 0.3, 0.5, 0, 0, 0, 0]}'))
     w._q.append((1000.3, "NOT_A_MESSAGE", 1, 1, "{}"))
-    w._thread.start()
     w.close()
     assert w.written == 3 and w.skipped == 1
     m = mavutil.mavlink_connection(str(tmp_path / "x.tlog"))
