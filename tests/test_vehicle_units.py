@@ -150,3 +150,15 @@ def test_vehicle_options_wind_seed_and_validation():
     for bad in ({"speed": 0.0}, {"instance": -1}, {"port_offboard": 0}, {"step": 1.0}):
         with pytest.raises(ValueError):
             VehicleOptions(**bad).validate()
+
+
+def test_jitter_floor_reports_the_app_target_figures(capsys):
+    from sim import jitter
+
+    p = jitter.paced(0.1)
+    assert p["cycles"] == 25 and p["period_err_p99_ms"] >= 0.0
+    assert {"periods_over_8ms", "late_over_1ms", "period_err_over_0_5ms"} <= set(p)
+    s = jitter.stalls(0.05)
+    assert s["cpu_charged_gaps"] >= 0 and s["descheduled_gaps"] >= 0
+    assert jitter.main(["0.05"]) == 0
+    assert "no-work 250 Hz loop" in capsys.readouterr().out
