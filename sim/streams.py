@@ -14,6 +14,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
+from sim.plant import rotation_from_quat
+
 M = mavlink
 
 # Home of the simulated vehicle (PX4 SITL's default Zurich home), AMSL altitude m.
@@ -145,7 +147,7 @@ def b_local_position_ned(s: Snapshot) -> M.MAVLink_message:
 def b_odometry(s: Snapshot) -> M.MAVLink_message:
     # PX4: pose in MAV_FRAME_LOCAL_NED, velocity in the body frame (MAV_FRAME_BODY_FRD)
     w, x, y, z = map(float, s.quaternion)
-    Rt = _rot(s.quaternion).T
+    Rt = rotation_from_quat(s.quaternion).T
     vb = Rt @ s.velocity
     r = s.body_rates
     cov = [NAN] + [0.0] * 20
@@ -228,15 +230,6 @@ def b_attitude_target(s: Snapshot) -> M.MAVLink_message:
     return M.MAVLink_attitude_target_message(
         _ms(s.t), 0, [float(x) for x in s.q_sp], float(r[0]), float(r[1]), float(r[2]),
         float(s.thrust_sp))
-
-
-def _rot(q: np.ndarray) -> np.ndarray:
-    w, x, y, z = q
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-    ])
 
 
 Builder = Callable[[Snapshot], M.MAVLink_message]

@@ -41,6 +41,7 @@ from offboard.airframe import Airframe, load_airframe
 from sim import streams
 from sim.mavlink_io import Link, PortInUse
 from sim.params import ParamError, load_params
+from sim.plant import rotation_from_quat
 
 __all__ = ["VehicleOptions", "Endpoints", "Vehicle", "start_vehicle", "run_vehicle",
            "spawn_vehicle", "free_udp_port", "PortInUse"]
@@ -307,20 +308,8 @@ class Vehicle:
                   quaternion=mq, body_rates=np.asarray(mw, float).copy(), on_ground=on_ground)
 
     def landed_state(self) -> int:
-        ap = self.autopilot
-        ls = getattr(ap, "landed_state", None)
-        if callable(ls):
-            ls = ls()
-        if isinstance(ls, (int, np.integer)) or hasattr(ls, "value"):
-            return int(getattr(ls, "value", ls))
-        on_ground = self._truth()[4]
-        if not ap.armed or on_ground:
-            return M.MAV_LANDED_STATE_ON_GROUND
-        if ap.mode == "AUTO.TAKEOFF":
-            return M.MAV_LANDED_STATE_TAKEOFF
-        if ap.mode == "AUTO.LAND":
-            return M.MAV_LANDED_STATE_LANDING
-        return M.MAV_LANDED_STATE_IN_AIR
+        """MAV_LANDED_STATE, decided by the autopilot's land detector."""
+        return int(self.autopilot.landed_state)
 
     def system_status(self) -> int:
         ap = self.autopilot
@@ -375,7 +364,7 @@ class Vehicle:
         # specific force in body axes for HIGHRES_IMU: R^T (a - g)
         a = (vel - self._prev_vel) / self.dt
         self._prev_vel = vel.copy()
-        R = streams._rot(q)
+        R = rotation_from_quat(q)
         self._accel = R.T @ (a - np.array([0.0, 0.0, self.airframe.g]))
         if on_ground:
             self._accel = R.T @ np.array([0.0, 0.0, -self.airframe.g])
