@@ -566,21 +566,22 @@ class Autopilot:
                 self.stats["clamped"] += 1
             return min(max(t, 0.0), 1.0)
 
-        def vec(v, n) -> np.ndarray | None:
+        def vec(v, n, limit: float | None = None) -> np.ndarray | None:
+            """n finite values, each |x| <= limit if given; else counted and None."""
             a = np.asarray(v, dtype=float).reshape(-1)
             if a.shape != (n,):
                 return bad("range")
             if not np.all(np.isfinite(a)):
                 return bad("nonfinite")
+            if limit is not None and np.any(np.abs(a) > limit):
+                return bad("range")
             return a.copy()
 
         try:
             if isinstance(sp, RatesSetpoint):
-                r, t = vec(sp.rates, 3), None
+                r = vec(sp.rates, 3, _RATE_ABSURD)
                 if r is None:
                     return None
-                if np.any(np.abs(r) > _RATE_ABSURD):
-                    return bad("range")
                 t = thrust_ok(sp.thrust)
                 if t is None:
                     return None
@@ -601,11 +602,9 @@ class Autopilot:
                     return None
                 br = None
                 if sp.body_rates is not None:
-                    br = vec(sp.body_rates, 3)
+                    br = vec(sp.body_rates, 3, _RATE_ABSURD)
                     if br is None:
                         return None
-                    if np.any(np.abs(br) > _RATE_ABSURD):
-                        return bad("range")
                 return AttitudeSetpoint(qv / n, t, br)
             if isinstance(sp, ActuatorSetpoint):
                 c = vec(sp.controls, 4)
@@ -626,17 +625,13 @@ class Autopilot:
                 if sp.position is None and sp.velocity is None:
                     return bad("range")
                 if sp.position is not None:
-                    p = vec(sp.position, 3)
+                    p = vec(sp.position, 3, _POS_ABSURD)
                     if p is None:
                         return None
-                    if np.any(np.abs(p) > _POS_ABSURD):
-                        return bad("range")
                 if sp.velocity is not None:
-                    v = vec(sp.velocity, 3)
+                    v = vec(sp.velocity, 3, _VEL_ABSURD)
                     if v is None:
                         return None
-                    if np.any(np.abs(v) > _VEL_ABSURD):
-                        return bad("range")
                 yaw = None
                 if sp.yaw is not None:
                     yaw = float(sp.yaw)
