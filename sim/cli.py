@@ -14,44 +14,28 @@ import threading
 from offboard.config import ConfigError
 
 
-def _port(s: str) -> int:
-    try:
-        v = int(s)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a UDP port number, got {s!r}") from None
-    if not 0 <= v <= 65535:
-        raise argparse.ArgumentTypeError(f"expected a UDP port 0..65535, got {v}")
-    return v
+def _number(kind: type, ok, rule: str, noun: str | None = None):
+    """argparse type: parse as int or float (else 'expected <noun>'), then require ok(v)
+    (else 'expected <rule>')."""
+    noun = noun or ("an integer" if kind is int else "a number")
+
+    def parse(s: str):
+        try:
+            v = kind(s)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected {noun}, got {s!r}") from None
+        if not (math.isfinite(v) and ok(v)):
+            shown = v if kind is int else repr(s)
+            raise argparse.ArgumentTypeError(f"expected {rule}, got {shown}")
+        return v
+
+    return parse
 
 
-def _positive(s: str) -> float:
-    try:
-        v = float(s)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {s!r}") from None
-    if not (math.isfinite(v) and v > 0):
-        raise argparse.ArgumentTypeError(f"expected a number > 0, got {s!r}")
-    return v
-
-
-def _nonneg(s: str) -> float:
-    try:
-        v = float(s)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {s!r}") from None
-    if not (math.isfinite(v) and v >= 0):
-        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {s!r}")
-    return v
-
-
-def _nonneg_int(s: str) -> int:
-    try:
-        v = int(s)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, got {s!r}") from None
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {v}")
-    return v
+_port = _number(int, lambda v: 0 <= v <= 65535, "a UDP port 0..65535", "a UDP port number")
+_positive = _number(float, lambda v: v > 0, "a number > 0")
+_nonneg = _number(float, lambda v: v >= 0, "a number >= 0")
+_nonneg_int = _number(int, lambda v: v >= 0, "an integer >= 0")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
