@@ -58,6 +58,14 @@ class _Window:
         self.estimates = {k: v[m] for k, v in getattr(traj, "estimates", {}).items()}
 
 
+def _save(plt, fig, path: str | Path) -> Path:
+    fig.tight_layout()
+    out = Path(path)
+    fig.savefig(out, dpi=90)
+    plt.close(fig)
+    return out
+
+
 def fig3(traj, path: str | Path, title: str = "", t_max: float | None = None) -> Path:
     """Nine panels like the paper's Fig. 3 (a)-(i) for one run; saves a PNG and returns its
     path. Solid: truth / states; dashed: references or estimates. t_max: plot only t <= t_max
@@ -115,11 +123,7 @@ def fig3(traj, path: str | Path, title: str = "", t_max: float | None = None) ->
     for ax in axs[-1]:
         ax.set_xlabel("t (s)")
     fig.suptitle(title or f"Fig. 3 style: {traj.name}")
-    fig.tight_layout()
-    out = Path(path)
-    fig.savefig(out, dpi=90)
-    plt.close(fig)
-    return out
+    return _save(plt, fig, path)
 
 
 def fig4(trajs: Sequence, path: str | Path, title: str = "") -> Path:
@@ -147,11 +151,7 @@ def fig4(trajs: Sequence, path: str | Path, title: str = "") -> Path:
     axs[0].legend(fontsize=8, loc="upper right")
     axs[-1].set_xlabel("t (s)")
     fig.suptitle(title or "Fig. 4 style: controllers compared")
-    fig.tight_layout()
-    out = Path(path)
-    fig.savefig(out, dpi=90)
-    plt.close(fig)
-    return out
+    return _save(plt, fig, path)
 
 
 def step_plot(curves: dict[str, tuple[np.ndarray, np.ndarray]], path: str | Path,
@@ -174,8 +174,4 @@ def step_plot(curves: dict[str, tuple[np.ndarray, np.ndarray]], path: str | Path
     ax.set_ylabel("normalized response")
     ax.legend(fontsize=8)
     ax.set_title(title or "step response")
-    fig.tight_layout()
-    out = Path(path)
-    fig.savefig(out, dpi=90)
-    plt.close(fig)
-    return out
+    return _save(plt, fig, path)
