@@ -177,6 +177,26 @@ def _altitude(link, home) -> float:
     return math.nan if pv is None else -(pv.value.position[2] - home[2])
 
 
+async def _refuse_ignored_output(link, output: str) -> None:
+    """LinkError (one line; link closed) if the autopilot would silently ignore `output`'s
+    setpoints: PX4 >= 1.14 accepts offboard start with actuator setpoints and then flies
+    on without them (offboard.output.followed_outputs has the rule and its evidence)."""
+    from offboard.link.mavsdk_link import LinkError
+    from offboard.output import followed_outputs
+
+    if output in followed_outputs(None):
+        return  # followed by every autopilot we know: no need to wait for the version
+    version = await link.autopilot_version()
+    if output in followed_outputs(version):
+        return
+    link.close()
+    who = ("did not report its version (AUTOPILOT_VERSION) within 3 s" if version is None
+           else f"is PX4 {'.'.join(map(str, version))}")
+    raise LinkError(f"--output {output}: the autopilot {who}; PX4 >= 1.14 ignores "
+                    "SET_ACTUATOR_CONTROL_TARGET in offboard, so nothing would fly the "
+                    "setpoints; use --output rates")
+
+
 async def fly(opts: FlyOptions, on_state=None, events: Events | None = None) -> FlightResult:
     """One complete flight. Raises ConfigError / LinkError before takeoff on bad input or
     no vehicle; after takeoff every problem ends in a failsafe and a FlightResult."""
@@ -190,6 +210,7 @@ async def fly(opts: FlyOptions, on_state=None, events: Events | None = None) -> 
     # connect first: a bad URL or no vehicle is one line and leaves no run directory behind
     t_connect = time.perf_counter()
     link = await MavsdkLink.connect(opts.url, opts.connect_timeout)
+    await _refuse_ignored_output(link, opts.output)  # before arming: PX4 >= 1.14 vs actuator
     run_dir = new_run_dir(opts.log_dir)
     log_path = run_dir / "flight.csv"
     ev = events or Events(run_dir / "events.txt", opts.echo_events)

@@ -318,6 +318,30 @@ class MavsdkLink:
         p, q, r = (float(x) / DEG for x in body_rates_rad_s)
         self._off.set_attitude_rate(self._AttitudeRate(p, q, r, float(thrust)))
 
+    # ------------------------------------------------------------------ autopilot identity
+    async def autopilot_version(self, timeout: float = 3.0) -> tuple[int, int, int] | None:
+        """Flight software (major, minor, patch) from AUTOPILOT_VERSION (MAVSDK Info plugin),
+        or None when the autopilot did not report one within timeout s.
+
+        MAVSDK requests AUTOPILOT_VERSION on connect; until the answer is in, get_version()
+        raises InformationNotReceivedYet, so poll (every 0.1 s) instead of failing at once."""
+        from mavsdk.asyncio.plugins.info import InfoAsync, InfoError
+
+        info = InfoAsync(self.system)
+        t_end = time.perf_counter() + timeout
+        while True:
+            try:
+                v = await info.get_version()
+            except InfoError:
+                v = None
+            if v is not None and (v.flight_sw_major, v.flight_sw_minor,
+                                  v.flight_sw_patch) != (0, 0, 0):
+                return (int(v.flight_sw_major), int(v.flight_sw_minor),
+                        int(v.flight_sw_patch))
+            if time.perf_counter() >= t_end:
+                return None
+            await asyncio.sleep(0.1)
+
     # ------------------------------------------------------------------ actions
     async def _act(self, what: str, coro) -> None:
         try:
