@@ -21,6 +21,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "missions": ("offboard.mission.cli", "list the bundled missions"),
     "report": ("offboard.report", "RMSe table and plots from a flight log"),
     "compare": ("offboard.compare", "fly several controllers against the bundled vehicle"),
+    "px4-sitl": ("offboard.px4_sitl", "run a real PX4 SITL (SIH quadrotor) in the foreground"),
 }
 
 
