@@ -316,23 +316,12 @@ def _wait_ready(px4: Px4Sitl, timeout: float, t_start: float) -> None:
         time.sleep(0.1)
 
 
-def ulog_complete(path: Path) -> bool:
-    """The ULog parses to its end with no corruption (PX4 closed it cleanly). Only a tiny topic
-    is unpacked, so this costs a file scan, not a full parse."""
-    from pyulog import ULog
-
-    try:
-        return not ULog(str(path), ["vehicle_status"]).file_corruption
-    except Exception:  # pyulog raises assorted errors on a truncated header
-        return False
-
-
 @contextlib.contextmanager
 def px4_sitl(instance: int | None = None, workdir: str | Path | None = None, speed: float = 1.0,
              ready_timeout: float = 60.0, launcher: Px4Launcher | None = None,
              ulog_dest: str | Path | None = None, keep_workdir: bool = True,
              instances: Iterable[int] = DEFAULT_INSTANCES,
-             check_ulog: bool = True) -> Iterator[Px4Sitl]:
+             check_ulog: bool = True, sigint_timeout: float = 15.0) -> Iterator[Px4Sitl]:
     """Start PX4 SITL, wait until it can arm, yield a Px4Sitl, stop it on exit.
 
     instance: PX4 instance N (None: the first free one of `instances`). workdir: PX4's working
@@ -342,7 +331,8 @@ def px4_sitl(instance: int | None = None, workdir: str | Path | None = None, spe
     find_px4_sitl(). ulog_dest: directory the ULogs (and px4.out) are copied to after PX4 has
     stopped. keep_workdir: False deletes a temporary workdir after that copy (a workdir the
     caller gave is never deleted). check_ulog: verify the newest ULog is complete after
-    shutdown (result in .ulog_ok). Raises Px4SitlError (one line) if PX4 fails to start,
+    shutdown (result in .ulog_ok). sigint_timeout: s PX4 gets to shut down cleanly after
+    SIGINT before SIGTERM. Raises Px4SitlError (one line) if PX4 fails to start,
     ConfigError if no PX4 SITL is configured.
     """
     if launcher is None:
@@ -373,9 +363,11 @@ def px4_sitl(instance: int | None = None, workdir: str | Path | None = None, spe
         _wait_ready(px4, ready_timeout, t_start)
         yield px4
     finally:
-        px4.stop()
+        px4.stop(sigint_timeout)
         newest = px4.newest_ulog()
         if check_ulog and newest is not None:
+            from offboard.ulog import ulog_complete
+
             px4.ulog_ok = ulog_complete(newest)
         if ulog_dest is not None:
             px4.saved_ulogs = _save_outputs(px4, Path(ulog_dest))

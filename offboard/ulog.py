@@ -10,30 +10,34 @@ position at send time may be 0-2 samples older than the attitude). Measured on P
 hovering at 3 m: every logged row equals a ULog sample (float32-exact), 97.6 % of them the one
 at or before t_vehicle and the rest the neighbouring one (4 ms off either way): max 2.4 mm.
 
-Frames. vehicle_local_position_groundtruth is NOT in the EKF's local frame. SIH publishes it
-relative to its own fixed origin (SIH_LOC_LAT0, SIH_LOC_LON0, SIH_LOC_H0: the vehicle starts
-at ~0, 0, 0), while the EKF's origin (vehicle_local_position.ref_lat/ref_lon/ref_alt) is set
-from its first GNSS fix, which is noisy: the two origins differ by ~0.1-0.3 m per axis, a
-different amount on every start (measured: N 0.02, E -0.19, D +0.18 m on one start). The
-offset is known exactly from the two ref points, so `gt_in_ekf_frame` moves ground truth into
-the EKF frame (azimuthal equidistant projection of the EKF origin from the SIH origin, as PX4
-projects; R = 6371 km). What is left, estimate - ground truth in the same frame, is the EKF's
-own error: on the ground a few cm horizontally but ~0.1-0.3 m vertically (baro/GNSS height),
-and it drifts in flight (0.2-0.3 m, see DESIGN.md).
+Frames (checked standing on the ground after "Ready for takeoff!", and hovering).
+vehicle_local_position_groundtruth is NOT in the EKF's local frame. SIH publishes it relative
+to its own fixed origin (SIH_LOC_LAT0, SIH_LOC_LON0, SIH_LOC_H0), where it also spawns the
+vehicle (ground truth on the ground: 0, 0, ~0). The EKF's origin (vehicle_local_position
+ref_lat/ref_lon/ref_alt) is its first GNSS fix, which is noisy: on three starts it was (0.02,
+-0.19, 0.18), (0.37, 0.02, 0.06) and (0.18, -0.12, 0.35) m away from SIH's origin (N, E, D),
+different every time. `ekf_origin_in_gt_frame` computes that offset exactly from the two
+reference points (azimuthal equidistant projection, as PX4 projects, R = 6371 km) and
+`gt_in_ekf_frame` moves ground truth into the EKF frame with it. Neither frame makes estimate -
+truth vanish: the EKF follows the GNSS noise, which wanders: standing on the ground for 5 s
+after "Ready", the mean was (-0.18, 0.00, +0.35) m in SIH's frame and (+0.18, 0.01, +0.41) m in
+the EKF frame on one start, (-0.12, 0.04, -0.32) and (+0.06, -0.08, +0.02) m on another; in a 3
+m hover its rms was (0.04, 0.18, 0.07) m with 0.2-0.3 m excursions (see DESIGN.md).
 
-Which ground-truth error is fair. The reference is given in the EKF frame (the only frame the
-vehicle knows), so the primary figure, "gt", is ground truth in the EKF frame vs reference:
-where the vehicle really was relative to where it was told to be, EKF error included (a real
-flight would have it too). Reported beside it:
-  "gt_raw"     ground truth in SIH's frame vs reference (origin offset included: not fair,
-               shown so nobody mistakes it for the controller's error);
-  "gt_start"   ground truth with the constant estimate-vs-truth offset at tracking start
-               (mean over the first `start_window` s) removed: the controller's error plus the
-               EKF's drift during the window only;
-  "estimate"   the logged estimate vs reference, what the app itself reports.
+Which ground-truth error is fair. Missions are relative: the app anchors the reference at
+the EKF position where tracking starts. So the primary figure, "gt", expresses ground truth
+relative to where the vehicle truly was at that moment: ground truth plus the (constant)
+estimate - truth offset at tracking start (mean over the first `start_window` s, a time over
+which the EKF barely moves). It is the true deviation from the mission as the user meant it,
+including the EKF's drift during the window (the vehicle really went there). Reported beside
+it, so nobody has to take this choice on trust:
+  "gt_geodetic" ground truth moved into the EKF frame via the two origins: true error against
+                the reference read as absolute coordinates (adds the GNSS error at start);
+  "gt_raw"      ground truth in SIH's frame vs the reference (mixes in the origin offset);
+  "estimate"    the logged estimate vs reference, what the app itself reports.
 All use the paper's RMSe (offboard.metrics.rmse) over rows with phase == "tracking", yaw from
 vehicle_attitude_groundtruth (heading needs no origin shift). Ground truth is linearly
-interpolated at t_vehicle (logged at 50 Hz position / 100 Hz attitude).
+interpolated at t_vehicle on its timestamp_sample (logged at 50 Hz position, 100 Hz attitude).
 """
 
 from __future__ import annotations
@@ -71,6 +75,15 @@ def load(path: str | Path, topics: Sequence[str] | None = None):
     from pyulog import ULog
 
     return ULog(str(path), list(topics) if topics is not None else None)
+
+
+def ulog_complete(path: str | Path) -> bool:
+    """The ULog parses to its end with no corruption (PX4 closed it cleanly). Only a tiny topic
+    is unpacked, so this costs a file scan, not a full parse."""
+    try:
+        return not load(path, ["vehicle_status"]).file_corruption
+    except Exception:  # pyulog raises assorted errors on a truncated header
+        return False
 
 
 def topic(ulog, name: str, multi_id: int = 0) -> dict[str, np.ndarray]:
@@ -248,11 +261,12 @@ def ground_truth_rmse(flight_csv_path: str | Path | dict, ulog_path: str | Path,
                       start_window: float = 1.0) -> dict:
     """The paper's RMSe (per axis and total) of ground truth against the reference over the
     flight log's tracking rows, in the variants described in the module docstring:
-    {"gt", "gt_raw", "gt_start", "estimate"} each {"x", "y", "z", "psi", "total"} (m, rad).
+    {"gt", "gt_geodetic", "gt_raw", "estimate"} each {"x", "y", "z", "psi", "total"} (m, rad).
     Also: "est_minus_gt" {"mean", "rms", "max"} per axis (m, EKF frame, tracking rows),
-    "origin_offset" (EKF origin in SIH frame, m, at tracking start), "start_offset" (removed
-    in gt_start, m), "alignment" (see alignment(); over the tracking rows), "rows" (used),
-    "window" (t and t_vehicle span, s). flight_csv_path may also be a read_log() dict."""
+    "origin_offset" (EKF origin in SIH frame, m, at tracking start), "start_offset" (estimate
+    - truth at tracking start, EKF frame, m: added to ground truth for "gt"), "alignment"
+    (see alignment(); over the tracking rows), "rows" (used), "window" (t and t_vehicle
+    span, s). flight_csv_path may also be a read_log() dict."""
     log = flight_csv_path if isinstance(flight_csv_path, dict) else read_log(flight_csv_path)
     if "t_vehicle" not in log:
         raise ValueError("flight log has no t_vehicle column (PX4 boot time): not an app log")
@@ -279,9 +293,9 @@ def ground_truth_rmse(flight_csv_path: str | Path | dict, ulog_path: str | Path,
     start_offset = d[start].mean(axis=0) if start.any() else np.full(3, np.nan)
     nan3 = [math.nan] * 3
     out = {
-        "gt": variant(gt),
+        "gt": variant(gt + start_offset),
+        "gt_geodetic": variant(gt),
         "gt_raw": variant(gt + origin),
-        "gt_start": variant(gt + start_offset),
         "estimate": rmse(sel),
         "est_minus_gt": {
             "mean": d.mean(axis=0).tolist() if len(d) else nan3,
@@ -303,8 +317,8 @@ def format_report(r: dict) -> str:
     lines = [f"RMSe over {r['rows']} tracking rows (m, rad)      "
              + "  ".join(f"{k:>7}" for k in (*AXES, "total"))]
     for name, label in (("estimate", "estimate vs reference"),
-                        ("gt", "ground truth (EKF frame)"),
-                        ("gt_start", "ground truth, start offset off"),
+                        ("gt", "ground truth, anchored at start"),
+                        ("gt_geodetic", "ground truth, EKF frame (geodetic)"),
                         ("gt_raw", "ground truth, SIH frame (raw)")):
         lines.append(f"  {label:<34}" + "  ".join(f"{r[name][k]:7.4f}" for k in (*AXES, "total")))
     e = r["est_minus_gt"]

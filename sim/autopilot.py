@@ -174,7 +174,8 @@ class Autopilot:
         self._gains_checked = -math.inf
         self._build_loops()
 
-        self.mode = "POSCTL"
+        # PX4 boots into Hold: commander's UserModeIntention starts at NAVIGATION_STATE_AUTO_LOITER
+        self.mode = "AUTO.LOITER"
         self.armed = False
         self.landed = True
         self.home: np.ndarray | None = None
