@@ -76,7 +76,7 @@ def test_arm_disarm_on_ground():
     assert f.ap.arm(f.t) == CommandResult.ACCEPTED and f.ap.armed
     assert f.ap.arm(f.t) == CommandResult.ACCEPTED  # already armed on the ground
     f.run(0.5)
-    assert f.altitude < 0.01  # armed in POSCTL on the ground: idles, does not climb
+    assert f.altitude < 0.01  # armed in Hold on the ground: idles, does not climb
     assert f.ap.disarm(f.t) == CommandResult.ACCEPTED and not f.ap.armed
     texts = [t for _, t in f.ap.pop_status_texts()]
     assert "Armed by external command" in texts and f.ap.pop_status_texts() == []
@@ -106,7 +106,7 @@ def test_auto_preflight_disarm():
 def test_unknown_mode_unsupported():
     f = Flight()
     assert f.ap.set_mode(f.t, "AUTO.MISSION") == CommandResult.UNSUPPORTED
-    assert f.ap.mode == "POSCTL"
+    assert f.ap.mode == "AUTO.LOITER"  # unchanged: PX4 boots into Hold
 
 
 def test_offboard_needs_proof_of_life():
