@@ -1,6 +1,7 @@
 """EHGO (3)/(26): convergence to a known signal's states and disturbance, all variants, and
 the discrete update() being the forward-Euler step of the continuous derivative()."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -93,7 +94,8 @@ def _moved(name, gains):
     ref = Reference([0.0, 0.0, -3.0], yaw=0.2)
     c.reset(meas, ref)
     c.update(meas, ref)  # move away from the reset state so all terms are non-zero
-    return c, meas, ref
+    # the next sample, one period later (a repeated sample time integrates nothing)
+    return c, dataclasses.replace(meas, t=0.004), ref
 
 
 def test_fl_update_is_forward_euler_of_derivative():
@@ -133,7 +135,7 @@ def test_body_rate_setpoint_and_estimates_layout():
     th = cmd.estimates["Theta_hat"]
     w = body_rates_from_euler_rates(th[[0, 2, 4]], th[[1, 3, 5]])
     Iv = np.asarray(AF.inertia)
-    expect = w + c.gains.rate_lookahead * (cmd.torque - np.cross(w, Iv * w)) / Iv
+    expect = w + np.asarray(c.gains.rate_lookahead) * (cmd.torque - np.cross(w, Iv * w)) / Iv
     assert np.allclose(cmd.body_rates, expect)
     assert np.linalg.norm(cmd.body_rates - w) > 1e-3  # the torque term is really there
     assert {k: v.shape for k, v in cmd.estimates.items()} == {
@@ -142,3 +144,60 @@ def test_body_rate_setpoint_and_estimates_layout():
     r.reset(meas, ref)
     est = r.update(meas, ref).estimates
     assert est["P"].shape == (3, 3) and est["U_R"].shape == (3,)
+
+
+def test_mixed_groups_position_translational_velocity_rotational():
+    """A third-order position-output x, y, z beside a second-order rate-output phi, theta, psi
+    (the px4_sih set): sigma_X from position alone, sigma_Theta from the measured rates."""
+    g = ObserverGains(3, "position", 0.01, (0.15, 0.0075, 0.000125), (0.4, 0.04),
+                      rotational_order=2, rotational_output="velocity")
+    c = 1.5  # constant z acceleration, m/s^2, level attitude
+
+    def climb(t):
+        # no measured velocity at all: NaN must not leak into the position-output axes
+        return [0.0, 0.0, 0.5 * c * t * t, 0.0, 0.0, 0.0], [math.nan] * 3 + [0.0] * 3
+
+    obs = Ehgo(g, AF.mass, AF.g, AF.inertia)
+    _run(obs, 0.004, 10.0, climb)
+    assert abs(obs.s[2] - c) < 1e-3 and abs(obs.q2[2] - c * 10.0) < 1e-2
+
+    def roll(t):  # phi = 0.1 sin t with zero torque: sigma_phi = phi'' = -0.1 sin t
+        return [0.0, 0.0, 0.0, 0.1 * math.sin(t), 0.0, 0.0], \
+            [math.nan] * 3 + [0.1 * math.cos(t), 0.0, 0.0]
+
+    obs = Ehgo(g, AF.mass, AF.g, AF.inertia)
+    t = _run(obs, 0.004, 10.0, roll)
+    assert abs(obs.s[3] + 0.1 * math.sin(t)) < 0.01
+    assert all(math.isfinite(v) for v in obs.q1 + obs.q2 + obs.s)
+
+
+def test_update_integrates_the_true_sample_interval():
+    """Fed at irregular times (PX4 SITL streams ATTITUDE at 4-12 ms), the controller's
+    observer follows the same trajectory as one fed at 4 ms: a 1.2 m/s climb is estimated as
+    1.2 m/s either way, where a fixed-T step would read 1.2 * T / h."""
+    rng = np.random.default_rng(1)
+    est = []
+    for irregular in (False, True):
+        c = build_controller("ehgo-fl", AF, "paper_hw")
+        ref = Reference([0.0, 0.0, -3.0])
+        t = 0.0
+        m = Measurement(t, [0.0, 0.0, -3.0], [0.0, 0.0, 0.0])
+        c.reset(m, ref)
+        while t < 6.0:
+            t += float(rng.choice([0.004, 0.008, 0.012])) if irregular else 0.004
+            ref = Reference([0.0, 0.0, -3.0 - 1.2 * t], velocity=[0.0, 0.0, -1.2])
+            cmd = c.update(Measurement(t, [0.0, 0.0, -3.0 - 1.2 * t], [0.0, 0.0, 0.0]), ref)
+        est.append(cmd.estimates["X_hat"][5])
+    assert est[0] == pytest.approx(-1.2, abs=0.02)
+    assert est[1] == pytest.approx(-1.2, abs=0.02)
+
+
+def test_a_repeated_sample_time_integrates_nothing():
+    c = build_controller("ehgo-rls-di", AF, "paper_hw")
+    ref = Reference([0.0, 0.0, -3.0])
+    m = Measurement(0.0, [0.1, 0.0, -3.0], [0.0, 0.0, 0.0])
+    c.reset(m, ref)
+    c.update(dataclasses.replace(m, t=0.004), ref)
+    before = c.initial_state().copy()
+    c.update(dataclasses.replace(m, t=0.004), ref)  # the same sample again
+    assert np.array_equal(c.initial_state()[:18], before[:18])

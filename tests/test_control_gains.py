@@ -158,6 +158,24 @@ def test_missing_baseline_module_is_a_one_line_error(monkeypatch):
 def test_factory_takes_a_gains_object():
     import dataclasses
 
-    g = dataclasses.replace(load_gains("paper_hw"), rate_lookahead=0.05)
+    g = dataclasses.replace(load_gains("paper_hw"), rate_lookahead=(0.05, 0.05, 0.1))
     c = build_controller("ehgo-fl", AF, g)
-    assert c.gains.rate_lookahead == 0.05
+    assert c.gains.rate_lookahead == (0.05, 0.05, 0.1)
+
+
+def test_observer_order_and_output_per_group(tmp_path):
+    p = tmp_path / "mixed.yaml"
+    p.write_text("extends: paper_hw\nname: mixed\nobserver:\n"
+                 "  order: {translational: 3, rotational: 2}\n"
+                 "  output: {translational: position, rotational: velocity}\n"
+                 "  translational: [0.018, 0.000108, 2.16e-7]\n"
+                 "  rotational: [0.048, 0.000576]\n"
+                 "rate_lookahead: [0.08, 0.08, 0.375]\n")
+    g = load_gains(p)
+    assert g.observer.group("translational") == (3, "position")
+    assert g.observer.group("rotational") == (2, "velocity")
+    assert g.observer.uses_velocity and g.rate_lookahead == (0.08, 0.08, 0.375)
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(p.read_text().replace("rotational: 2}", "rotationl: 2}"))
+    with pytest.raises(ConfigError, match=r"observer\.order\.rotationl: unknown key"):
+        load_gains(bad)

@@ -31,6 +31,7 @@ import numpy as np
 from offboard.config import ConfigError
 from offboard.control.ehgo import THETA_GUARD, Ehgo
 from offboard.control.gains import Gains, check_discrete
+from offboard.control.timing import MAX_STEP_PERIODS, sample_interval
 from offboard.control.translational import invert
 from offboard.model import b_d, body_rates, euler_rates, f_theta1
 from offboard.types import Command, Measurement, Reference
@@ -71,14 +72,27 @@ class EhgoController:
         self.inertia = tuple(float(v) for v in airframe.inertia)
         self.obs = Ehgo(gains.observer, self.m, self.g, self.inertia)
         self.substeps: int | None = None
+        # longest step integrated (offboard.control.timing): MAX_STEP_PERIODS x dt, or dt when
+        # the observer / DI cannot contract at that step; substeps are sized for it
+        self.max_step = self.dt
         if gains.time == "discrete":
-            self.substeps = check_discrete(gains, airframe, self.dt)
+            self._size_steps()
         sat = gains.saturation
         self._Mv, self._Msx, self._Mr, self._Mst = sat.velocity, sat.sigma_X, sat.rate, \
             sat.sigma_Theta
         self._kx1, self._kx2 = gains.kx1, gains.kx2
         self._kt1, self._kt2 = gains.k_theta1, gains.k_theta2
-        self._velocity_output = gains.observer.output == "velocity"
+        self._velocity_output = gains.observer.uses_velocity
+        self._vel_axes = self.obs.velocity_axes()
+        self._t_last: float | None = None  # vehicle time of the last update, s
+
+    def _size_steps(self) -> None:
+        try:
+            self.max_step = MAX_STEP_PERIODS * self.dt
+            self.substeps = check_discrete(self.gains, self.airframe, self.max_step)
+        except ConfigError:
+            self.max_step = self.dt
+            self.substeps = check_discrete(self.gains, self.airframe, self.dt)
 
     # ------------------------------------------------------------ rotational-law hooks
     def _reset_rotational(self) -> None:
@@ -87,8 +101,8 @@ class EhgoController:
     def _rot_state(self) -> list[float]:
         return []
 
-    def _torque_discrete(self, a, B, ang) -> tuple[float, float, float]:
-        """Advance the rotational law one period; return the torque to apply (N m).
+    def _torque_discrete(self, a, B, ang, h) -> tuple[float, float, float]:
+        """Advance the rotational law by h s (one period); return the torque to apply (N m).
         a = F_Theta1 + sigma^_s - f_r (rad/s^2), B = B_d row-major, ang = (phi, theta)."""
         raise NotImplementedError
 
@@ -102,14 +116,23 @@ class EhgoController:
 
     # ------------------------------------------------------------ measurement access
     def _outputs(self, meas: Measurement) -> tuple[list[float], list[float] | None]:
+        """y = (position, euler); yd = (velocity, Euler rates) when some axis group observes a
+        measured velocity (NaN for a group that does not, so a misuse cannot go unnoticed)."""
         y = meas.position.tolist() + meas.euler.tolist()
         if not self._velocity_output:
             return y, None
-        if meas.velocity is None or meas.body_rates is None:
+        o = self.gains.observer
+        need_v, need_w = o.output == "velocity", o.rotational_output == "velocity"
+        if (need_v and meas.velocity is None) or (need_w and meas.body_rates is None):
             raise ConfigError(f"{self.gains.file}: observer.output: velocity needs "
                               "Measurement.velocity and Measurement.body_rates")
-        w = meas.body_rates.tolist()
-        return y, meas.velocity.tolist() + list(euler_rates(y[3], y[4], w[0], w[1], w[2]))
+        v = meas.velocity.tolist() if need_v else [math.nan] * 3
+        if need_w:
+            w = meas.body_rates.tolist()
+            rates = list(euler_rates(y[3], y[4], w[0], w[1], w[2]))
+        else:
+            rates = [math.nan] * 3
+        return y, v + rates
 
     # ------------------------------------------------------------ shared equations
     def _laws(self, y, q1, q2, s, ref: Reference):
@@ -155,9 +178,9 @@ class EhgoController:
         ixx, iyy, izz = self.inertia
         tr = self.gains.rate_lookahead
         p, q, r = w
-        wsp = (p + tr * (tau[0] - q * r * (izz - iyy)) / ixx,
-               q + tr * (tau[1] - r * p * (ixx - izz)) / iyy,
-               r + tr * (tau[2] - p * q * (iyy - ixx)) / izz)
+        wsp = (p + tr[0] * (tau[0] - q * r * (izz - iyy)) / ixx,
+               q + tr[1] * (tau[1] - r * p * (ixx - izz)) / iyy,
+               r + tr[2] * (tau[2] - p * q * (iyy - ixx)) / izz)
         flat = np.array([q1[0], q2[0], q1[1], q2[1], q1[2], q2[2], s[0], s[1], s[2],
                          q1[3], q2[3], q1[4], q2[4], q1[5], q2[5], s[3], s[4], s[5],
                          *tau, phv, thv, psi_r, *wsp, *rot])
@@ -187,20 +210,24 @@ class EhgoController:
             s = [0.0] * 6
         self.obs.set_state(q1, q2, s)
         self._reset_rotational()
+        self._t_last = None
 
     def update(self, meas: Measurement, ref: Reference) -> Command:
         """One control period: Measurement (position m, euler rad) and Reference -> Command."""
         if self.substeps is None:  # a `time: continuous` file used discretely: check once now
-            self.substeps = check_discrete(self.gains, self.airframe, self.dt)
+            self._size_steps()
+        h = sample_interval(meas.t, self._t_last, self.dt, self.max_step)
+        self._t_last = float(meas.t)
         y, yd = self._outputs(meas)
         obs = self.obs
-        if self._velocity_output:
-            obs.q1[:] = y
+        for i in range(6):
+            if self._vel_axes[i]:
+                obs.q1[i] = y[i]
         q1, q2, s = obs.q1, obs.q2, obs.s
         u1, phv, thv, psi_r, a, B, ang = self._laws(y, q1, q2, s, ref)
-        tau = self._torque_discrete(a, B, ang)
+        tau = self._torque_discrete(a, B, ang, h)
         cmd = self._command(u1, tau, phv, thv, psi_r, q1, q2, s, self._rot_state())
-        obs.step(self.dt, y, yd, u1, tau)
+        obs.step(h, y, yd, u1, tau)
         return cmd
 
     # ------------------------------------------------------------ continuous form
@@ -216,13 +243,11 @@ class EhgoController:
         q1, q2, s = _unpack(x[:18])
         rot = x[18:]
         y, yd = self._outputs(meas)
-        if self._velocity_output:
-            q1 = list(y)
+        q1 = [y[i] if self._vel_axes[i] else q1[i] for i in range(6)]
         u1, phv, thv, psi_r, a, B, ang = self._laws(y, q1, q2, s, ref)
         tau, drot = self._torque_continuous(a, B, ang, rot)
         d1, d2, ds = self.obs.derivative(q1, q2, s, y, yd, u1, tau)
-        if not (self.gains.observer.order == 3 or self._velocity_output):
-            ds = [0.0] * 6
+        ds = [d if self.obs.has_sigma(i) else 0.0 for i, d in enumerate(ds)]
         cmd = self._command(u1, tau, phv, thv, psi_r, q1, q2, s, rot)
         return np.array(_pack(d1, d2, ds) + list(drot)), cmd
 

@@ -57,6 +57,7 @@ from offboard import model
 from offboard.airframe import Airframe
 from offboard.config import CONFIG_DIR, Section, resolve
 from offboard.control.ehgo import THETA_GUARD
+from offboard.control.timing import sample_interval
 from offboard.control.translational import invert
 from offboard.model import wrap_angle
 from offboard.types import Command, Measurement, Reference
@@ -286,8 +287,7 @@ class DobCsmc:
         """One control period: forward-Euler observer step with the new measurement and the
         previously applied input (step = measured time since the last sample, limited to
         [0, 2 dt] so a late sample cannot destabilise the explicit step), then the law."""
-        h = self.dt if self._t is None else float(meas.t) - self._t
-        h = min(max(h, 0.0), 2.0 * self.dt)
+        h = sample_interval(meas.t, self._t, self.dt, 2.0 * self.dt)
         self._t = float(meas.t)
         if h > 0.0:
             self._x = self._x + h * self._observer_rhs(self._x, meas, self._u1, self._tau)

@@ -7,7 +7,8 @@ Six decoupled axes (x, y, z, phi, theta, psi), each a chain (q1, q2, sigma):
     q2' = F_n + sigma + (a2/eps3^2) e          F_n = F_X(Theta_1^, u1) or F_Theta(Theta^, tau)
     sigma' = (a3/eps3^3) e
 
-Variants (gains file observer.order / observer.output):
+Variants (gains file observer.order / observer.output, chosen per axis group: x, y, z and
+phi, theta, psi may use different ones):
   order 3, output position  - the paper's EHGO (3): states and disturbance from y = q1.
   order 2, output position  - (q1, q2) from y = q1 with gains (a1/eps3, a2/eps3^2); no
                               disturbance estimate (sigma stays 0). Works from position and
@@ -15,6 +16,9 @@ Variants (gains file observer.order / observer.output):
   order 2, output velocity  - (q2, sigma) from a measured q2 with gains (a1/eps3, a2/eps3^2):
                               the other reading of Section 6.4, where the Pixhawk EKF supplies
                               x2..psi2 (Section 6.2); q1 is the measurement itself.
+A mixed set (order 3 position for x, y, z; order 2 velocity for phi, theta, psi) is what a real
+PX4 wants: its EKF velocity wanders 0.15-0.25 m/s (std) away from both the derivative of its own
+position and the ground truth, while its gyro rates are clean (see config/gains/px4_sih.yaml).
 
 Section 6.4 prints "alpha_i2 = 0.074, alpha_i3 = 0.0001, alpha_i2 = 0.166, alpha_i3 = 0.0001"
 with eps3 = 0.0012. We read it as one second-order polynomial per axis group: s^2 + 0.074 s +
@@ -49,14 +53,20 @@ class Ehgo:
     def __init__(self, gains: ObserverGains, mass: float, g: float, inertia) -> None:
         self.gains = gains
         self.order = gains.order
-        self.velocity_output = gains.output == "velocity"
+        self.velocity_output = gains.uses_velocity  # some axis group needs measured velocity
         self.m, self.gravity = float(mass), float(g)
         self.inertia = tuple(float(v) for v in inertia)
         e = gains.eps3
         self.L: list[tuple[float, ...]] = []
+        self._third: list[bool] = []  # per axis: third-order (estimates sigma from position)
+        self._vel: list[bool] = []  # per axis: observes a measured velocity
         for i in range(6):
+            group = "translational" if i < 3 else "rotational"
+            order, output = gains.group(group)
             a = gains.alpha_translational if i < 3 else gains.alpha_rotational
             self.L.append(tuple(a[j] / e ** (j + 1) for j in range(len(a))))
+            self._third.append(order == 3)
+            self._vel.append(output == "velocity")
         self.q1 = [0.0] * 6
         self.q2 = [0.0] * 6
         self.s = [0.0] * 6
@@ -64,7 +74,17 @@ class Ehgo:
     def set_state(self, q1, q2, s) -> None:
         self.q1 = [float(v) for v in q1]
         self.q2 = [float(v) for v in q2]
-        self.s = [float(v) for v in s] if self.order == 3 or self.velocity_output else [0.0] * 6
+        # an axis without a disturbance estimate keeps sigma at 0
+        self.s = [float(v) if (self._third[i] or self._vel[i]) else 0.0
+                  for i, v in enumerate(s)]
+
+    def has_sigma(self, i: int) -> bool:
+        """Axis i (0..5) estimates a disturbance."""
+        return self._third[i] or self._vel[i]
+
+    def velocity_axes(self) -> list[bool]:
+        """Per axis: q1 is the measurement itself (velocity-output observer)."""
+        return list(self._vel)
 
     def nominal(self, q1, q2, u1: float, tau) -> list[float]:
         """F_X(Theta_1^, u1) and F_Theta(Theta^, tau) of (2) at the estimates (6 floats)."""
@@ -90,22 +110,19 @@ class Ehgo:
         Fn = self.nominal(q1, q2, u1, tau)
         d1, d2, ds = [0.0] * 6, [0.0] * 6, [0.0] * 6
         L = self.L
-        if self.velocity_output:
-            for i in range(6):
+        for i in range(6):
+            li = L[i]
+            if self._vel[i]:
                 e = yd[i] - q2[i]
-                li = L[i]
                 d1[i] = yd[i]
                 d2[i] = Fn[i] + s[i] + li[0] * e
                 ds[i] = li[1] * e
-            return d1, d2, ds
-        third = self.order == 3
-        for i in range(6):
+                continue
             e = y[i] - q1[i]
             if i == 5:
                 e = (e + math.pi) % _TWO_PI - math.pi
-            li = L[i]
             d1[i] = q2[i] + li[0] * e
-            if third:
+            if self._third[i]:
                 d2[i] = Fn[i] + s[i] + li[1] * e
                 ds[i] = li[2] * e
             else:
@@ -121,7 +138,8 @@ class Ehgo:
             q1[i] += T * d1[i]
             q2[i] += T * d2[i]
             s[i] += T * ds[i]
-        if self.velocity_output:
-            q1[:] = y
+        for i in range(6):
+            if self._vel[i]:
+                q1[i] = y[i]
         # keep the yaw estimate in [-pi, pi) next to the wrapped measurement
         q1[5] = (q1[5] + math.pi) % _TWO_PI - math.pi

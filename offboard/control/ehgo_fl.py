@@ -23,7 +23,7 @@ class EhgoFl(EhgoController):
         ixx, iyy, izz = self.inertia
         return b_d_solve(ang[0], ang[1], ixx, iyy, izz, -a[0], -a[1], -a[2])
 
-    def _torque_discrete(self, a, B, ang):
+    def _torque_discrete(self, a, B, ang, h):
         return self._fl(a, ang)
 
     def _torque_continuous(self, a, B, ang, rot):

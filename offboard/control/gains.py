@@ -8,10 +8,11 @@ File layout (see config/gains/paper_hw.yaml for a commented example):
     rotational: k1, k2                        # (10): k_i1 = k1/eps1^2, k_i2 = k2/eps1
     eps1, eps2, eps3                          # (17): 0 < eps3 < eps2 < eps1 < 1
     observer: order 2|3, output position|velocity, translational [alpha..], rotational [..]
+              (order and output may differ per group: {translational: 3, rotational: 2})
     saturation: velocity m/s, sigma_X m/s^2, rate rad/s, sigma_Theta rad/s^2    # (11)
     rls_di: form substep|literal, P0, P0_scale none|inertia, p_law continuous|discrete,
             substeps auto|N, U_R0
-    rate_lookahead: s                         # t_r of Command.body_rates
+    rate_lookahead: s, or [roll, pitch, yaw] s  # t_r of Command.body_rates
     initial: (optional) X_hat[6], sigma_X[3], Theta_hat[6], sigma_Theta[3]   # Section 5 ICs
 
 The discrete checks need the airframe (B_d = Psi I^-1) and the control period, so they run in
@@ -40,13 +41,35 @@ class ObserverGains:
     output "position": (q1, q2) from q1, no disturbance estimate; order 2 with output
     "velocity": (q2, sigma) from a measured q2 (needs Measurement.velocity / body_rates).
     alpha_* are the coefficients of s^n + a1 s^(n-1) + ... + an (Hurwitz); eps3 dimensionless
-    (the observer poles are roots / eps3, 1/s)."""
+    (the observer poles are roots / eps3, 1/s). `order` / `output` are the translational
+    group's; `rotational_order` / `rotational_output` the rotational group's (the same unless
+    the file sets them apart, e.g. position-output x, y, z from an EKF whose velocity wanders,
+    gyro-rate-output phi, theta, psi)."""
 
     order: int
     output: str
     eps3: float
     alpha_translational: tuple[float, ...]
     alpha_rotational: tuple[float, ...]
+    rotational_order: int = 0  # 0: same as order
+    rotational_output: str = ""  # "": same as output
+
+    def __post_init__(self) -> None:
+        if not self.rotational_order:
+            object.__setattr__(self, "rotational_order", self.order)
+        if not self.rotational_output:
+            object.__setattr__(self, "rotational_output", self.output)
+
+    def group(self, which: str) -> tuple[int, str]:
+        """(order, output) of the "translational" or "rotational" axes."""
+        if which == "translational":
+            return self.order, self.output
+        return self.rotational_order, self.rotational_output
+
+    @property
+    def uses_velocity(self) -> bool:
+        """Some group observes a measured velocity (needs Measurement.velocity / body_rates)."""
+        return "velocity" in (self.output, self.rotational_output)
 
     def poles(self, which: str) -> np.ndarray:
         """Observer error poles (1/s) of the translational or rotational axes."""
@@ -107,7 +130,7 @@ class Gains:
     """One validated gains file. kx1, kx2: (3,) translational gains of (12), 1/s^2 and 1/s;
     k1, k2: rotational design constants of (10); eps1..eps3 of (17); max_tilt rad clamps
     phi_v / theta_v; min_lift m/s^2 keeps g - f_z >= min_lift so (12) is never singular;
-    rate_lookahead s."""
+    rate_lookahead (roll, pitch, yaw) s."""
 
     name: str
     file: str
@@ -126,7 +149,7 @@ class Gains:
     observer: ObserverGains
     saturation: Saturation
     rls: RlsDiGains
-    rate_lookahead: float
+    rate_lookahead: tuple[float, float, float]
     initial: InitialEstimates | None = None
     notes: dict = field(default_factory=dict)
 
@@ -181,21 +204,24 @@ def load_gains(path: str | Path | None = "paper_hw") -> Gains:
     s.check("eps3", eps3 < eps2, f"expected eps3 < eps2 (17), got eps3={eps3} >= eps2={eps2}")
 
     o = s.section("observer")
-    order = int(o.number("order", integer=True))
-    o.check("order", order in (2, 3), f"expected 2 or 3, got {order}")
-    output = o.string("output", "position", choices=("position", "velocity"))
-    o.check("output", not (order == 3 and output == "velocity"),
-            "output: velocity needs order: 2 (the third-order EHGO observes position)")
-    alphas = {}
+    groups = {}
     for key in ("translational", "rotational"):
+        sec, k = _per_group(o, "order", key)
+        order = int(sec.number(k, integer=True))
+        sec.check(k, order in (2, 3), f"expected 2 or 3, got {order}")
+        sec, k = _per_group(o, "output", key)
+        output = sec.string(k, "position", choices=("position", "velocity"))
+        sec.check(k, not (order == 3 and output == "velocity"),
+                  "output: velocity needs order: 2 (the third-order EHGO observes position)")
         a = tuple(o.vector(key, order, positive=True))
         poly = " + ".join(f"{c} s^{order - 1 - i}" if i < order - 1 else f"{c}"
                           for i, c in enumerate(a))
         o.check(key, hurwitz(list(a)), f"s^{order} + {poly} is not Hurwitz (4)")
-        alphas[key] = a
+        groups[key] = (order, output, a)
     o.raw("paper", None)  # free text: the paper's line as printed, kept beside our reading
     o.done()
-    observer = ObserverGains(order, output, eps3, alphas["translational"], alphas["rotational"])
+    (ot, ut, at), (orr, ur, ar) = groups["translational"], groups["rotational"]
+    observer = ObserverGains(ot, ut, eps3, at, ar, orr, ur)
 
     sa = s.section("saturation")
     sat = Saturation(*(sa.number(k, positive=True)
@@ -218,7 +244,9 @@ def load_gains(path: str | Path | None = "paper_hw") -> Gains:
     rl.done()
     rls = RlsDiGains(form, P0, p_law, substeps, U_R0, P0_scale)  # type: ignore[arg-type]
 
-    look = s.number("rate_lookahead", min=0.0)
+    look = tuple(s.vector("rate_lookahead", 3))
+    s.check("rate_lookahead", all(v >= 0 for v in look),
+            f"expected a number >= 0 s or [roll, pitch, yaw] s, got {s.raw('rate_lookahead')}")
 
     initial = None
     if s.has("initial"):
@@ -231,6 +259,19 @@ def load_gains(path: str | Path | None = "paper_hw") -> Gains:
     s.done()
     return Gains(name, str(p), source, time, period, kx1, kx2, max_tilt, min_lift, k1, k2,  # type: ignore[arg-type]
                  eps1, eps2, eps3, observer, sat, rls, look, initial, notes)
+
+
+def _per_group(o: Section, k: str, group: str) -> tuple[Section, str]:
+    """Where to read observer.<k> for `group`: the key itself (one value for both groups) or
+    its mapping {translational: .., rotational: ..}, so an error names the exact key."""
+    v = o.raw(k, None)
+    if not isinstance(v, dict):
+        return o, k
+    sub = Section(v, o.file, f"{o.prefix}{k}.")
+    extra = sorted(set(v) - {"translational", "rotational"})
+    sub.check(extra[0] if extra else group, not extra and group in v,
+              "expected keys translational and rotational" if not extra else "unknown key")
+    return sub, group
 
 
 def _load_merged(p: Path, seen: tuple[str, ...]) -> dict:

@@ -44,6 +44,7 @@ from offboard.control.cascade import (
     quat_to_euler,
     thrust_to_attitude,
 )
+from offboard.control.timing import MAX_STEP_PERIODS, sample_interval
 from offboard.types import Command, Measurement, Reference
 
 CONTROLLERS_DIR = CONFIG_DIR / "controllers"
@@ -207,8 +208,10 @@ class PidController:
         if self._prev is None:
             self.reset(meas, ref)
         vel, rates = self._estimate(meas)
+        # integrate over the true sample interval (offboard.control.timing)
+        dt = sample_interval(meas.t, None if self._prev is meas else self._prev.t, self.dt,
+                             MAX_STEP_PERIODS * self.dt)
         self._prev = meas
-        dt = self.dt
         q = euler_to_quat(meas.euler)
         thr = self.pos.update(dt, meas.position, vel, ref.position, ref.velocity,
                               ref.acceleration)

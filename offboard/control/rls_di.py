@@ -183,12 +183,12 @@ class EhgoRlsDi(EhgoController):
     def _rot_state(self) -> list[float]:
         return [*self.U, *self.P]
 
-    def _torque_discrete(self, a, B, ang):
+    def _torque_discrete(self, a, B, ang, h):
         g = self.gains
         if self._literal:
-            self.U, self.P = step_literal(self.U, self.P, a, B, self.dt, g.eps2, self._c)
+            self.U, self.P = step_literal(self.U, self.P, a, B, h, g.eps2, self._c)
         else:
-            self.U, self.P = step_substep(self.U, self.P, a, B, ang, self.inertia, self.dt,
+            self.U, self.P = step_substep(self.U, self.P, a, B, ang, self.inertia, h,
                                           g.eps2, self._c, self.substeps or 1)
         return (self.U[0], self.U[1], self.U[2])
 
