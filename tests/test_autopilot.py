@@ -109,22 +109,29 @@ def test_unknown_mode_unsupported():
     assert f.ap.mode == "AUTO.LOITER"  # unchanged: PX4 boots into Hold
 
 
-def test_offboard_needs_proof_of_life():
+def test_offboard_available_after_one_setpoint():
+    """PX4 (commander offboardCheck.cpp): one setpoint younger than COM_OF_LOSS_T is enough; no
+    rate or duration. Disarmed, any mode is accepted (UserModeIntention) but arming then waits
+    for the signal. (This test asserted the docs' >= 2 Hz for > 1 s before: PX4 does not.)"""
     f = Flight()
+    # disarmed: accepted as the intention, no failsafe, arming refused until a setpoint comes
+    assert f.ap.set_mode(f.t, "OFFBOARD") == CommandResult.ACCEPTED
+    assert not f.ap.prearm_ok(f.t)
+    f.run(2.0)
+    assert f.ap.mode == "OFFBOARD" and f.ap.failsafe is None
+    assert f.ap.arm(f.t) == CommandResult.TEMPORARILY_REJECTED
+    assert f.ap.set_mode(f.t, "AUTO.LOITER") == CommandResult.ACCEPTED and f.ap.prearm_ok(f.t)
+    # armed in flight with no setpoint ever: refused
+    f.take_off(2.0)
     assert f.ap.set_mode(f.t, "OFFBOARD") == CommandResult.TEMPORARILY_REJECTED
-    # 1 Hz is too slow however long it runs
-    f.sp, f.sp_rate = RatesSetpoint(np.zeros(3), 0.0), 1.0
-    f.run(3.05)
-    assert f.ap.set_mode(f.t, "OFFBOARD") == CommandResult.TEMPORARILY_REJECTED
-    # 10 Hz: not yet after 0.6 s, yes after 1.2 s
-    f.sp_rate, f._next_sp = 10.0, f.t
-    f.run(0.6)
-    assert f.ap.set_mode(f.t, "OFFBOARD") == CommandResult.TEMPORARILY_REJECTED
-    f.run(0.6)
+    # ONE setpoint, then start (MAVSDK's example): accepted
+    assert f.ap.offboard_setpoint(f.t, PositionSetpoint(f.plant.position.copy()))
     assert f.ap.set_mode(f.t, "OFFBOARD") == CommandResult.ACCEPTED
     assert f.ap.mode == "OFFBOARD"
-    # and arming in offboard with a live stream is allowed
-    assert f.ap.arm(f.t) == CommandResult.ACCEPTED
+    f.ap.set_mode(f.t, "AUTO.LOITER")
+    # older than COM_OF_LOSS_T: refused again
+    f.run(f.ap.param("COM_OF_LOSS_T") + 0.1)
+    assert f.ap.set_mode(f.t, "OFFBOARD") == CommandResult.TEMPORARILY_REJECTED
 
 
 def test_nan_and_absurd_setpoints_rejected_and_not_proof_of_life():
@@ -145,7 +152,7 @@ def test_nan_and_absurd_setpoints_rejected_and_not_proof_of_life():
         t += 0.1
     assert f.ap.stats["rejected"] == 20 * len(bad)
     assert f.ap.stats["rejected_nonfinite"] >= 20 * 4 and f.ap.stats["setpoints"] == 0
-    assert f.ap.set_mode(t, "OFFBOARD") == CommandResult.TEMPORARILY_REJECTED
+    assert not f.ap.offboard_available(t)
     # slightly out of range is clamped, not rejected
     assert f.ap.offboard_setpoint(t, RatesSetpoint(np.array([9.0, 0, 0]), 1.02))
     assert f.ap.stats["clamped"] == 2

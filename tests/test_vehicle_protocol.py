@@ -52,9 +52,13 @@ def test_command_acks_accepted_denied_unsupported(vehicle_client):
     # unknown command -> UNSUPPORTED
     ack = c.command(M.MAV_CMD_DO_SET_SERVO, 1, 1500)
     assert ack is not None and ack.result == M.MAV_RESULT_UNSUPPORTED
-    # offboard without a setpoint stream -> TEMPORARILY_REJECTED (as PX4)
+    # offboard without a setpoint, disarmed -> ACCEPTED (PX4 allows any mode while disarmed),
+    # then arming is refused until a setpoint arrives; back to Hold
     ack = c.command(M.MAV_CMD_DO_SET_MODE, 1, 6, 0)
-    assert ack.result == M.MAV_RESULT_TEMPORARILY_REJECTED
+    assert ack.result == M.MAV_RESULT_ACCEPTED
+    assert c.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1).result == (
+        M.MAV_RESULT_TEMPORARILY_REJECTED)
+    assert c.command(M.MAV_CMD_DO_SET_MODE, 1, 4, 3).result == M.MAV_RESULT_ACCEPTED
     # a PX4 main mode that does not exist -> DENIED; one this vehicle does not fly (MANUAL)
     ack = c.command(M.MAV_CMD_DO_SET_MODE, 1, 42, 0)
     assert ack.result == M.MAV_RESULT_DENIED
