@@ -71,6 +71,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="local address to bind (default 127.0.0.1; 0.0.0.0 for the LAN)")
     p.add_argument("--remote", default="127.0.0.1", metavar="ADDR",
                    help="address the vehicle sends to until a peer talks (default 127.0.0.1)")
+    p.add_argument("--px4-version", default=None, metavar="X.Y.Z",
+                   help="PX4 version in AUTOPILOT_VERSION (default 1.13.3); >= 1.14 also "
+                        "ignores SET_ACTUATOR_CONTROL_TARGET, as PX4 >= 1.14 does")
+    p.add_argument("--ignore-setpoints", action="store_true",
+                   help="test: in OFFBOARD, accept setpoints but hold position instead of "
+                        "flying them (a vehicle that silently does not follow)")
     p.add_argument("--ready-json", action="store_true", help=argparse.SUPPRESS)
     p.add_argument("--json", action="store_true", help="print the exit statistics as JSON")
 
@@ -84,7 +90,9 @@ def options_from_args(args: argparse.Namespace):
         instance=args.instance, bind=args.bind, remote_host=args.remote,
         port_offboard=args.port_offboard, port_gcs=args.port_gcs,
         local_port_offboard=args.local_port_offboard, local_port_gcs=args.local_port_gcs,
-        gcs=not args.no_gcs, params_file=args.params)
+        gcs=not args.no_gcs, params_file=args.params,
+        ignore_setpoints=args.ignore_setpoints,
+        **({} if args.px4_version is None else {"px4_version": args.px4_version}))
 
 
 def run(args: argparse.Namespace) -> int:

@@ -47,7 +47,13 @@ __all__ = ["VehicleOptions", "Endpoints", "Vehicle", "start_vehicle", "run_vehic
            "spawn_vehicle", "free_udp_port", "PortInUse"]
 
 FORCE_MAGIC = 21196  # MAV_CMD_COMPONENT_ARM_DISARM param2 that forces arm/disarm (PX4)
-PX4_VERSION = (1 << 24) | (14 << 16) | (3 << 8) | 255  # v1.14.3 release, PX4 encoding
+#: reported by default: the last PX4 release that follows SET_ACTUATOR_CONTROL_TARGET in
+#: offboard, which this vehicle does by default (it reported 1.14.3 before while following
+#: actuator setpoints, a combination no real PX4 has)
+DEFAULT_PX4_VERSION = "1.13.3"
+#: PX4 >= this ignores SET_ACTUATOR_CONTROL_TARGET: PX4 commit 27658354da14 (2023-03-06,
+#: before the v1.14 branch) removed its handler from src/modules/mavlink/mavlink_receiver.cpp
+PX4_NO_ACTUATOR_OFFBOARD = (1, 14)
 CAPABILITIES = (M.MAV_PROTOCOL_CAPABILITY_MAVLINK2 | M.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
                 | M.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
                 | M.MAV_PROTOCOL_CAPABILITY_SET_ATTITUDE_TARGET
@@ -98,6 +104,21 @@ class VehicleOptions:
     step: float = 0.004
     physics_rate: float = 1000.0
     quiet: bool = True
+    px4_version: str = DEFAULT_PX4_VERSION
+    ignore_setpoints: bool = False
+
+    @property
+    def px4_version_tuple(self) -> tuple[int, int, int]:
+        """px4_version "MAJOR.MINOR.PATCH" as integers (ValueError with the flag's name)."""
+        parts = self.px4_version.split(".")
+        try:
+            v = tuple(int(x) for x in parts)
+        except ValueError:
+            v = ()
+        if len(v) != 3 or not all(0 <= x <= 255 for x in v):
+            raise ValueError(f"--px4-version: expected MAJOR.MINOR.PATCH (e.g. 1.17.0), got "
+                             f"{self.px4_version!r}")
+        return v  # type: ignore[return-value]
 
     @classmethod
     def ephemeral(cls, **kw) -> VehicleOptions:
@@ -125,6 +146,7 @@ class VehicleOptions:
             raise ValueError("physics_rate must be >= 1 / step")
         if not self.lockstep_timeout > 0:
             raise ValueError("lockstep timeout must be > 0")
+        _ = self.px4_version_tuple  # raises on a malformed version
         for name, lo in (("port_offboard", 1), ("port_gcs", 1), ("local_port_offboard", 0),
                          ("local_port_gcs", 0)):
             p = getattr(self, name)
@@ -220,6 +242,10 @@ class Vehicle:
         self.params = load_params(opts.params_file, hover_thrust=self.airframe.hover_thrust)
         self.params.values["MAV_SYS_ID"] = float(opts.system_id)
         self.autopilot = ap_mod.Autopilot(self.airframe, self.params.values)
+        self.autopilot.ignore_offboard_setpoints = bool(opts.ignore_setpoints)
+        self.px4_version = opts.px4_version_tuple
+        # PX4 >= 1.14 has no SET_ACTUATOR_CONTROL_TARGET handler (see PX4_NO_ACTUATOR_OFFBOARD)
+        self.follows_actuator = self.px4_version[:2] < PX4_NO_ACTUATOR_OFFBOARD
         self.sysid = opts.system_id
         self.t = 0.0
         self.home = np.zeros(3)
@@ -229,8 +255,8 @@ class Vehicle:
         self.tables: dict[str, streams.StreamTable] = {}
         self.timing = TimingStats()
         self.counters: dict[str, int] = {
-            "setpoints": 0, "setpoints_rejected": 0, "commands": 0, "commands_unsupported": 0,
-            "param_sets": 0, "param_sets_rejected": 0, "statustexts": 0}
+            "setpoints": 0, "setpoints_rejected": 0, "setpoints_ignored": 0, "commands": 0,
+            "commands_unsupported": 0, "param_sets": 0, "param_sets_rejected": 0, "statustexts": 0}
         self._sp_seq = 0
         self._last_sp_wall = -1e9
         self._last_sp: object | None = None
@@ -472,6 +498,11 @@ class Vehicle:
                                                   body_rates=body))
 
     def on_set_actuator_control_target(self, link: Link, m) -> None:
+        if not self.follows_actuator:
+            # PX4 >= 1.14: no handler at all. The message is not a setpoint, not a proof of
+            # life for offboard, and nothing is said about it.
+            self.counters["setpoints_ignored"] += 1
+            return
         if int(m.group_mlx) != 0:
             return  # PX4 group 0 = flight control; other groups are not flight inputs
         c = np.array(m.controls[:4], float)
@@ -509,10 +540,23 @@ class Vehicle:
             self.counters["command_errors"] = self.counters.get("command_errors", 0) + 1
             self.last_error = f"command {cmd}: {type(e).__name__}: {e}"
             result, after = M.MAV_RESULT_FAILED, []
+        if self._accepts_then_rejects(cmd, p, result):
+            link.reply(m, M.MAVLink_command_ack_message(cmd, M.MAV_RESULT_ACCEPTED, 0, 0,
+                                                        m.get_srcSystem(),
+                                                        m.get_srcComponent()))
         link.reply(m, M.MAVLink_command_ack_message(cmd, result, 0, 0, m.get_srcSystem(),
                                                     m.get_srcComponent()))
         for msg in after:
             link.reply(m, msg)
+
+    def _accepts_then_rejects(self, cmd: int, p: list[float], result: int) -> bool:
+        """PX4 v1.17dev SITL (measured, flight.tlog): a DO_SET_MODE to OFFBOARD that commander
+        refuses gets COMMAND_ACK ACCEPTED first and TEMPORARILY_REJECTED right after, and
+        MAVSDK's offboard start takes the first one as success. Reproduced for a vehicle
+        reporting PX4 >= 1.14 (not measured on older PX4)."""
+        return (cmd == M.MAV_CMD_DO_SET_MODE and int(p[1]) == streams.PX4_MAIN["OFFBOARD"]
+                and result == M.MAV_RESULT_TEMPORARILY_REJECTED
+                and self.px4_version[:2] >= PX4_NO_ACTUATOR_OFFBOARD)
 
     def _result(self, r) -> int:
         name = getattr(r, "name", str(r)).upper()
@@ -576,8 +620,10 @@ class Vehicle:
 
     def autopilot_version(self):
         githash = [0x70, 0x78, 0x34, 0x73, 0x69, 0x6D, 0, 0]  # "px4sim"
+        major, minor, patch = self.px4_version
+        fw = (major << 24) | (minor << 16) | (patch << 8) | 255  # PX4 encoding, 255 = release
         return M.MAVLink_autopilot_version_message(
-            CAPABILITIES, PX4_VERSION, 0, 0, 0, githash, [0] * 8, [0] * 8, 0, 0,
+            CAPABILITIES, fw, 0, 0, 0, githash, [0] * 8, [0] * 8, 0, 0,
             0x5349_4D00 + self.sysid)
 
     def on_param_request_list(self, link: Link, m) -> None:
