@@ -11,8 +11,13 @@ What a client sees, and why:
   preflight check fails (OFFBOARD without a setpoint stream, AUTO.LAND), ACCEPTED when already
   armed on the ground. disarm(): DENIED in flight unless forced (MAVLink param2 = 21196).
   Auto-disarm: COM_DISARM_LAND s after landing, COM_DISARM_PRFLT s if it never took off.
-- set_mode(): unknown / unimplemented modes -> UNSUPPORTED; OFFBOARD -> TEMPORARILY_REJECTED
-  unless setpoints have arrived at >= 2 Hz for more than 1 s (PX4's proof of life).
+- set_mode(): unknown / unimplemented modes -> UNSUPPORTED. OFFBOARD is available once one valid
+  setpoint arrived within COM_OF_LOSS_T (PX4 commander's offboardCheck.cpp: the newest
+  offboard_control_mode younger than COM_OF_LOSS_T; no minimum rate or duration, whatever the
+  docs' "proof of life" says). Disarmed, any mode is accepted (PX4's UserModeIntention:
+  "always allow mode change while disarmed"): OFFBOARD without a signal is shown, arming is
+  then refused (TEMPORARILY_REJECTED, pre-arm check) and no failsafe runs. Armed, OFFBOARD
+  without a signal -> TEMPORARILY_REJECTED.
 - Offboard loss: no valid setpoint for COM_OF_LOSS_T s while in OFFBOARD -> failsafe by
   COM_OBL_RC_ACT. PX4 v1.14 enum: 0 Position, 1 Altitude, 2 Manual, 3 Return, 4 Land, 5 Hold,
   6 Terminate, 7 Disarm. PX4 first holds for COM_FAIL_ACT_T s, then runs the action. This
@@ -49,9 +54,6 @@ from offboard.control.cascade import (
 MODES = ("POSCTL", "OFFBOARD", "AUTO.TAKEOFF", "AUTO.LOITER", "AUTO.LAND")
 #: MAVLink "force" magic number for arm/disarm (param2 of MAV_CMD_COMPONENT_ARM_DISARM).
 FORCE_MAGIC = 21196
-#: PX4's offboard proof of life (fixed in PX4, not parameters): >= 2 Hz for more than 1 s.
-OFFBOARD_MIN_RATE_HZ = 2.0
-OFFBOARD_PROOF_S = 1.0
 
 # MAV_SEVERITY
 EMERGENCY, ALERT, CRITICAL, ERROR, WARNING, NOTICE, INFO = range(7)
@@ -193,7 +195,6 @@ class Autopilot:
         # offboard stream
         self._sp: object | None = None
         self._sp_t = -math.inf
-        self._stream_start = math.inf
         self._sp_yaw: float | None = None  # heading held when a PositionSetpoint has no yaw
         # mode internals
         self._hold_pos: np.ndarray | None = None
@@ -241,7 +242,7 @@ class Autopilot:
             return CommandResult.ACCEPTED
         if not force:
             if self.mode == "OFFBOARD" and not self.offboard_available(now):
-                self._text(CRITICAL, "Arming denied: offboard signal lost")
+                self._text(CRITICAL, "Arming denied: Resolve system health failures first")
                 return CommandResult.TEMPORARILY_REJECTED
             if self.mode == "AUTO.LAND":
                 self._text(CRITICAL, "Arming denied: not possible in Land mode")
@@ -271,7 +272,7 @@ class Autopilot:
         if mode not in MODES:
             self._text(CRITICAL, f"Mode {mode} not supported by this vehicle")
             return CommandResult.UNSUPPORTED
-        if mode == "OFFBOARD" and not self.offboard_available(now):
+        if mode == "OFFBOARD" and self.armed and not self.offboard_available(now):
             self._text(CRITICAL, "Switching to Offboard is currently not available")
             return CommandResult.TEMPORARILY_REJECTED
         if mode == "AUTO.TAKEOFF":
@@ -312,8 +313,6 @@ class Autopilot:
             self.stats["rejected"] += 1
             return False
         self.stats["setpoints"] += 1
-        if now - self._sp_t > 1.0 / OFFBOARD_MIN_RATE_HZ:
-            self._stream_start = now  # a gap: the proof of life starts again
         if not isinstance(clean, PositionSetpoint) or not isinstance(self._sp, PositionSetpoint):
             self._sp_yaw = None
         self._sp = clean
@@ -321,9 +320,17 @@ class Autopilot:
         return True
 
     def offboard_available(self, now: float) -> bool:
-        """PX4's proof of life: setpoints at >= 2 Hz, the stream older than 1 s."""
-        return (self._sp is not None and now - self._sp_t <= 1.0 / OFFBOARD_MIN_RATE_HZ
-                and now - self._stream_start > OFFBOARD_PROOF_S)
+        """PX4's offboard check: a valid setpoint arrived less than COM_OF_LOSS_T s ago."""
+        return self._sp is not None and now - self._sp_t < self.param("COM_OF_LOSS_T")
+
+    def prearm_ok(self, now: float) -> bool:
+        """SYS_STATUS pre-arm health bit: False while arming would be refused by a check
+        (OFFBOARD without a signal, AUTO.LAND), as PX4 reports its arming checks there."""
+        if self.armed:
+            return True
+        if self.mode == "OFFBOARD":
+            return self.offboard_available(now)
+        return self.mode != "AUTO.LAND"
 
     def pop_status_texts(self) -> list[tuple[int, str]]:
         """(MAV_SEVERITY, text) since the last call, for STATUSTEXT."""
@@ -442,7 +449,9 @@ class Autopilot:
                 self._enter("AUTO.LOITER")  # PX4 returns to hold after an autonomous landing
 
     def _check_offboard(self, now: float) -> None:
-        if self.mode == "OFFBOARD" and now - self._sp_t > self.param("COM_OF_LOSS_T"):
+        # disarmed, OFFBOARD without a signal is only the user's intention: PX4 runs no failsafe
+        if (self.mode == "OFFBOARD" and self.armed
+                and now - self._sp_t > self.param("COM_OF_LOSS_T")):
             self._offboard_lost(now)
         elif self._fs_land_pending and now - self._fs_t0 >= self.param("COM_FAIL_ACT_T"):
             self._fs_land_pending = False

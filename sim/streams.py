@@ -91,6 +91,7 @@ class Snapshot:
     rates_sp: np.ndarray = field(default_factory=lambda: np.zeros(3))
     battery_remaining: float = 1.0
     home_ned: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    prearm_ok: bool = True  # arming checks pass (SYS_STATUS pre-arm health bit)
 
 
 def ned_to_global(p: np.ndarray) -> tuple[int, int, float]:
@@ -188,8 +189,10 @@ def b_gps_raw_int(s: Snapshot) -> M.MAVLink_message:
 
 def b_sys_status(s: Snapshot) -> M.MAVLink_message:
     pct = int(round(100 * s.battery_remaining))
+    # PX4 clears the pre-arm health bit while an arming check fails (clients wait on it)
+    health = SENSORS if s.prearm_ok else SENSORS & ~M.MAV_SYS_STATUS_PREARM_CHECK
     return M.MAVLink_sys_status_message(
-        SENSORS, SENSORS, SENSORS, 250, int(_voltage(s) * 1000), 1000 if s.armed else 50, pct,
+        SENSORS, SENSORS, health, 250, int(_voltage(s) * 1000), 1000 if s.armed else 50, pct,
         0, 0, 0, 0, 0, 0)
 
 

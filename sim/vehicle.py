@@ -363,7 +363,8 @@ class Vehicle:
             euler=meas.euler, body_rates=np.asarray(mw, float), accel=self._accel,
             armed=bool(self.autopilot.armed), mode=str(self.autopilot.mode),
             landed_state=self.landed_state(), system_status=self.system_status(),
-            thrust_sp=thrust_sp, q_sp=q_sp, rates_sp=rates_sp, home_ned=self.home_ned())
+            thrust_sp=thrust_sp, q_sp=q_sp, rates_sp=rates_sp, home_ned=self.home_ned(),
+            prearm_ok=bool(getattr(self.autopilot, "prearm_ok", lambda t: True)(self.t)))
 
     def _attitude_target(self) -> tuple[float, np.ndarray, np.ndarray]:
         """(thrust 0..1, q, body rates rad/s) the autopilot aims at, for ATTITUDE_TARGET."""
