@@ -273,6 +273,16 @@ def msg_id(name: str) -> int:
     return getattr(M, f"MAVLINK_MSG_ID_{name}")
 
 
+#: The fastest each message can go, Hz: PX4's streams send only when their uORB topic has a new
+#: sample (src/modules/mavlink/streams/*.hpp, `_sub.update()`), so a message never goes faster
+#: than its topic. Estimator outputs come at EKF2's rate: EKF2_PREDICT_US = 10 ms over 4 ms IMU
+#: samples -> every 2nd sample, 125 Hz (vehicle_local_position in PX4 SITL's ULog). Attitude and
+#: IMU come every vehicle step (250 Hz at 4 ms, PX4's vehicle_attitude rate). Messages not
+#: listed: one per step.
+SOURCE_RATE_HZ = {"LOCAL_POSITION_NED": 125.0, "ODOMETRY": 125.0, "GLOBAL_POSITION_INT": 125.0,
+                  "ALTITUDE": 125.0}
+
+
 class StreamTable:
     """Per-link schedule: message id -> interval (s, sim time), next due time."""
 
@@ -286,6 +296,13 @@ class StreamTable:
         # for the achieved-rate report: sim time of the last rate change and count since
         self.since_t: dict[int, float] = {k: 0.0 for k in self.interval}
         self.since_n: dict[int, int] = {k: 0 for k in self.interval}
+        # wall-clock schedule (virtual send time per message, s): see due()
+        self.wall_last: dict[int, float] = {}
+
+    def _source_interval(self, mid: int) -> float:
+        name = M.mavlink_map[mid].msgname if mid in M.mavlink_map else ""
+        hz = SOURCE_RATE_HZ.get(name)
+        return 1.0 / hz if hz else 0.0
 
     def set_interval_us(self, mid: int, interval_us: float, now: float) -> bool:
         """MAV_CMD_SET_MESSAGE_INTERVAL semantics: -1 disable, 0 default, > 0 interval in us
@@ -297,9 +314,10 @@ class StreamTable:
         elif interval_us == 0:
             iv = self.defaults.get(mid, 0.0)
         else:
-            iv = max(interval_us * 1e-6, self.min_interval)
+            iv = max(interval_us * 1e-6, self.min_interval, self._source_interval(mid))
         self.interval[mid] = iv
         self.next_due[mid] = now
+        self.wall_last.pop(mid, None)
         self.sent.setdefault(mid, 0)
         self.since_t[mid] = now
         self.since_n[mid] = 0
@@ -312,18 +330,35 @@ class StreamTable:
         iv = self.interval.get(mid, 0.0)
         return -1 if iv <= 0 else int(round(iv * 1e6))
 
-    def due(self, now: float) -> list[int]:
+    def due(self, now: float, wall: float | None = None, speed: float = 1.0) -> list[int]:
         """Message ids due at sim time `now` (s); advances their schedule. A stream that fell
         behind by more than one interval restarts from now rather than bursting to catch up.
         The tolerance of a quarter step absorbs float rounding so a 250 Hz stream fires every
-        4 ms step exactly."""
+        4 ms step exactly.
+
+        wall (s, a monotonic clock; None in lockstep, where only sim time counts): a second
+        schedule in wall time, PX4's rule (src/modules/mavlink/mavlink_stream.cpp update()):
+        send only when interval minus a small tolerance has passed since the last virtual send
+        time, which then advances by exactly one interval (or restarts at now after 1.5
+        intervals). When the vehicle catches up after a late step (steps back to back), the
+        sim-time schedule alone would burst; this drops those sends instead, so a client never
+        receives more than the rate it asked for (the 126 Hz at 100 and 313 Hz at 250 seen on a
+        loaded machine)."""
         out = []
         eps = 0.25 * self.min_interval
+        wall_tol = 0.6 * self.min_interval / speed  # timer jitter of one step, s
         for mid, iv in self.interval.items():
             if iv <= 0:
                 continue
             nd = self.next_due[mid]
             if now + eps >= nd:
+                if wall is not None:
+                    wiv = iv / speed
+                    last = self.wall_last.get(mid)
+                    if last is not None and wall - last < wiv - wall_tol:
+                        continue  # due in sim time, too soon in wall time: wait
+                    self.wall_last[mid] = (last + wiv if last is not None
+                                           and wall - last < 1.5 * wiv else wall)
                 out.append(mid)
                 nd += iv
                 if nd < now - eps:

@@ -424,7 +424,9 @@ class Vehicle:
         changed = state != self._hb_state
         self._hb_state = state
         for link in self.links:
-            due = self.tables[link.name].due(self.t)
+            # the wall-clock schedule caps rates during catch-up (not in lockstep: sim time only)
+            due = self.tables[link.name].due(
+                self.t, None if self.opts.lockstep else time.perf_counter(), self.opts.speed)
             if changed and M.MAVLINK_MSG_ID_HEARTBEAT not in due:
                 due.append(M.MAVLINK_MSG_ID_HEARTBEAT)
             if not due:
