@@ -670,6 +670,27 @@ class Vehicle:
         return M.MAVLink_param_value_message(name.encode(), self.params.encode(name),
                                              spec.mav_type, len(self.params), index)
 
+    def on_file_transfer_protocol(self, link: Link, m) -> None:
+        """MAVLink FTP (https://mavlink.io/en/services/ftp.html): this vehicle has no file
+        system, so every request is answered at once with a NAK, as PX4's mavlink_ftp.cpp
+        answers a path it does not have. Without an answer MAVProxy/QGC wait for their FTP
+        timeout before falling back to the PARAM protocol; with FileNotFound they fall back at
+        once. Payload header: seq u16, session u8, opcode u8, size u8, req_opcode u8,
+        burst_complete u8, padding u8, offset u32, then data."""
+        if int(m.target_system) not in (0, self.sysid) or int(m.target_component) not in (0, 1):
+            return
+        req = bytes(m.payload)
+        seq, session, opcode = struct.unpack_from("<HBB", req)
+        error = _ftp_error(opcode, req[12:12 + req[4]].split(b"\0", 1)[0])
+        if error is None:  # kCmdNone, ResetSessions: PX4 ACKs them (nothing to do)
+            out = struct.pack("<HBBBBBBI", (seq + 1) & 0xFFFF, session, FTP_ACK, 0, opcode,
+                              0, 0, 0)
+        else:
+            out = struct.pack("<HBBBBBBIB", (seq + 1) & 0xFFFF, session, FTP_NAK, 1, opcode,
+                              0, 0, 0, error)
+        link.reply(m, M.MAVLink_file_transfer_protocol_message(
+            0, m.get_srcSystem(), m.get_srcComponent(), list(out.ljust(251, b"\0"))))
+
     def on_timesync(self, link: Link, m) -> None:
         if int(m.tc1) == 0:
             link.reply(m, M.MAVLink_timesync_message(int(self.t * 1e9), int(m.ts1)))
@@ -798,6 +819,27 @@ class Vehicle:
         return text
 
 
+# MAVLink FTP opcodes (requests 0-15, responses 128/129) and NAK error codes (PX4 mavlink_ftp.h)
+FTP_ACK, FTP_NAK = 128, 129
+FTP_ERR_INVALID_SESSION, FTP_ERR_EOF, FTP_ERR_UNKNOWN_COMMAND = 4, 6, 7
+FTP_ERR_FILE_PROTECTED, FTP_ERR_FILE_NOT_FOUND = 9, 10
+
+
+def _ftp_error(opcode: int, path: bytes) -> int | None:
+    """The NAK error for an FTP request to an empty, read-only file system (None: ACK)."""
+    if opcode in (0, 2):  # None, ResetSessions
+        return None
+    if opcode in (1, 5, 7, 15):  # TerminateSession, ReadFile, WriteFile, BurstReadFile
+        return FTP_ERR_INVALID_SESSION  # no session can ever be open
+    if opcode == 3:  # ListDirectory: the root exists and is empty, nothing else does
+        return FTP_ERR_EOF if path.strip(b"/") == b"" else FTP_ERR_FILE_NOT_FOUND
+    if opcode in (4, 14):  # OpenFileRO, CalcFileCRC32
+        return FTP_ERR_FILE_NOT_FOUND
+    if opcode in (6, 8, 9, 10, 11, 12, 13):  # create/remove/write/truncate/rename
+        return FTP_ERR_FILE_PROTECTED
+    return FTP_ERR_UNKNOWN_COMMAND
+
+
 def _param_name(raw) -> str:
     if isinstance(raw, bytes):
         raw = raw.decode("ascii", "replace")
@@ -814,6 +856,7 @@ _HANDLERS = {
     "PARAM_REQUEST_READ": Vehicle.on_param_request_read,
     "PARAM_SET": Vehicle.on_param_set,
     "TIMESYNC": Vehicle.on_timesync,
+    "FILE_TRANSFER_PROTOCOL": Vehicle.on_file_transfer_protocol,
 }
 
 
