@@ -318,6 +318,8 @@ class ControlLoop:
             reason = self.monitor.check_measurement(meas, tracking=phase == "tracking")
             sp = out.convert(cmd)
             reason = reason or self.monitor.check_command(cmd, sp)
+            reason = reason or self.monitor.check_following(
+                meas, cmd, link.value("flight_mode"), tracking=phase == "tracking")
             if reason is not None and phase != "stopping":
                 to_stopping(reason)
             if reason is None or not reason.startswith("nan"):

@@ -7,6 +7,9 @@ Each check returns None (fine) or a short failsafe name + reason, e.g.
   - no telemetry for link_lost_time: the autopilot's own offboard-loss failsafe owns the vehicle,
     the app exits with a clear message;
   - NaN/inf in estimates or commands, tilt, geofence: leave offboard (-> Hold), land if configured;
+  - the vehicle not following the setpoints (FollowCheck: the autopilot not in OFFBOARD while
+    we track, or the measured roll/pitch not following the commanded virtual attitude):
+    leave offboard (-> Hold), land if configured;
   - SIGINT/SIGTERM: leave offboard, land, disarm, exit.
 """
 
@@ -28,7 +31,11 @@ APP_DIR = CONFIG_DIR / "app"
 class SafetyLimits:
     """geofence_radius m (horizontal, from home); altitude_min/max m above home (positive up);
     tilt_limit rad; stale_cycles (count of 4 ms periods); stale_hold_time s; link_lost_time s;
-    land_on_failsafe; takeoff_timeout / land_timeout / prestream_time s."""
+    land_on_failsafe; takeoff_timeout / land_timeout / prestream_time s.
+    follow_*: the not-following check (FollowCheck): follow_error rad (filtered roll/pitch
+    error limit), follow_filter s (its low-pass time constant), follow_time s (how long the
+    limit must be exceeded), follow_mode_time s (tracking while the autopilot reports a mode
+    other than OFFBOARD)."""
 
     geofence_radius: float = 15.0
     altitude_min: float = 0.2
@@ -41,6 +48,10 @@ class SafetyLimits:
     takeoff_timeout: float = 30.0
     land_timeout: float = 60.0
     prestream_time: float = 1.5
+    follow_error: float = math.radians(12.0)
+    follow_filter: float = 0.3
+    follow_time: float = 1.0
+    follow_mode_time: float = 2.0
     source: str = ""
 
 
@@ -58,6 +69,13 @@ def load_safety(path: str | Path = "default") -> SafetyLimits:
     cycles = st.number("cycles", integer=True, min=1)
     hold = st.number("hold_time", min=0.0)
     st.done()
+    # optional section (older safety files keep working with the defaults)
+    fo = s.section("following", {})
+    f_err = fo.number("attitude_error", 12.0, positive=True, max=90.0)
+    f_filter = fo.number("filter_time", 0.3, min=0.0, max=5.0)
+    f_time = fo.number("hold_time", 1.0, positive=True, max=10.0)
+    f_mode = fo.number("mode_time", 2.0, min=1.05, max=10.0)  # > PX4's 1 Hz HEARTBEAT period
+    fo.done()
     lim = SafetyLimits(
         geofence_radius=radius, altitude_min=amin, altitude_max=amax,
         tilt_limit=math.radians(tilt), stale_cycles=cycles, stale_hold_time=hold,
@@ -66,6 +84,8 @@ def load_safety(path: str | Path = "default") -> SafetyLimits:
         takeoff_timeout=s.number("takeoff_timeout", 30.0, positive=True),
         land_timeout=s.number("land_timeout", 60.0, positive=True),
         prestream_time=s.number("prestream_time", 1.5, min=1.05),
+        follow_error=math.radians(f_err), follow_filter=f_filter, follow_time=f_time,
+        follow_mode_time=f_mode,
         source=str(p),
     )
     s.check("link_lost_time", lim.link_lost_time > lim.stale_hold_time,
@@ -74,13 +94,100 @@ def load_safety(path: str | Path = "default") -> SafetyLimits:
     return lim
 
 
+class FollowCheck:
+    """Is the vehicle following our setpoints? Two tests, run only while tracking:
+
+    1. mode: the autopilot reports a flight mode other than OFFBOARD for limits.follow_mode_time
+       s (vehicle time). PX4 >= 1.14 ACKs an offboard start it then refuses (actuator
+       setpoints are no proof of life there) and stays in Hold; a pilot or an autopilot
+       failsafe can also leave OFFBOARD under us.
+    2. attitude: e = (phi_v, theta_v) - (phi, theta), the controller's commanded virtual
+       roll/pitch (Command.attitude) minus the measured Euler roll/pitch, rad, through a
+       first-order low-pass (time constant limits.follow_filter s, vehicle time); trips when
+       |e_f| of roll or pitch stays above limits.follow_error for limits.follow_time s. It works
+       for both outputs (both end in the vehicle's attitude), needs no rate telemetry and does
+       not depend on the airframe's inertia. The filter removes the inner loop's lag in fast
+       manoeuvres (the command leads the attitude by ~0.1 s); the hold time removes short
+       transients (gusts, takeoff of a segment). A vehicle that ignores us but happens to
+       hold the commanded attitude (e.g. hovering on a hold reference) is not flagged: it is
+       not unsafe yet, and the position error then grows the command until it trips.
+
+    update() returns None or a pilot-readable reason; `stat` holds the last filtered error
+    (rad, roll and pitch), for logs and margins.
+
+    Measured margins (largest filtered error held for 1 s in the tracking window, replayed
+    from flight.csv): PX4 SITL v1.17dev, rates output, hold_circle_hold 3.3 deg; bundled
+    vehicle, windy (3.2 m/s + gusts), actuator, hold_circle_hold 1.5 deg; default 12 deg.
+    Short peaks are much larger (14.8 / 20.6 deg at the circle's end, where phi_v saturates
+    for a moment), hence the hold time."""
+
+    def __init__(self, limits: SafetyLimits) -> None:
+        self.limits = limits
+        self.reset()
+
+    def reset(self) -> None:
+        self.stat = [0.0, 0.0]
+        self._t: float | None = None
+        self._over_since: float | None = None
+        self._mode_since: float | None = None
+
+    def update(self, t: float, attitude_cmd, euler, mode: str | None,
+               tracking: bool = True) -> str | None:
+        """t vehicle time s; attitude_cmd (phi_v, theta_v, ...) rad; euler (phi, theta, psi)
+        rad; mode the autopilot's reported flight mode (None = not known yet)."""
+        if not tracking:
+            self.reset()
+            return None
+        lim = self.limits
+        # 1. the mode
+        if mode is not None and mode != "OFFBOARD":
+            self._mode_since = t if self._mode_since is None else self._mode_since
+            if t - self._mode_since >= lim.follow_mode_time:
+                return (f"vehicle not following setpoints: autopilot in {mode}, not OFFBOARD, "
+                        f"for {t - self._mode_since:.1f} s while tracking")
+        else:
+            self._mode_since = None
+        # 2. the attitude response
+        dt = 0.0 if self._t is None else min(max(t - self._t, 0.0), 0.1)
+        self._t = t
+        a = 1.0 if lim.follow_filter <= 0.0 else min(1.0, dt / lim.follow_filter)
+        e_roll = float(attitude_cmd[0]) - float(euler[0])
+        e_pitch = float(attitude_cmd[1]) - float(euler[1])
+        if not math.isfinite(e_roll + e_pitch):
+            return None  # the NaN check owns this
+        f = self.stat
+        f[0] += a * (e_roll - f[0])
+        f[1] += a * (e_pitch - f[1])
+        worst = max(abs(f[0]), abs(f[1]))
+        if worst <= lim.follow_error:
+            self._over_since = None
+            return None
+        self._over_since = t if self._over_since is None else self._over_since
+        if t - self._over_since < lim.follow_time:
+            return None
+        i = 0 if abs(f[0]) >= abs(f[1]) else 1
+        axis = ("roll", "pitch")[i]
+        return (f"vehicle not following setpoints: commanded {axis} "
+                f"{math.degrees(float(attitude_cmd[i])):.1f} deg, measured "
+                f"{math.degrees(float(euler[i])):.1f} deg (filtered error "
+                f"{math.degrees(abs(f[i])):.1f} deg > {math.degrees(lim.follow_error):g} deg "
+                f"for {t - self._over_since:.1f} s)")
+
+
 class SafetyMonitor:
-    """Stateless per-cycle checks against SafetyLimits around a home position (NED, m)."""
+    """Per-cycle checks against SafetyLimits around a home position (NED, m). Stateless
+    except for check_following (a filter and timers, see FollowCheck)."""
 
     def __init__(self, limits: SafetyLimits, home: np.ndarray) -> None:
         self.limits = limits
         self.home = np.asarray(home, dtype=float).reshape(3)
         self._home = tuple(self.home.tolist())
+        self.following = FollowCheck(limits)
+
+    def check_following(self, meas: Measurement, cmd: Command, mode: str | None,
+                        tracking: bool = True) -> str | None:
+        """The vehicle follows our setpoints (FollowCheck); mode: the reported flight mode."""
+        return self.following.update(meas.t, cmd.attitude, meas.euler, mode, tracking)
 
     def check_measurement(self, meas: Measurement, tracking: bool = True) -> str | None:
         # plain floats: this runs every 4 ms and numpy's per-call overhead dominates here
