@@ -135,10 +135,11 @@ def test_fuzz_does_not_crash_or_slow_the_telemetry():
     span = (times[-1] - times[0]) * 1e-3
     rate = (len(times) - 1) / span
     assert rate >= 240.0, f"ATTITUDE {rate:.1f} Hz (sim time) under fuzz"
-    # and in wall time (tolerance for a loaded 2-core machine: the vehicle's loop catches up
-    # late steps, so a short stall costs jitter, not messages)
+    # and in wall time. A stall costs messages, not a burst: like PX4's mavlink module the
+    # vehicle never sends faster than asked (sim/streams.py due()); PX4 SITL itself delivers
+    # 200-240 Hz when asked 250 (sim/conformance.py), so 200 Hz on a loaded 2-core machine
     wall_rate = (len(walls) - 1) / (walls[-1] - walls[0])
-    assert wall_rate >= 235.0, f"ATTITUDE {wall_rate:.1f} Hz wall under fuzz"
+    assert wall_rate >= 200.0, f"ATTITUDE {wall_rate:.1f} Hz wall under fuzz"
     stats = json.loads(out.strip().splitlines()[-1])
     link = stats["links"]["offboard"]
     assert link["rx_bad"] > 100 and link["rx_other_system"] > 10
