@@ -597,8 +597,8 @@ def compare(a: ConformanceResult, b: ConformanceResult) -> list[Check]:
     doc("double DO_SET_MODE ACK", "; ".join(a.multi_acks) or "-", "; ".join(b.multi_acks) or "-")
     exact("land", result_name(a.ack_land), result_name(b.ack_land))
     tol("landed time", a.landed_s, b.landed_s, 4.0)
-    tol("auto-disarm after landed", a.disarm_after_landed_s, b.disarm_after_landed_s, 1.1,
-        "+-1.1 s: heartbeat granularity")
+    tol("auto-disarm after landed", a.disarm_after_landed_s, b.disarm_after_landed_s, 1.6,
+        "+-1.6 s: 1 Hz HEARTBEAT and EXTENDED_SYS_STATE granularity (PX4 measured 2.8-3.2)")
     for name in RATE_MESSAGES:
         for hz in RATES_HZ:
             x, y = a.rates.get(name, {}).get(hz), b.rates.get(name, {}).get(hz)
