@@ -56,7 +56,7 @@ async def _wait(pred, timeout: float, period: float = 0.05) -> bool:
     return False
 
 
-async def test_mavsdk_sees_px4_and_gets_250hz_attitude_and_position():
+async def test_mavsdk_sees_px4_and_gets_250hz_attitude_125hz_position():
     # a separate process: the rate must not depend on sharing the GIL with this client
     with spawn_vehicle() as ep:
         m, system = await _connect(ep.offboard_url)
@@ -69,7 +69,9 @@ async def test_mavsdk_sees_px4_and_gets_250hz_attitude_and_position():
         att, pos = await asyncio.gather(_count(tel.subscribe_attitude_euler(), 3.0),
                                         _count(tel.subscribe_position_velocity_ned(), 3.0))
         assert att >= 240.0, f"ATTITUDE at {att:.1f} Hz"
-        assert pos >= 240.0, f"LOCAL_POSITION_NED at {pos:.1f} Hz"
+        # position comes at the estimator's rate, as on PX4 (EKF2 125 Hz; PX4 SITL gives ~120
+        # when asked 250): never faster than its source, see sim/streams.py SOURCE_RATE_HZ
+        assert 110.0 <= pos <= 126.0, f"LOCAL_POSITION_NED at {pos:.1f} Hz"
         health = await tel.health()
         assert health.is_local_position_ok and health.is_global_position_ok
         assert health.is_home_position_ok or await _wait(
