@@ -6,7 +6,7 @@ the mixer/normalisation, the offline plant and the bundled vehicle.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -23,7 +23,9 @@ class Airframe:
     yaw_coefficient c of (28), m (rotor yaw reaction torque = c * rotor thrust);
     rotor_max_thrust / rotor_min_thrust per rotor, N; motor_time_constant s (first-order lag);
     drag_linear N/(m/s) and drag_quadratic N/(m/s)^2 per body axis, for air-relative velocity;
-    pwm: (G1, G2, G3, G4) of the PWM polynomial M = G1 f^3 + G2 f^2 + G3 f + G4, or None."""
+    pwm: (G1, G2, G3, G4) of the PWM polynomial M = G1 f^3 + G2 f^2 + G3 f + G4, or None;
+    px4_params: PX4 parameter defaults of this airframe (as a PX4 airframe file sets them),
+    used by the bundled vehicle over config/sim/px4_params.yaml."""
 
     name: str
     mass: float
@@ -38,6 +40,7 @@ class Airframe:
     drag_quadratic: np.ndarray
     pwm: tuple[float, float, float, float] | None
     source: str = ""
+    px4_params: dict = field(default_factory=dict)
 
     @property
     def max_total_thrust(self) -> float:
@@ -77,5 +80,8 @@ def load_airframe(path: str | Path = "paper_hw") -> Airframe:
         dr.check(k, bool(np.all(v >= 0)), "expected coefficients >= 0")
     dr.done()
     source = s.string("source", "")
+    px4 = s.section("px4_params", {})
+    params = {k: px4.number(k) for k in px4.data}
+    px4.done()
     s.done()
-    return Airframe(name, mass, inertia, g, d, c, fmax, fmin, tau, lin, quad, pwm, source)
+    return Airframe(name, mass, inertia, g, d, c, fmax, fmin, tau, lin, quad, pwm, source, params)

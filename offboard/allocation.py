@@ -45,6 +45,7 @@ Sender (app) and receiver (vehicle) both use Normalizer, so this scale is one so
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -166,6 +167,20 @@ class Mixer:
         f_h = self.airframe.mass * self.airframe.g / 4.0
         delta = max(min(f_h - self.f_min, self.f_max - f_h), 0.0)
         return 4.0 * delta * np.array([self.d, self.d, self.c])
+
+
+def px4_torque_scale(airframe: Airframe) -> np.ndarray:
+    """N m per unit of PX4-normalised torque (roll, pitch, yaw) on a quad X, as PX4's control
+    allocator (v1.14+) maps it: the pseudo-inverse of the effectiveness matrix, with roll and
+    pitch columns normalised to unit rms over half the rotors and yaw to a unit maximum
+    (ControlAllocationPseudoInverse::updateControlAllocationMatrixScale). For four rotors at
+    (+-d, +-d) that puts +-1/sqrt(2) on each rotor per unit roll or pitch and +-1 per unit yaw,
+    so roll/pitch = 4 d f_max / sqrt(2) = 2 sqrt(2) d f_max and yaw = 4 c f_max.
+    This is the torque PX4's rate loop produces per unit of its output (MC_*RATE_P etc. act on
+    it), not the authority at hover (Normalizer.torque_scale / Mixer.max_torque_at_hover)."""
+    d, c, f = float(airframe.arm_length), float(airframe.yaw_coefficient), float(
+        airframe.rotor_max_thrust)
+    return np.array([2.0 * math.sqrt(2.0) * d * f, 2.0 * math.sqrt(2.0) * d * f, 4.0 * c * f])
 
 
 @dataclass(frozen=True)

@@ -40,7 +40,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from offboard.airframe import Airframe
-from offboard.allocation import Mixer, Normalizer
+from offboard.allocation import Mixer, Normalizer, px4_torque_scale
 from offboard.control.cascade import (
     AttitudeController,
     PositionController,
@@ -225,7 +225,9 @@ class Autopilot:
         if self._gain_key is None:
             self.pos_ctl = PositionController(pos, self.airframe.g)
             self.att_ctl = AttitudeController(att)
-            self.rate_ctl = RateController(rate, self.normalizer.torque_scale)
+            # N m per unit of rate-loop output as PX4's allocator gives it (not the hover
+            # authority): the same MC_*RATE_* gains then mean the same loop as on PX4
+            self.rate_ctl = RateController(rate, px4_torque_scale(self.airframe))
         else:  # PARAM_SET changed a gain: keep the loops' state, swap the gains
             self.pos_ctl.gains = pos
             self.att_ctl.gains = att
@@ -667,4 +669,5 @@ def _default_params(airframe: Airframe) -> dict[str, float]:
     MPC_THR_HOVER seeded from the airframe), through the vehicle's parameter loader."""
     from sim.params import load_params
 
-    return dict(load_params(hover_thrust=airframe.hover_thrust).values)
+    return dict(load_params(hover_thrust=airframe.hover_thrust,
+                            overrides=airframe.px4_params).values)

@@ -138,10 +138,12 @@ def _spec_from_yaml(name: str, v: Any, file: Path, base: ParamSpec | None) -> Pa
     return ParamSpec(name, kind, default, lo, hi, desc)
 
 
-def load_params(path: str | Path | None = None, hover_thrust: float | None = None) -> ParamStore:
+def load_params(path: str | Path | None = None, hover_thrust: float | None = None,
+                overrides: dict[str, float] | None = None) -> ParamStore:
     """Built-in table, overridden/extended by the YAML file (default: config/sim/px4_params.yaml
     if present). Accepted YAML forms per name: `NAME: 1.0` or `NAME: {default|value, type,
-    min, max, description}`, optionally under a top-level `params:` key."""
+    min, max, description}`, optionally under a top-level `params:` key. `overrides`: new
+    defaults by name (an airframe's px4_params, as a PX4 airframe file sets them)."""
     specs = {s.name: ParamSpec(**vars(s)) for s in BUILTIN}
     file = Path(path) if path is not None else PARAMS_FILE
     if path is not None or file.is_file():
@@ -160,4 +162,9 @@ def load_params(path: str | Path | None = None, hover_thrust: float | None = Non
         spec = store.specs["MPC_THR_HOVER"]
         spec.default = float(min(max(hover_thrust, spec.min), spec.max))
         store.values["MPC_THR_HOVER"] = spec.default
+    for name, v in (overrides or {}).items():
+        if name not in store.specs:
+            raise ConfigError(f"px4_params: {name}: not a parameter of the bundled vehicle")
+        store.specs[name].default = float(v)
+        store.values[name] = float(v)
     return store

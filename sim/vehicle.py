@@ -239,7 +239,8 @@ class Vehicle:
                                                                 "seed", 0)
         self.plant = plant_mod.Plant(self.airframe, env, rng_seed=seed)
         _warm_up(plant_mod, self.airframe, env)
-        self.params = load_params(opts.params_file, hover_thrust=self.airframe.hover_thrust)
+        self.params = load_params(opts.params_file, hover_thrust=self.airframe.hover_thrust,
+                                  overrides=self.airframe.px4_params)
         self.params.values["MAV_SYS_ID"] = float(opts.system_id)
         self.autopilot = ap_mod.Autopilot(self.airframe, self.params.values)
         self.autopilot.ignore_offboard_setpoints = bool(opts.ignore_setpoints)

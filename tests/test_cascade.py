@@ -129,8 +129,22 @@ def test_velocity_loop_tracks_a_step():
 
 # ----------------------------------------------------------------------- attitude and rates
 
+def test_yaw_torque_is_low_passed_like_px4():
+    """MC_YAW_TQ_CUTOFF (2 Hz): a yaw-rate step gives a first-order rise of the yaw torque
+    (63 % after 1 / (2 pi 2 Hz) = 80 ms), roll untouched."""
+    scale = np.ones(3)
+    filt = RateController(RateGains(), scale)
+    raw = RateController(RateGains(yaw_torque_cutoff=0.0), scale)
+    sp = np.array([1.0, 0.0, 1.0])
+    n = int(round(0.0796 / DT))
+    for _ in range(n):
+        tf, tr = filt.update(DT, np.zeros(3), sp), raw.update(DT, np.zeros(3), sp)
+    assert tf[0] == pytest.approx(tr[0])
+    assert 0.55 < tf[2] / tr[2] < 0.72  # 1 - e^-1 = 0.63 of the unfiltered yaw torque
+
 def test_rate_loop_settles_and_integrator_rejects_a_disturbance():
-    rc = RateController(RateGains(), Normalizer(AF).torque_scale)
+    # the PID alone: PX4's yaw torque low-pass (MC_YAW_TQ_CUTOFF) off, tested on its own below
+    rc = RateController(RateGains(yaw_torque_cutoff=0.0), Normalizer(AF).torque_scale)
     b = Body()
     sp = np.array([1.0, -0.5, 0.3])
     for _ in range(int(0.3 / DT)):

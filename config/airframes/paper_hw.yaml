@@ -19,3 +19,22 @@ drag:
   # Assumed (not in the paper): body drag of a ~1 kg quadrotor, F = -(lin v + quad |v| v).
   linear: [0.10, 0.10, 0.15]
   quadratic: [0.02, 0.02, 0.04]
+px4_params:
+  # A PX4 flying this airframe, tuned for it (as a PX4 airframe file would set them): PX4's rate
+  # loop acts on normalised torque, and PX4's allocator gives this airframe 3.89 N m roll/pitch
+  # and 3.6 N m yaw per unit (offboard.allocation.px4_torque_scale) -- 2.2x / 3.2x what the
+  # defaults were tuned for (its authority at hover, 1.75 / 1.14 N m). Scaling P, I, D and the
+  # integrator limits by 0.4485 (roll, pitch) and 0.3172 (yaw) keeps PX4's default rate loop in
+  # N m per rad/s; with the defaults as they are, yaw limit-cycles through PX4's 2 Hz yaw torque
+  # filter (+-0.15 rad, measured on the bundled vehicle).
+  MC_ROLLRATE_P: 0.0673
+  MC_ROLLRATE_I: 0.0897
+  MC_ROLLRATE_D: 0.001346
+  MC_RR_INT_LIM: 0.1346
+  MC_PITCHRATE_P: 0.0673
+  MC_PITCHRATE_I: 0.0897
+  MC_PITCHRATE_D: 0.001346
+  MC_PR_INT_LIM: 0.1346
+  MC_YAWRATE_P: 0.0634
+  MC_YAWRATE_I: 0.0317
+  MC_YR_INT_LIM: 0.0952

@@ -54,8 +54,8 @@ params:
   MC_ROLLRATE_MAX: {default: 220.0, type: float, min: 0.0, max: 1800.0, unit: deg/s, description: "roll rate limit"}
   MC_PITCHRATE_MAX: {default: 220.0, type: float, min: 0.0, max: 1800.0, unit: deg/s, description: "pitch rate limit"}
   MC_YAWRATE_MAX: {default: 200.0, type: float, min: 0.0, max: 1800.0, unit: deg/s, description: "yaw rate limit"}
-  # --- multicopter rate control (PX4-normalised torque per rad/s; 1 unit = the airframe's
-  #     largest torque at hover, offboard.allocation.Normalizer)
+  # --- multicopter rate control (PX4-normalised torque per rad/s; 1 unit = the torque PX4's
+  #     control allocator gives per unit, offboard.allocation.px4_torque_scale)
   MC_ROLLRATE_P: {default: 0.15, type: float, min: 0.01, max: 0.5, description: "roll rate P"}
   MC_ROLLRATE_I: {default: 0.2, type: float, min: 0.0, max: 10.0, description: "roll rate I"}
   MC_ROLLRATE_D: {default: 0.003, type: float, min: 0.0, max: 0.01, description: "roll rate D"}
@@ -73,4 +73,5 @@ params:
   MC_YAWRATE_D: {default: 0.0, type: float, min: 0.0, max: 0.01, description: "yaw rate D"}
   MC_YAWRATE_FF: {default: 0.0, type: float, min: 0.0, max: 1.0, description: "yaw rate feedforward"}
   MC_YAWRATE_K: {default: 1.0, type: float, min: 0.01, max: 5.0, description: "yaw rate gain multiplier"}
+  MC_YAW_TQ_CUTOFF: {default: 2.0, type: float, min: 0.0, max: 10.0, unit: Hz, description: "yaw torque low-pass cutoff (PX4 MulticopterRateControl)"}
   MC_YR_INT_LIM: {default: 0.3, type: float, min: 0.0, max: 1.0, description: "yaw rate integrator limit"}

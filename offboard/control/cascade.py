@@ -466,7 +466,8 @@ class RateGains:
     """Per axis (roll, pitch, yaw), PX4-normalised torque per rad/s (PX4 names):
     p, i, d, ff [MC_ROLLRATE_P/I/D/FF, MC_PITCHRATE_*, MC_YAWRATE_*], k multiplies p, i, d
     [MC_*RATE_K]; int_lim: integrator limit, normalised torque [MC_RR/PR/YR_INT_LIM];
-    dterm_cutoff: low-pass on the rate derivative, Hz [IMU_DGYRO_CUTOFF]."""
+    dterm_cutoff: low-pass on the rate derivative, Hz [IMU_DGYRO_CUTOFF];
+    yaw_torque_cutoff: low-pass on the yaw torque output, Hz, <= 0 off [MC_YAW_TQ_CUTOFF]."""
 
     p: np.ndarray = field(default_factory=lambda: np.array([0.15, 0.15, 0.2]))
     i: np.ndarray = field(default_factory=lambda: np.array([0.2, 0.2, 0.1]))
@@ -475,6 +476,7 @@ class RateGains:
     k: np.ndarray = field(default_factory=lambda: np.ones(3))
     int_lim: np.ndarray = field(default_factory=lambda: np.array([0.3, 0.3, 0.3]))
     dterm_cutoff: float = 30.0
+    yaw_torque_cutoff: float = 2.0
 
 
 class RateController:
@@ -495,6 +497,7 @@ class RateController:
         self._prev_rates: tuple[float, float, float] | None = None
         self._rate_dot = (0.0, 0.0, 0.0)  # filtered angular acceleration, rad/s^2
         self.output = np.zeros(3)  # last normalised torque
+        self._yaw_out = 0.0  # low-passed yaw output (MC_YAW_TQ_CUTOFF), normalised
 
     def update(
         self,
@@ -534,6 +537,11 @@ class RateController:
             if math.isfinite(val):
                 new_int[i] = min(max(val, -lim[i]), lim[i])
         self._int = tuple(new_int)
+        # PX4 low-passes the yaw torque (MulticopterRateControl, MC_YAW_TQ_CUTOFF, 2 Hz by
+        # default): an 80 ms lag any yaw loop around this one must respect
+        if k.yaw_torque_cutoff > 0 and dt > 0:
+            a = _lowpass_alpha(dt, k.yaw_torque_cutoff)
+            u[2] = self._yaw_out = (1 - a) * self._yaw_out + a * u[2]
         self.output = np.array(u)
         return self.torque_scale * self.output
 
@@ -593,4 +601,6 @@ def gains_from_params(params: dict[str, float]) -> tuple[PositionGains, Attitude
                 arr[i] = float(params[pre + suffix])
         if lim + "_INT_LIM" in params:
             rate.int_lim[i] = float(params[lim + "_INT_LIM"])
+    if "MC_YAW_TQ_CUTOFF" in params:
+        rate.yaw_torque_cutoff = float(params["MC_YAW_TQ_CUTOFF"])
     return pos, att, rate
