@@ -78,10 +78,19 @@ class EhgoController:
         if gains.time == "discrete":
             self._size_steps()
         sat = gains.saturation
+        # saturation.torque: airframe -- the torque the rotors can give at hover (N m per axis).
+        # Applying more is a fiction the observer would book as disturbance and wind up on
+        # (on PX4 SITL an unclamped yaw command grew to 8 N m against 0.2 N m of authority).
+        self._tau_max: tuple[float, float, float] | None = None
+        if sat.torque == "airframe":
+            from offboard.allocation import Normalizer
+
+            self._tau_max = tuple(float(v) for v in Normalizer(airframe).torque_scale)
         self._Mv, self._Msx, self._Mr, self._Mst = sat.velocity, sat.sigma_X, sat.rate, \
             sat.sigma_Theta
         self._kx1, self._kx2 = gains.kx1, gains.kx2
         self._kt1, self._kt2 = gains.k_theta1, gains.k_theta2
+        self._kp1, self._kp2 = gains.k_psi
         self._velocity_output = gains.observer.uses_velocity
         self._vel_axes = self.obs.velocity_axes()
         self._t_last: float | None = None  # vehicle time of the last update, s
@@ -93,6 +102,12 @@ class EhgoController:
         except ConfigError:
             self.max_step = self.dt
             self.substeps = check_discrete(self.gains, self.airframe, self.dt)
+
+    def _clamp(self, tau) -> tuple[float, float, float]:
+        m = self._tau_max
+        if m is None:
+            return tau
+        return (_sat(tau[0], m[0]), _sat(tau[1], m[1]), _sat(tau[2], m[2]))
 
     # ------------------------------------------------------------ rotational-law hooks
     def _reset_rotational(self) -> None:
@@ -156,7 +171,7 @@ class EhgoController:
         epsi = (y[5] - psi_r + math.pi) % _TWO_PI - math.pi
         fr0 = -kt1 * (y[3] - phv) - kt2 * r3
         fr1 = -kt1 * (y[4] - thv) - kt2 * r4
-        fr2 = -kt1 * epsi - kt2 * r5
+        fr2 = -self._kp1 * epsi - self._kp2 * r5
         # nominal model at the (saturated) estimates, (8)
         phi, theta = q1[3], q1[4]
         if theta > THETA_GUARD:
@@ -225,7 +240,7 @@ class EhgoController:
                 obs.q1[i] = y[i]
         q1, q2, s = obs.q1, obs.q2, obs.s
         u1, phv, thv, psi_r, a, B, ang = self._laws(y, q1, q2, s, ref)
-        tau = self._torque_discrete(a, B, ang, h)
+        tau = self._clamp(self._torque_discrete(a, B, ang, h))
         cmd = self._command(u1, tau, phv, thv, psi_r, q1, q2, s, self._rot_state())
         obs.step(h, y, yd, u1, tau)
         return cmd
@@ -246,6 +261,7 @@ class EhgoController:
         q1 = [y[i] if self._vel_axes[i] else q1[i] for i in range(6)]
         u1, phv, thv, psi_r, a, B, ang = self._laws(y, q1, q2, s, ref)
         tau, drot = self._torque_continuous(a, B, ang, rot)
+        tau = self._clamp(tau)
         d1, d2, ds = self.obs.derivative(q1, q2, s, y, yd, u1, tau)
         ds = [d if self.obs.has_sigma(i) else 0.0 for i, d in enumerate(ds)]
         cmd = self._command(u1, tau, phv, thv, psi_r, q1, q2, s, rot)

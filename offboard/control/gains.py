@@ -6,10 +6,13 @@ File layout (see config/gains/paper_hw.yaml for a commented example):
     name, source, time (continuous | discrete), period (s, the T the file was written for)
     translational: k1 [kx1, ky1, kz1], k2 [kx2, ky2, kz2], max_tilt rad, min_lift m/s^2
     rotational: k1, k2                        # (10): k_i1 = k1/eps1^2, k_i2 = k2/eps1
+                yaw: {k1, k2} (optional, not in the paper: psi's own k1, k2)
     eps1, eps2, eps3                          # (17): 0 < eps3 < eps2 < eps1 < 1
     observer: order 2|3, output position|velocity, translational [alpha..], rotational [..]
               (order and output may differ per group: {translational: 3, rotational: 2})
     saturation: velocity m/s, sigma_X m/s^2, rate rad/s, sigma_Theta rad/s^2    # (11)
+                torque: none | airframe   (not in the paper: clamp the applied torque to the
+                airframe's authority at hover, and tell the observer what was applied)
     rls_di: form substep|literal, P0, P0_scale none|inertia, p_law continuous|discrete,
             substeps auto|N, U_R0
     rate_lookahead: s, or [roll, pitch, yaw] s  # t_r of Command.body_rates
@@ -86,6 +89,7 @@ class Saturation:
     sigma_X: float
     rate: float
     sigma_Theta: float
+    torque: str = "none"
 
 
 @dataclass(frozen=True)
@@ -152,6 +156,8 @@ class Gains:
     rate_lookahead: tuple[float, float, float]
     initial: InitialEstimates | None = None
     notes: dict = field(default_factory=dict)
+    yaw_k1: float | None = None  # psi's own k1, k2 of (10) (None: k1, k2)
+    yaw_k2: float | None = None
 
     @property
     def k_theta1(self) -> float:
@@ -162,6 +168,14 @@ class Gains:
     def k_theta2(self) -> float:
         """k_phi2 = k_theta2 = k_psi2 = k2 / eps1 of (10), 1/s."""
         return self.k2 / self.eps1
+
+    @property
+    def k_psi(self) -> tuple[float, float]:
+        """(k_psi1 1/s^2, k_psi2 1/s) of (10): the shared ones unless rotational.yaw sets its
+        own (an autopilot whose yaw torque is slow, e.g. PX4's 2 Hz MC_YAW_TQ_CUTOFF)."""
+        k1 = self.k1 if self.yaw_k1 is None else self.yaw_k1
+        k2 = self.k2 if self.yaw_k2 is None else self.yaw_k2
+        return k1 / self.eps1 ** 2, k2 / self.eps1
 
 
 def _hurwitz2(sec: Section, k1_key: str, k2_key: str, k1: float, k2: float, what: str) -> None:
@@ -194,6 +208,12 @@ def load_gains(path: str | Path | None = "paper_hw") -> Gains:
     k1 = r.number("k1", positive=True)
     k2 = r.number("k2", positive=True)
     _hurwitz2(r, "k1", "k2", k1, k2, "rotational reference (10)")
+    yaw_k1 = yaw_k2 = None
+    if r.has("yaw"):
+        ry = r.section("yaw")
+        yaw_k1, yaw_k2 = ry.number("k1", positive=True), ry.number("k2", positive=True)
+        _hurwitz2(ry, "k1", "k2", yaw_k1, yaw_k2, "yaw reference (10)")
+        ry.done()
     r.done()
 
     eps1 = s.number("eps1", positive=True)
@@ -225,7 +245,8 @@ def load_gains(path: str | Path | None = "paper_hw") -> Gains:
 
     sa = s.section("saturation")
     sat = Saturation(*(sa.number(k, positive=True)
-                       for k in ("velocity", "sigma_X", "rate", "sigma_Theta")))
+                       for k in ("velocity", "sigma_X", "rate", "sigma_Theta")),
+                     torque=sa.string("torque", "none", choices=("none", "airframe")))
     sa.done()
 
     rl = s.section("rls_di")
@@ -258,7 +279,7 @@ def load_gains(path: str | Path | None = "paper_hw") -> Gains:
     notes = s.raw("notes", {}) or {}
     s.done()
     return Gains(name, str(p), source, time, period, kx1, kx2, max_tilt, min_lift, k1, k2,  # type: ignore[arg-type]
-                 eps1, eps2, eps3, observer, sat, rls, look, initial, notes)
+                 eps1, eps2, eps3, observer, sat, rls, look, initial, notes, yaw_k1, yaw_k2)
 
 
 def _per_group(o: Section, k: str, group: str) -> tuple[Section, str]:
