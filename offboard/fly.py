@@ -22,6 +22,7 @@ import math
 import os
 import sys
 import time
+from collections import deque
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -52,6 +53,8 @@ class FlyOptions:
     echo_events: bool = True  # print events to stderr (off when the dashboard shows them)
     tlog: bool = True  # write flight.tlog (the raw MAVLink traffic)
     title: str = ""
+    # rates output: t_r from the autopilot's MC_*RATE_* ("autopilot") or the gains file ("gains")
+    rate_lookahead: str = "autopilot"
 
 
 @dataclass
@@ -172,6 +175,43 @@ class _Waits:
         await _wait_for(pred, timeout, what, signals=self.signals)
 
 
+SETTLE_TIMEOUT = 20.0  # s after reaching the takeoff altitude
+
+
+class Settle:
+    """When is the vehicle done with its takeoff? The autopilot says so itself (PX4 leaves
+    AUTO.TAKEOFF for AUTO.LOITER when it is at the takeoff altitude), and the position must be
+    steady: moved less than `radius` m over the last `window` s. Position, not the EKF's
+    velocity: PX4's velocity estimate wanders 0.3-0.6 m/s in a steady hover (0.17 m/s standing
+    on the ground), while its position estimate is smooth."""
+
+    def __init__(self, link, window: float = 1.0, radius: float = 0.2) -> None:
+        self.link = link
+        self.window = window
+        self.radius = radius
+        self._hist: deque[tuple[float, np.ndarray]] = deque()
+        self.spread = math.inf
+
+    def done(self) -> bool:
+        pv = self.link.posvel.sample
+        if pv is None:
+            return False
+        now = pv.t_arrival
+        if not self._hist or self._hist[-1][0] != now:
+            self._hist.append((now, np.array(pv.value.position)))
+        while self._hist and now - self._hist[0][0] > self.window:
+            self._hist.popleft()
+        if self.link.value("flight_mode") == "AUTO.TAKEOFF":
+            return False
+        pts = np.array([p for _, p in self._hist])
+        self.spread = float(np.max(np.linalg.norm(pts - pts.mean(axis=0), axis=1)))
+        return now - self._hist[0][0] >= 0.8 * self.window and self.spread < self.radius
+
+    def describe(self) -> str:
+        return (f"mode {self.link.value('flight_mode', '?')}, position within "
+                f"{self.spread:.2f} m over {self.window:g} s")
+
+
 def _altitude(link, home) -> float:
     pv = link.posvel.sample
     return math.nan if pv is None else -(pv.value.position[2] - home[2])
@@ -228,6 +268,7 @@ async def fly(opts: FlyOptions, on_state=None, events: Events | None = None) -> 
             tlog = TlogWriter.attach(link, run_dir / "flight.tlog")
         await link.set_rates(TELEMETRY_HZ)
         ev(f"telemetry: attitude + local position requested at {TELEMETRY_HZ:g} Hz")
+        controller = await _fit_rate_lookahead(opts, link, airframe, controller, ev)
         await waits(link.position_ok, 20.0, "a healthy local position estimate")
         home = np.array(link.posvel.sample.value.position)
         ev(f"position estimate healthy: home NED {np.round(home, 2).tolist()}")
@@ -242,13 +283,18 @@ async def fly(opts: FlyOptions, on_state=None, events: Events | None = None) -> 
         ev(f"takeoff to {alt:g} m")
         await waits(lambda: _altitude(link, home) > alt - 0.15, limits.takeoff_timeout,
                         f"takeoff to {alt:g} m")
-        await waits(lambda: abs(np.linalg.norm(link.posvel.sample.value.velocity)) < 0.15,
-                        10.0, "the vehicle to settle after takeoff")
-        await asyncio.sleep(0.5)
+        settle = Settle(link)
+        await waits(settle.done, SETTLE_TIMEOUT, "the vehicle to settle after takeoff "
+                    "(autopilot back in Hold, position steady)")
+        ev(f"settled: {settle.describe()}")
         origin = np.array(link.posvel.sample.value.position)
-        ev(f"at {_altitude(link, home):.2f} m, tracking origin NED {np.round(origin, 2).tolist()}")
+        heading = float(link.attitude.sample.value.euler[2])
+        ev(f"at {_altitude(link, home):.2f} m, tracking origin NED {np.round(origin, 2).tolist()}"
+           f", heading {math.degrees(heading):.1f} deg")
         if getattr(mission, "frame", "relative") == "relative":
-            mission = mission.with_origin(origin, 0.0)
+            # segments without their own yaw hold the heading tracking starts with (a takeoff
+            # leaves the vehicle facing wherever it was armed), as Mission.with_origin says
+            mission = mission.with_origin(origin, heading)
 
         extra = ["t_vehicle", *out.columns, "period_ms", "compute_ms", "latency_ms", "phase",
                  "failsafe"]
@@ -310,6 +356,34 @@ async def fly(opts: FlyOptions, on_state=None, events: Events | None = None) -> 
     if events is None:
         ev.close()
     return res
+
+
+async def _fit_rate_lookahead(opts: FlyOptions, link, airframe, controller, ev):
+    """Rates output: the t_r of the body-rate setpoint must match the rate loop that tracks it
+    (offboard.output.rate_lookahead_from_params). Read the autopilot's MC_*RATE_* and rebuild
+    the EHGO controller with them; keep the gains file's t_r if they cannot be read."""
+    import dataclasses
+
+    from offboard.control import build_controller
+    from offboard.control.factory import EHGO_CONTROLLERS
+    from offboard.output import RATE_PARAMS, rate_lookahead_from_params
+
+    if opts.output != "rates" or opts.controller not in EHGO_CONTROLLERS:
+        return controller
+    file_tr = tuple(round(v, 3) for v in controller.gains.rate_lookahead)
+    if opts.rate_lookahead != "autopilot":
+        ev(f"rate lookahead from the gains file: {file_tr} s")
+        return controller
+    params = await link.get_params(RATE_PARAMS)
+    try:
+        tr = rate_lookahead_from_params(params, airframe)
+    except (KeyError, ValueError) as e:
+        ev(f"rate lookahead: autopilot's rate gains not usable ({e}); gains file's {file_tr} s")
+        return controller
+    ev("rate lookahead from the autopilot's MC_*RATE_P/D/K: "
+       f"{tuple(round(float(v), 3) for v in tr)} s (gains file: {file_tr} s)")
+    gains = dataclasses.replace(controller.gains, rate_lookahead=tuple(tr))
+    return build_controller(opts.controller, airframe, gains, dt=controller.dt)
 
 
 async def _land_and_disarm(link, limits, ev) -> None:
@@ -377,6 +451,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="rates (default): body rates + thrust (current PX4); actuator: "
                         "normalized torques + thrust (bundled vehicle, PX4 <= 1.13)")
     p.add_argument("--timeout", type=float, default=10.0, help="connect timeout, s")
+    p.add_argument("--rate-lookahead", choices=("autopilot", "gains"), default="autopilot",
+                   help="rates output: body-rate lookahead t_r from the autopilot's MC_*RATE_* "
+                        "parameters (default) or from the gains file")
     add_common(p)
 
 
@@ -447,7 +524,8 @@ def run(args) -> int:
     opts = FlyOptions(url=args.connect, mission=args.mission, controller=args.controller,
                       output=args.output, airframe=args.airframe, gains=args.gains,
                       safety=args.safety, log_dir=args.log_dir, connect_timeout=args.timeout,
-                      inject_nan_at=args.inject_nan, tlog=not args.no_tlog)
+                      inject_nan_at=args.inject_nan, tlog=not args.no_tlog,
+                      rate_lookahead=args.rate_lookahead)
     dash = use_dashboard(args)
     opts.echo_events = not dash
     note = set_rt_priority(args.rt_priority)

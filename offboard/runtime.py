@@ -299,6 +299,9 @@ class ControlLoop:
                     return self._result("failsafe", failsafe, t_track, t_mission, meas)
                 phase, t_track = "tracking", meas.t
                 self._t_track = t_track
+                # until now the autopilot ignored our setpoints: an observer that assumed they
+                # were applied has booked their absence as disturbance. Start it afresh.
+                self.controller.reset(meas, self.mission.reference(0.0))
                 self.on_event("OFFBOARD active: tracking the mission")
             if phase == "tracking":
                 t_mission = meas.t - t_track

@@ -292,6 +292,23 @@ class MavsdkLink:
         ok = True if h is None else bool(getattr(h, "is_local_position_ok", True))
         return ok and pv is not None and all(math.isfinite(x) for x in pv.value.position)
 
+    async def get_params(self, names, timeout: float = 3.0) -> dict[str, float]:
+        """Read parameters by name (PARAM_REQUEST_READ through MAVSDK's Param plugin). A name
+        the autopilot does not know is left out; int parameters are returned as float."""
+        from mavsdk.asyncio.plugins.param import ParamAsync
+
+        if getattr(self, "_param", None) is None:
+            self._param = ParamAsync(self.system)
+        out: dict[str, float] = {}
+        for n in names:
+            for get in (self._param.get_param_float, self._param.get_param_int):
+                try:
+                    out[n] = float(await asyncio.wait_for(get(n), timeout))
+                    break
+                except Exception:  # noqa: BLE001 - wrong type or unknown: try the next / skip
+                    continue
+        return out
+
     # ------------------------------------------------------------------ setpoints
     def send_actuator(self, controls) -> None:
         """Group 0 of SET_ACTUATOR_CONTROL_TARGET: (roll, pitch, yaw in [-1,1], thrust [0,1]).
