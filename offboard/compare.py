@@ -23,7 +23,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="comma-separated; the first is compared with each other one")
     p.add_argument("--seed", type=int, default=7, help="wind seed (the same for every flight)")
     p.add_argument("--sim", default="windy", help="vehicle environment in config/sim/")
-    p.add_argument("--output", default="actuator", choices=("actuator", "rates"))
+    p.add_argument("--output", default="actuator", choices=("actuator", "rates"),
+                   help="bundled vehicle only (on PX4 every controller flies rates; px4-native "
+                        "always flies position setpoints)")
+    p.add_argument("--vehicle", default="bundled", choices=("bundled", "px4"),
+                   help="bundled (default, lockstep) or px4: PX4 SITL in real time, calm air, "
+                        "a fresh PX4 per controller")
     p.add_argument("--speed", type=float, default=None,
                    help="real-time factor instead of lockstep (e.g. 2)")
     p.add_argument("--log", dest="log_dir", default=None, metavar="DIR")
@@ -41,7 +46,7 @@ def run(args) -> int:
     from rich.table import Table
 
     from offboard.config import ConfigError
-    from offboard.demo import bundled_vehicle
+    from offboard.vehicles import open_vehicle
 
     names = [c.strip() for c in args.controllers.split(",") if c.strip()]
     for n in names:
@@ -53,26 +58,38 @@ def run(args) -> int:
     base_dir = new_run_dir(args.log_dir, tag="compare")
     err = Console(stderr=True)
     results = {}
+    px4 = args.vehicle == "px4"
+    lockstep = args.speed is None and not px4
+    ground_truth = {}
     for n in names:
         if not args.json:
-            err.print(f"[bold]{n}[/]: flying {args.mission} ({args.sim}, seed {args.seed}, "
-                      f"{'lockstep' if args.speed is None else f'{args.speed:g}x'}) ...")
-        with bundled_vehicle(args.sim, args.seed, speed=args.speed,
-                             lockstep=args.speed is None) as ep:
-            opts = FlyOptions(url=ep.offboard_url, mission=args.mission, controller=n,
-                              output=args.output, log_dir=str(base_dir / n),
-                              safety="lockstep" if args.speed is None else "default",
+            how = "PX4 SITL, real time" if px4 else (
+                f"{args.sim}, seed {args.seed}, "
+                + ("lockstep" if lockstep else f"{args.speed:g}x"))
+            err.print(f"[bold]{n}[/]: flying {args.mission} ({how}) ...")
+        with open_vehicle(args.vehicle, base_dir / n, sim=args.sim, seed=args.seed,
+                          speed=args.speed, lockstep=lockstep) as v:
+            opts = FlyOptions(url=v.url, mission=args.mission, controller=n,
+                              output=v.output_for(n, args.output), airframe=v.airframe,
+                              gains=v.gains_for(n), log_dir=str(base_dir / n),
+                              safety="lockstep" if lockstep else "default",
                               echo_events=False)
             res = run_flight(opts, dashboard=False)
         results[n] = res
+        gt = v.ground_truth(res.log) if res.rmse is not None else None
+        if gt is not None:
+            ground_truth[n] = gt["gt"]
         if not args.json:
             r = res.rmse or {}
             err.print(f"  {res.end}{': ' + res.failsafe if res.failsafe else ''}; total RMSe "
-                      f"{r.get('total', float('nan')):.4f}")
+                      f"{r.get('total', float('nan')):.4f}"
+                      + (f" (ground truth {gt['gt']['total']:.4f})" if gt else ""))
     first = names[0]
     summary = {
-        "mission": args.mission, "sim": args.sim, "seed": args.seed,
-        "controllers": {n: {"rmse": r.rmse, "end": r.end, "failsafe": r.failsafe,
+        "mission": args.mission, "vehicle": args.vehicle,
+        "sim": None if px4 else args.sim, "seed": None if px4 else args.seed,
+        "controllers": {n: {"rmse": r.rmse, "rmse_ground_truth": ground_truth.get(n),
+                            "end": r.end, "failsafe": r.failsafe,
                             "log": r.log} for n, r in results.items()},
         "improvement_pct": {}, "paper": PAPER_TABLE2,
     }
@@ -86,8 +103,9 @@ def run(args) -> int:
     if args.json:
         print(json.dumps(summary))
         return 0 if all(r.end == "complete" for r in results.values()) else 1
-    t = Table(title=f"RMSe, {args.mission}, bundled vehicle in {args.sim} air (seed "
-                    f"{args.seed}) -- Table 2 style")
+    where = "PX4 SITL (SIH, calm)" if px4 else (f"bundled vehicle in {args.sim} air (seed "
+                                                 f"{args.seed})")
+    t = Table(title=f"RMSe, {args.mission}, {where} -- Table 2 style")
     t.add_column("RMSe")
     for n in names:
         t.add_column(n, justify="right")
@@ -107,6 +125,15 @@ def run(args) -> int:
             row.append(f"{imp[ax]:+.1f} %" if imp else "-")
         row += [f"{pr[ax]:.4f}", f"{pf[ax]:.4f}", f"{_improvement(pr[ax], pf[ax]):+.1f} %"]
         t.add_row(*row)
+    if ground_truth:  # PX4: the same flights against the ULog's ground truth
+        for ax in AXES:
+            row = [f"{ax} (ground truth)"]
+            row += [f"{ground_truth[n][ax]:.4f}" if n in ground_truth else "-" for n in names]
+            g0 = ground_truth.get(first)
+            for n in names[1:]:
+                gn = ground_truth.get(n)
+                row.append(f"{_improvement(g0[ax], gn[ax]):+.1f} %" if g0 and gn else "-")
+            t.add_row(*row, "", "", "")
     out = Console()
     if not out.is_terminal:
         out = Console(width=140)

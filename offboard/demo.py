@@ -46,9 +46,15 @@ def bundled_vehicle(sim_config: str = DEMO_SIM, seed: int = DEMO_SEED, airframe:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--controller", default="ehgo-rls-di",
-                   choices=("ehgo-rls-di", "ehgo-fl", "dob-csmc", "pid"))
-    p.add_argument("--output", default="actuator", choices=("actuator", "rates"))
+    from offboard.control.factory import FLIGHT_CONTROLLERS as CONTROLLERS
+    from offboard.vehicles import VEHICLES
+
+    p.add_argument("--vehicle", default="bundled", choices=VEHICLES,
+                   help="bundled (default): our PX4-like simulator; px4: PX4 SITL with its SIH "
+                        "quad ($PX4_SITL or ../shared/px4-sitl/run), calm air, rates output")
+    p.add_argument("--controller", default="ehgo-rls-di", choices=CONTROLLERS)
+    p.add_argument("--output", default="actuator", choices=("actuator", "rates"),
+                   help="bundled vehicle only (PX4 v1.14+ flies rates)")
     p.add_argument("--mission", default=DEMO_MISSION, help="mission (default hold_circle_hold)")
     p.add_argument("--sim", default=DEMO_SIM, help="vehicle environment in config/sim/ "
                    "(default windy: 3.2 m/s mean wind + Dryden gusts)")
@@ -73,30 +79,44 @@ def run(args) -> int:
     note = set_rt_priority(args.rt_priority)  # before the vehicle starts: it inherits it
     if note and not args.json:
         con.print(note)
+    from offboard.vehicles import open_vehicle
+
+    px4 = args.vehicle == "px4"
+    where = ("PX4 SITL (PX4's own flight stack, SIH quad, calm air)" if px4 else
+             f"the bundled PX4-like vehicle (real time, {args.sim} environment, seed {args.seed})")
     if not args.json:
-        con.print(f"[bold]offboard demo[/]: the bundled PX4-like vehicle (real time, "
-                  f"{args.sim} environment, seed {args.seed}) flies [bold]{args.mission}[/] "
-                  f"with [bold]{args.controller}[/] through MAVSDK at 250 Hz "
-                  f"({args.output} output). About 90 s: takeoff, 70 s mission, landing.")
-    with bundled_vehicle(args.sim, args.seed) as ep:
-        opts = FlyOptions(url=ep.offboard_url, mission=args.mission, controller=args.controller,
-                          output=args.output, log_dir=str(run_dir), echo_events=not dash
-                          and not args.json, title="offboard demo")
+        con.print(f"[bold]offboard demo[/]: {where} flies [bold]{args.mission}[/] with "
+                  f"[bold]{args.controller}[/] through MAVSDK. About 90 s: takeoff, mission, "
+                  "landing.")
+    with open_vehicle(args.vehicle, run_dir, sim=args.sim, seed=args.seed) as v:
+        opts = FlyOptions(url=v.url, mission=args.mission, controller=args.controller,
+                          output=v.output_for(args.controller, args.output),
+                          airframe=v.airframe, gains=v.gains_for(args.controller),
+                          log_dir=str(run_dir), echo_events=not dash and not args.json,
+                          title="offboard demo")
         res = run_flight(opts, dash)
+    gt = v.ground_truth(res.log) if res.rmse is not None else None
     plot = None
     if not args.no_plot and res.rmse is not None:
         from offboard.log import read_log
 
         plot = str(plot_flight(read_log(res.log), run_dir / "fig6.png",
-                               f"{args.controller}, {args.mission}, {args.sim} seed {args.seed}"))
+                               f"{args.controller}, {args.mission}, "
+                               + ("PX4 SITL" if px4 else f"{args.sim} seed {args.seed}")))
     if args.json:
-        print(json.dumps({**res.summary_json(), "plot": plot}))
+        print(json.dumps({**res.summary_json(), "plot": plot, "vehicle": args.vehicle,
+                          "rmse_ground_truth": gt["gt"] if gt else None}))
         return exit_code(res)
     out = Console()
     if not out.is_terminal:
         out = Console(width=120)
-    print_rmse_table(res.rmse, title=f"RMSe, {args.controller}, {args.sim} air "
+    air = "PX4 SITL, calm" if px4 else f"{args.sim} air"
+    print_rmse_table(res.rmse, title=f"RMSe, {args.controller}, {air} "
                      "| paper Table 2 (hardware)", console=out)
+    if gt is not None:
+        from offboard.ulog import format_report
+
+        out.print(format_report(gt))
     print_timing(res.timing, console=out)
     if res.failsafe:
         out.print(f"[red]failsafe: {res.failsafe}[/]")

@@ -29,9 +29,9 @@ from pathlib import Path
 import numpy as np
 
 from offboard.config import REPO_ROOT, ConfigError
+from offboard.control.factory import FLIGHT_CONTROLLERS as CONTROLLERS
 from offboard.output import OUTPUTS, make_output
 
-CONTROLLERS = ("ehgo-rls-di", "ehgo-fl", "dob-csmc", "pid")
 TELEMETRY_HZ = 250.0
 
 
@@ -141,6 +141,11 @@ def prepare(opts: FlyOptions):
                           f"got {opts.controller!r}")
     if opts.output not in OUTPUTS:
         raise ConfigError(f"--output: expected one of {', '.join(OUTPUTS)}, got {opts.output!r}")
+    # PX4's own controller is fed position setpoints; position setpoints only come from it
+    if (opts.controller == "px4-native") != (opts.output == "position"):
+        raise ConfigError(f"--output {opts.output}: px4-native flies with --output position "
+                          "(PX4's position controller), every other controller with actuator "
+                          "or rates")
     airframe = load_airframe(opts.airframe)
     mission = load_mission(opts.mission)
     controller = build_controller(opts.controller, airframe, flight_gains(opts), dt=0.004)
@@ -344,7 +349,9 @@ async def fly(opts: FlyOptions, on_state=None, events: Events | None = None) -> 
     rmse = _rmse(log_path) if log_path.exists() else None
     timing = loop_result.timing if loop_result else {}
     if timing:
-        ev("timing: period error p50/p99/max {period_err_p50_ms}/{period_err_p99_ms}/"
+        ev(f"timing: loop rate {1e3 / max(timing['period_mean_ms'], 1e-9):.0f} Hz (the "
+           "autopilot's ATTITUDE stream; asked 250 Hz), "
+           "period error p50/p99/max {period_err_p50_ms}/{period_err_p99_ms}/"
            "{period_err_max_ms} ms, overruns {overruns}, latency p50/p99 {latency_p50_ms}/"
            "{latency_p99_ms} ms, compute p99 {compute_p99_ms} ms, {cycles} cycles".format(**timing))
     res = FlightResult(end, failsafe, rmse, timing, str(log_path), list(ev.items),

@@ -21,7 +21,7 @@ from offboard.airframe import Airframe
 from offboard.allocation import Normalizer
 from offboard.types import Command
 
-OUTPUTS = ("actuator", "rates")
+OUTPUTS = ("actuator", "rates", "position")
 #: the autopilot parameters rate_lookahead_from_params reads (PX4 names)
 RATE_PARAMS = tuple(f"MC_{ax}RATE_{k}" for ax in ("ROLL", "PITCH", "YAW") for k in "PDK")
 
@@ -113,10 +113,37 @@ def followed_outputs(version: tuple[int, int, int] | None) -> tuple[str, ...]:
     streaming, offboard start is ACKed ACCEPTED and then TEMPORARILY_REJECTED ("Switching to
     Offboard is currently not available") and the vehicle stays in Hold; MAVSDK reports
     success. Unknown version: rates only (fail closed: actuator offboard needs a known
-    PX4 <= 1.13; ArduPilot has no handler for the message either)."""
+    PX4 <= 1.13; ArduPilot has no handler for the message either).
+    Position setpoints (SET_POSITION_TARGET_LOCAL_NED, px4-native) are followed by every PX4."""
     if version is not None and tuple(version[:2]) <= (1, 13):
-        return ("actuator", "rates")
-    return ("rates",)
+        return ("actuator", "rates", "position")
+    return ("rates", "position")
+
+
+class PositionOutput:
+    """Position + velocity + acceleration feed-forward + yaw for the autopilot's own position
+    controller (SET_POSITION_TARGET_LOCAL_NED), taken from the px4-native Command's estimates."""
+
+    name = "position"
+    columns = ("sp_x", "sp_y", "sp_z", "sp_vx", "sp_vy", "sp_vz", "sp_ax", "sp_ay", "sp_az",
+               "sp_yaw")
+
+    def __init__(self, airframe: Airframe) -> None:
+        self.airframe = airframe
+
+    def convert(self, cmd: Command) -> np.ndarray:
+        e = cmd.estimates
+        if "position_sp" not in e:
+            raise ValueError("position output needs the px4-native controller")
+        return np.concatenate([e["position_sp"], e["velocity_sp"], e["acceleration_sp"],
+                               e["yaw_sp"]])
+
+    def neutral(self) -> np.ndarray:
+        return np.full(10, np.nan)  # never sent: the loop sends only converted setpoints
+
+    def send(self, link, setpoint: np.ndarray) -> None:
+        if np.all(np.isfinite(setpoint)):
+            link.send_position(setpoint[0:3], setpoint[3:6], setpoint[6:9], setpoint[9])
 
 
 def make_output(name: str, airframe: Airframe) -> Output:
@@ -124,4 +151,6 @@ def make_output(name: str, airframe: Airframe) -> Output:
         return ActuatorOutput(airframe)
     if name == "rates":
         return RatesOutput(airframe)
+    if name == "position":
+        return PositionOutput(airframe)
     raise ValueError(f"unknown output {name!r} (expected one of {', '.join(OUTPUTS)})")

@@ -80,6 +80,13 @@ def print_rmse_table(rmse: dict | None, title: str = "RMSe", paper_key: str | No
     con.print(t)
 
 
+def _rate(timing: dict) -> str:
+    """The achieved loop rate: the loop runs once per ATTITUDE sample, so this is the rate the
+    autopilot really streams (PX4 SITL: ~190-220 Hz when asked for 250)."""
+    m = timing.get("period_mean_ms") or 0.0
+    return f"{1e3 / m:.0f} Hz" if m > 0 else "? Hz"
+
+
 def print_timing(timing: dict, console=None) -> None:
     if not timing:
         return
@@ -88,7 +95,8 @@ def print_timing(timing: dict, console=None) -> None:
           and timing["overruns"] == 0)
     mark = "[green]within targets[/]" if ok else "[yellow]outside targets[/]"
     con.print(
-        f"loop: {timing['cycles']} cycles, period {timing['period_mean_ms']:.3f} ms mean, "
+        f"loop: {timing['cycles']} cycles at {_rate(timing)}, period "
+        f"{timing['period_mean_ms']:.3f} ms mean, "
         f"|period-4ms| p50/p99/max {timing['period_err_p50_ms']:.3f}/"
         f"{timing['period_err_p99_ms']:.3f}/{timing['period_err_max_ms']:.3f} ms, "
         f"cycles > 8 ms: {timing['overruns']}, telemetry->setpoint latency p50/p99 "

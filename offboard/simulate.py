@@ -106,8 +106,12 @@ def _resolve_inputs(controller, mission, airframe, env, gains, dt):
     elif not isinstance(env, Environment):
         env = load_environment(env)
     if isinstance(controller, str):
-        from offboard.control import build_controller
+        from offboard.config import ConfigError
+        from offboard.control import CONTROLLERS, build_controller
 
+        if controller not in CONTROLLERS:  # e.g. px4-native: needs a real autopilot
+            raise ConfigError(f"--controller: expected one of {', '.join(CONTROLLERS)} offline, "
+                              f"got {controller!r} (px4-native flies only on a vehicle)")
         controller = build_controller(controller, airframe, gains, dt)
     return controller, mission, airframe, env
 

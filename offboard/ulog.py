@@ -327,4 +327,26 @@ def format_report(r: dict) -> str:
     a = r["alignment"]
     lines.append(f"  clock check: logged vs ULog estimate max {a['max_err_best_m'] * 1e3:.2f} mm "
                  f"at lag {a['best_lag_s'] * 1e3:.0f} ms ({a['rows']} rows)")
+    h = r.get("hover_thrust")
+    if h and h.get("px4_estimate") is not None:
+        lines.append(f"  thrust check: PX4 hover-thrust estimate {h['px4_estimate']:.4f}, "
+                     f"airframe m g / (4 f_max) {h['airframe']:.4f} ({h['difference_pct']:+.1f} %)")
     return "\n".join(lines)
+
+
+def hover_thrust(path: str | Path, t0: float | None = None, t1: float | None = None
+                 ) -> float | None:
+    """PX4's own hover-thrust estimate (hover_thrust_estimate.hover_thrust, normalised thrust
+    in [0, 1]): the median of its valid samples (between boot times t0 and t1 s if given), or
+    None if it is not logged or never valid. Checks our thrust normalisation against the
+    vehicle: an airframe whose m g / (4 f_max) differs from it scales every thrust command."""
+    try:
+        h = topic(load(path, ["hover_thrust_estimate"]), "hover_thrust_estimate")
+    except KeyError:
+        return None
+    ok = h["valid"].astype(bool) & np.isfinite(h["hover_thrust"])
+    if t0 is not None:
+        ok &= h["t"] >= t0
+    if t1 is not None:
+        ok &= h["t"] <= t1
+    return float(np.median(h["hover_thrust"][ok])) if np.any(ok) else None

@@ -47,10 +47,10 @@ def _assert_refused(proc: subprocess.CompletedProcess, tmp_path: Path, version: 
 
 
 def test_rule():
-    assert followed_outputs((1, 13, 3)) == ("actuator", "rates")
-    assert followed_outputs((1, 12, 0)) == ("actuator", "rates")
+    assert followed_outputs((1, 13, 3)) == ("actuator", "rates", "position")
+    assert followed_outputs((1, 12, 0)) == ("actuator", "rates", "position")
     for v in ((1, 14, 0), (1, 17, 0), (2, 0, 0), None):
-        assert followed_outputs(v) == ("rates",), v
+        assert followed_outputs(v) == ("rates", "position"), v
 
 
 def test_px4_version_option_validated():

@@ -72,7 +72,9 @@ def test_rates_output_passes_body_rates_and_thrust():
     assert np.allclose(sp[:3], [0.1, -0.2, 0.3])
     assert sp[3] == pytest.approx(af.hover_thrust)
     with pytest.raises(ValueError):
-        make_output("position", af)
+        make_output("torque", af)
+    with pytest.raises(ValueError, match="needs the px4-native controller"):
+        make_output("position", af).convert(_cmd(thrust=af.mass * af.g, rates=(0, 0, 0)))
 
 
 def test_latest_keeps_only_newest():

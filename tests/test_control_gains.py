@@ -122,7 +122,7 @@ def test_literal_form_warns_one_line():
 def test_factory_names_and_errors():
     assert set(CONTROLLERS) == {"ehgo-rls-di", "ehgo-fl", "dob-csmc", "pid"}
     with pytest.raises(ConfigError, match=r"unknown controller 'lqr'; expected one of "
-                                          r"ehgo-rls-di, ehgo-fl, dob-csmc, pid"):
+                                          r"ehgo-rls-di, ehgo-fl, dob-csmc, pid, px4-native"):
         build_controller("lqr", AF)
     with pytest.raises(ConfigError, match="file not found"):
         build_controller("ehgo-rls-di", AF, "no_such_gains")

@@ -15,7 +15,10 @@ from pathlib import Path
 
 from offboard.config import ConfigError
 
-CONTROLLERS = ("ehgo-rls-di", "ehgo-fl", "dob-csmc", "pid")
+CONTROLLERS = ("ehgo-rls-di", "ehgo-fl", "dob-csmc", "pid")  # control laws of ours
+#: what a flight can fly: ours, and "px4-native" (the autopilot's own position controller fed
+#: the reference: offboard.control.px4_native; no offline form, it needs a real autopilot)
+FLIGHT_CONTROLLERS = (*CONTROLLERS, "px4-native")
 DEFAULT_GAINS = "paper_hw"
 # What the flying commands (fly, demo, compare) use for the EHGO controllers when no --gains is
 # given: the paper's hardware set as flown in Section 6.4, whose second-order EHGO observes
@@ -23,7 +26,8 @@ DEFAULT_GAINS = "paper_hw"
 # the disturbance estimate (paper_hw) the vehicle sits ~0.35 m downwind in a 3.2 m/s wind.
 FLIGHT_GAINS = "paper_hw_ekf"
 EHGO_CONTROLLERS = ("ehgo-rls-di", "ehgo-fl")
-_BASELINES = {"dob-csmc": "offboard.control.dob_csmc", "pid": "offboard.control.pid"}
+_BASELINES = {"dob-csmc": "offboard.control.dob_csmc", "pid": "offboard.control.pid",
+              "px4-native": "offboard.control.px4_native"}
 
 
 def build_controller(name: str, airframe, gains=None, dt: float = 0.004):
@@ -55,4 +59,4 @@ def build_controller(name: str, airframe, gains=None, dt: float = 0.004):
             raise
         return mod.build(airframe, gains, dt)
     raise ConfigError(f"controller: unknown controller {name!r}; expected one of "
-                      f"{', '.join(CONTROLLERS)}")
+                      f"{', '.join(FLIGHT_CONTROLLERS)}")

@@ -359,6 +359,18 @@ class MavsdkLink:
                 return None
             await asyncio.sleep(0.1)
 
+    def send_position(self, position, velocity, acceleration, yaw: float) -> None:
+        """SET_POSITION_TARGET_LOCAL_NED: NED position m, velocity m/s, acceleration m/s^2,
+        yaw rad (deg to MAVSDK); PX4's position controller takes all three as setpoint and
+        feed-forward."""
+        from mavsdk.plugins.offboard import AccelerationNed, PositionNedYaw, VelocityNedYaw
+
+        yd = float(yaw) / DEG
+        p, v, a = ([float(x) for x in vec] for vec in (position, velocity, acceleration))
+        self._off.set_position_velocity_acceleration_ned(
+            PositionNedYaw(p[0], p[1], p[2], yd), VelocityNedYaw(v[0], v[1], v[2], yd),
+            AccelerationNed(a[0], a[1], a[2]))
+
     # ------------------------------------------------------------------ actions
     async def _act(self, what: str, coro) -> None:
         try:
