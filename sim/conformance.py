@@ -613,13 +613,7 @@ def _modes(seq: list[tuple[float, str]]) -> str:
 
 def table(rows: list[Check], heads: tuple[str, str] = ("a", "b")) -> str:
     """A plain-text table of checks (one line each)."""
-    def fmt(v) -> str:
-        if isinstance(v, float):
-            return f"{v:g}"
-        if isinstance(v, list):
-            return ", ".join(map(str, v)) or "-"
-        return "-" if v is None or v == "" else str(v)
-
+    fmt = _fmt
     status = {True: "ok", False: "DIFF", None: "doc"}
     lines = [(r.name, fmt(r.a), fmt(r.b), r.kind,
               status[r.ok] if r.kind != "expect" else {True: "ok", False: "FAIL"}[bool(r.ok)],
