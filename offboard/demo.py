@@ -105,7 +105,8 @@ def run(args) -> int:
                                + ("PX4 SITL" if px4 else f"{args.sim} seed {args.seed}")))
     if args.json:
         print(json.dumps({**res.summary_json(), "plot": plot, "vehicle": args.vehicle,
-                          "rmse_ground_truth": gt["gt"] if gt else None}))
+                          "rmse_ground_truth": gt["gt"] if gt else None,
+                          "hover_thrust": gt.get("hover_thrust") if gt else None}))
         return exit_code(res)
     out = Console()
     if not out.is_terminal:

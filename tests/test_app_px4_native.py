@@ -39,3 +39,21 @@ def test_output_and_controller_must_pair(tmp_path):
 def test_px4_native_has_no_offline_form():
     with pytest.raises(ConfigError, match="px4-native flies only on a vehicle"):
         simulate("px4-native", "square")
+
+
+def test_unknown_vehicle_is_a_one_line_error(tmp_path):
+    from offboard.vehicles import open_vehicle
+
+    with pytest.raises(ConfigError, match=r"--vehicle: expected one of bundled, px4, got 'ardu'"):
+        with open_vehicle("ardu", tmp_path):
+            pass
+
+
+def test_px4_without_a_sitl_is_a_one_line_error(tmp_path, monkeypatch):
+    from offboard.vehicles import open_vehicle
+
+    monkeypatch.setenv("PX4_SITL", str(tmp_path / "nothing-here"))
+    with pytest.raises(ConfigError, match="PX4_SITL") as e:
+        with open_vehicle("px4", tmp_path):
+            pass
+    assert "\n" not in str(e.value)

@@ -51,4 +51,8 @@ def test_demo_flies_px4_sitl_with_rates_and_reports_ground_truth(tmp_path):
     # ground truth (ULog) differs from the estimate by the EKF's drift (0.1-0.3 m), not more
     assert gt is not None and gt["total"] < rm["total"] + 0.6, (rm, gt)
     assert list((tmp_path / "run").glob("*.ulg")), "the PX4 ULog is kept beside the flight log"
+    # our thrust normalisation (px4_sih: m g / (4 SIH_T_MAX) = 0.4905) against what PX4's own
+    # hover-thrust estimator finds in the same flight (measured 0.492)
+    ht = res["hover_thrust"]
+    assert ht["px4_estimate"] is not None and abs(ht["difference_pct"]) < 5.0, ht
 
