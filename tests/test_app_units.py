@@ -113,3 +113,32 @@ def test_tlog_reencodes_json_messages_readable_by_pymavlink(tmp_path):
     assert msgs[1].text == "Failsafe: offboard lost"
     assert abs(msgs[2].controls[3] - 0.5) < 1e-6 and msgs[2].get_srcSystem() == 245
     assert abs(msgs[0]._timestamp - 1000.0) < 1e-3
+
+
+def test_rate_lookahead_formula_makes_pxs_rate_loop_deliver_the_torque():
+    """t_r = (I + K D S) / (K P S): PX4's rate loop (offboard.control.cascade.RateController,
+    the one the bundled vehicle runs, with PX4's torque per unit S) fed omega_sp = omega +
+    t_r alpha_d gives the angular acceleration alpha_d, before its integrator has had time to
+    add (first 40 ms). Without the D term's share (t_r = I / (K P S)) it falls ~25 % short."""
+    from offboard.allocation import px4_torque_scale
+    from offboard.control.cascade import RateController, RateGains
+    from offboard.output import rate_lookahead_from_params
+
+    af = load_airframe("px4_sih")
+    params = {f"MC_{ax}RATE_{k}": v for ax, (p, d) in
+              {"ROLL": (0.15, 0.003), "PITCH": (0.15, 0.003), "YAW": (0.2, 0.0)}.items()
+              for k, v in (("P", p), ("D", d), ("K", 1.0))}
+    tr = rate_lookahead_from_params(params, af)
+    assert tr == pytest.approx((0.0789, 0.0789, 0.375), abs=5e-4)
+    S, inertia = px4_torque_scale(af), np.asarray(af.inertia)
+
+    def achieved(t_r):
+        rc = RateController(RateGains(yaw_torque_cutoff=0.0), S)
+        w, dt, alpha_d = np.zeros(3), 0.001, np.array([2.0, -1.0, 0.0])
+        for _ in range(40):
+            w = w + dt * rc.update(dt, w, w + np.asarray(t_r) * alpha_d) / inertia
+        return w[:2] / (40 * dt) / alpha_d[:2]
+
+    assert np.allclose(achieved(tr), 1.0, atol=0.12)
+    naive = tuple(inertia[i] / (0.15 * S[i]) for i in range(3))
+    assert np.all(achieved(naive) < 0.85)
