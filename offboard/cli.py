@@ -22,6 +22,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "report": ("offboard.report", "RMSe table and plots from a flight log"),
     "compare": ("offboard.compare", "fly several controllers against the bundled vehicle"),
     "px4-sitl": ("offboard.px4_sitl", "run a real PX4 SITL (SIH quadrotor) in the foreground"),
+    "linkfault": ("sim.linkfault", "UDP proxy that injects link faults between app and vehicle"),
+    "campaign": ("offboard.campaign", "fly a mission through the link fault injector, per fault"),
 }
 
 

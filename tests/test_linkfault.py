@@ -1,0 +1,259 @@
+"""The link fault injector (sim/linkfault.py) with plain UDP sockets: seeded loss within binomial
+tolerance, Gilbert-Elliott burst lengths, measured delay and jitter, outages that drop exactly
+their window, duplicate and reorder counts that match what a receiver sees, and the CLI's
+one-line errors."""
+
+from __future__ import annotations
+
+import math
+import socket
+import struct
+import subprocess
+import sys
+import threading
+import time
+
+import pytest
+
+from sim.linkfault import DirectionFaults, LinkFaultProxy, VehicleWatch, px4_mode_name
+from sim.vehicle import free_udp_port
+
+pytestmark = pytest.mark.timeout(60)
+
+PKT = struct.Struct("<Id")  # sequence number, sender's proxy-clock time s
+
+
+class Pair:
+    """A fake vehicle (sends to the proxy's vehicle port) and a fake app (binds app_port)."""
+
+    def __init__(self, **kw) -> None:
+        self.app = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.app.bind(("127.0.0.1", 0))
+        self.app.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 22)
+        self.veh = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.veh.bind(("127.0.0.1", 0))
+        self.veh.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 22)
+        self.proxy = LinkFaultProxy(0, self.app.getsockname()[1], **kw).start()
+        self.to_proxy = ("127.0.0.1", self.proxy.vehicle_port)
+
+    def send_down(self, n: int, rate: float = 2000.0) -> None:
+        """n datagrams vehicle -> app at `rate` per s (paced: the proxy must not be flooded)."""
+        t0 = time.perf_counter()
+        for i in range(n):
+            wait = t0 + i / rate - time.perf_counter()
+            if wait > 0.0:
+                time.sleep(wait)  # not a busy wait: it would hold the GIL from the proxy
+            self.veh.sendto(PKT.pack(i, self.proxy.now()), self.to_proxy)
+
+    def receive(self, sock: socket.socket, quiet: float = 0.3) -> list[tuple[int, float, float]]:
+        """(seq, sent proxy time, received proxy time) until `quiet` s without a datagram."""
+        sock.settimeout(quiet)
+        out = []
+        while True:
+            try:
+                data, _ = sock.recvfrom(2048)
+            except TimeoutError:
+                return out
+            seq, t = PKT.unpack(data[:PKT.size])
+            out.append((seq, t, self.proxy.now()))
+
+    def receive_while(self, sock: socket.socket, send) -> list[tuple[int, float, float]]:
+        """receive() on a thread while `send()` runs here, so arrivals are stamped on arrival
+        (not after the sender is done)."""
+        out: list = []
+        th = threading.Thread(target=lambda: out.extend(self.receive(sock, 0.5)))
+        th.start()
+        send()
+        th.join(30.0)
+        return out
+
+    def close(self) -> None:
+        self.proxy.stop()
+        self.app.close()
+        self.veh.close()
+
+
+@pytest.fixture
+def pair_factory():
+    made: list[Pair] = []
+
+    def make(**kw) -> Pair:
+        p = Pair(**kw)
+        made.append(p)
+        return p
+
+    yield make
+    for p in made:
+        p.close()
+
+
+def _within_binomial(k: int, n: int, p: float, sigmas: float = 4.0) -> bool:
+    return abs(k - n * p) <= sigmas * math.sqrt(n * p * (1 - p))
+
+
+def test_loss_rate_is_binomial_and_counts_add_up(pair_factory):
+    n, p = 4000, 0.2
+    pr = pair_factory(down=DirectionFaults(loss=p), seed=3)
+    pr.send_down(n)
+    got = pr.receive(pr.app)
+    s = pr.proxy.stats()["down"]
+    assert s["rx"] == n  # the kernel lost nothing: every drop below is the proxy's
+    assert s["dropped_loss"] == n - len(got) == s["rx"] - s["tx"]
+    assert _within_binomial(s["dropped_loss"], n, p), s
+    assert s["reordered"] == 0 and s["duplicated"] == 0
+    # seeded: the same seed drops the same datagrams
+    pr2 = pair_factory(down=DirectionFaults(loss=p), seed=3)
+    pr2.send_down(n)
+    assert [g[0] for g in pr2.receive(pr2.app)] == [g[0] for g in got]
+
+
+def test_burst_loss_lengths_follow_gilbert_elliott(pair_factory):
+    n, p_enter, p_leave = 5000, 0.02, 0.25
+    pr = pair_factory(down=DirectionFaults(burst_enter=p_enter, burst_leave=p_leave), seed=5)
+    pr.send_down(n, rate=3000.0)
+    seqs = {g[0] for g in pr.receive(pr.app)}
+    runs, run = [], 0
+    for i in range(n):
+        if i in seqs:
+            if run:
+                runs.append(run)
+            run = 0
+        else:
+            run += 1
+    s = pr.proxy.stats()["down"]
+    assert s["rx"] == n and s["dropped_burst"] == n - len(seqs)
+    assert len(runs) == s["bursts"] or len(runs) == s["bursts"] - 1  # the last may be open
+    mean_run = sum(runs) / len(runs)
+    assert 2.8 < mean_run < 5.5, (mean_run, len(runs))  # geometric, mean 1/p_leave = 4
+    bad_fraction = (n - len(seqs)) / n
+    assert 0.04 < bad_fraction < 0.12  # stationary p_enter / (p_enter + p_leave) = 0.074
+
+
+def test_delay_and_jitter_are_measured_at_the_receiver(pair_factory):
+    pr = pair_factory(down=DirectionFaults(delay_ms=30.0, jitter_ms=5.0), seed=1)
+    got = pr.receive_while(pr.app, lambda: pr.send_down(400, rate=400.0))
+    assert len(got) == 400
+    lat = sorted((r - t) * 1e3 for _, t, r in got)
+    mean = sum(lat) / len(lat)
+    assert 28.5 < mean < 33.0, mean
+    assert lat[0] > 24.0  # never earlier than delay - jitter (minus clock slop)
+    assert lat[len(lat) // 2] < 34.0 and lat[-1] < 50.0  # later only by scheduling slop
+    s = pr.proxy.stats()["down"]
+    assert 29.0 < s["delay_mean_ms"] < 31.0 and s["delay_max_ms"] <= 35.0
+    # 2.5 ms between datagrams and +-5 ms jitter: some overtake, and the count matches
+    seen_max, overtaken = -1, 0
+    for seq, _, _ in got:
+        if seq < seen_max:
+            overtaken += 1
+        seen_max = max(seen_max, seq)
+    assert overtaken == s["reordered"] > 0
+
+
+def test_outage_drops_exactly_its_window_both_ways(pair_factory):
+    pr = pair_factory(seed=0)
+    start = pr.proxy.now() + 0.4
+    pr.proxy.add_outage(start, 0.5)
+    pr.send_down(1200, rate=1000.0)  # 1.2 s
+    got = pr.receive(pr.app)
+    sent_times = {seq: t for seq, t, _ in got}
+    margin = 0.003  # s: the stamp is taken just before the send
+    assert not any(start + margin < t < start + 0.5 - margin for t in sent_times.values())
+    s = pr.proxy.stats()["down"]
+    assert s["rx"] == 1200 and s["dropped_outage"] == 1200 - len(got)
+    assert 480 <= s["dropped_outage"] <= 520  # 0.5 s at 1 kHz
+    # the uplink is cut too: the app answers to the proxy's app-side port, the "vehicle"
+    # (whose address the proxy learned) hears nothing inside a second outage
+    pr.proxy.add_outage(pr.proxy.now(), 0.3)
+    app_side = ("127.0.0.1", pr.proxy.app_side_port)
+    for i in range(50):
+        pr.app.sendto(PKT.pack(i, pr.proxy.now()), app_side)
+        time.sleep(0.002)
+    time.sleep(0.35)
+    for i in range(50, 60):
+        pr.app.sendto(PKT.pack(i, pr.proxy.now()), app_side)
+    up = pr.receive(pr.veh)
+    assert [g[0] for g in up] == list(range(50, 60))
+    assert pr.proxy.stats()["up"]["dropped_outage"] == 50
+
+
+def test_duplicates_and_explicit_reorder_match_the_receiver(pair_factory):
+    n = 3000
+    pr = pair_factory(down=DirectionFaults(dup=0.05, reorder=0.05, reorder_ms=6.0), seed=11)
+    pr.send_down(n, rate=1000.0)
+    got = pr.receive(pr.app)
+    s = pr.proxy.stats()["down"]
+    assert len(got) == n + s["duplicated"] == s["tx"]
+    assert _within_binomial(s["duplicated"], n, 0.05)
+    assert _within_binomial(s["held_for_reorder"], n * 1.05, 0.05)
+    seen_max, overtaken = -1, 0
+    for seq, _, _ in got:
+        if seq < seen_max:
+            overtaken += 1
+        seen_max = max(seen_max, seq)
+    assert overtaken == s["reordered"]
+    # a 6 ms hold at 1 ms spacing is always overtaken
+    assert s["reordered"] >= s["held_for_reorder"] * 0.9
+
+
+def test_uplink_waits_for_the_vehicle_address(pair_factory):
+    pr = pair_factory()
+    app_side = ("127.0.0.1", pr.proxy.app_side_port)
+    pr.app.sendto(PKT.pack(0, 0.0), app_side)
+    time.sleep(0.05)
+    assert pr.proxy.stats()["up"]["dropped_no_peer"] == 1
+    pr.send_down(1)
+    assert len(pr.receive(pr.app, 0.2)) == 1
+    pr.app.sendto(PKT.pack(1, 0.0), app_side)
+    assert [g[0] for g in pr.receive(pr.veh, 0.2)] == [1]
+
+
+def test_vehicle_watch_reads_px4_heartbeats():
+    from pymavlink.dialects.v20 import common as mavlink
+
+    mav = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
+    offboard = 6 << 16
+    hb = mav.heartbeat_encode(2, 12, 128 | 1, offboard, 4).pack(mav)
+    pos = mav.local_position_ned_encode(1000, 1.0, 2.0, -3.0, 0, 0, 0).pack(mav)
+    w = VehicleWatch()
+    w.feed(pos + hb, 1.0)  # several messages in one datagram, as PX4 packs them
+    snap = w.snapshot()
+    assert snap["mode"] == "OFFBOARD" and snap["armed"] is True and snap["z"] == -3.0
+    assert px4_mode_name((4 << 16) | (3 << 24)) == "AUTO.LOITER"
+    assert px4_mode_name((4 << 16) | (6 << 24)) == "AUTO.LAND"
+
+
+@pytest.mark.parametrize("args,word", [
+    (["--vehicle-port", "14542", "--app-port", "15000", "--loss", "2"], "--loss"),
+    (["--vehicle-port", "14542", "--app-port", "15000", "--outage", "5"], "--outage"),
+    (["--vehicle-port", "14542", "--app-port", "15000", "--burst", "0.1"], "--burst"),
+    (["--vehicle-port", "x", "--app-port", "15000"], "--vehicle-port"),
+    (["--app-port", "15000"], "--vehicle-port"),
+])
+def test_cli_bad_flags_are_one_line(args, word):
+    p = subprocess.run([sys.executable, "-m", "offboard", "linkfault", *args],
+                       capture_output=True, text=True, timeout=30)
+    lines = [ln for ln in p.stderr.splitlines() if ln.strip()]
+    assert p.returncode == 2 and len(lines) == 1 and word in lines[0], p.stderr
+
+
+def test_cli_runs_and_reports(tmp_path):
+    import json
+
+    app = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    app.bind(("127.0.0.1", 0))
+    vport = free_udp_port()
+    proc = subprocess.Popen([sys.executable, "-m", "offboard", "linkfault", "--vehicle-port",
+                             str(vport), "--app-port", str(app.getsockname()[1]), "--loss",
+                             "0.5", "--seed", "2", "--duration", "2.5", "--json"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(1.2)  # interpreter start-up
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as veh:
+        for i in range(200):
+            veh.sendto(PKT.pack(i, 0.0), ("127.0.0.1", vport))
+            time.sleep(0.001)
+    out, err = proc.communicate(timeout=20)
+    app.close()
+    assert proc.returncode == 0, err
+    s = json.loads(out.strip().splitlines()[-1])
+    assert s["down"]["rx"] == 200 and _within_binomial(s["down"]["dropped_loss"], 200, 0.5)
+    assert "down (vehicle -> app): in 200" in err
