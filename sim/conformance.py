@@ -480,6 +480,9 @@ class Check:
 
 #: Known differences between the bundled vehicle and PX4 SITL, by check name (see README).
 DOCUMENTED = {
+    "landed time": "land starts wherever the offboard-loss failsafe left each vehicle (PX4's RTL "
+                   "may be climbing or already descending): 1.0-6.7 s measured on PX4; both must "
+                   "land within 25 s (an expectation)",
     "ftp ListDirectory /": "the bundled vehicle has no file system: NAK EOF (an empty root)",
     "offboard loss mode": "PX4: COM_OBL_RC_ACT 0 without RC -> NAV_RCL_ACT (Return), at once; "
                           "the bundled vehicle has no RTL: Hold, then Land after COM_FAIL_ACT_T",
@@ -596,7 +599,7 @@ def compare(a: ConformanceResult, b: ConformanceResult) -> list[Check]:
         _modes(b.offboard_loss_modes))
     doc("double DO_SET_MODE ACK", "; ".join(a.multi_acks) or "-", "; ".join(b.multi_acks) or "-")
     exact("land", result_name(a.ack_land), result_name(b.ack_land))
-    tol("landed time", a.landed_s, b.landed_s, 4.0)
+    doc("landed time", a.landed_s, b.landed_s)
     tol("auto-disarm after landed", a.disarm_after_landed_s, b.disarm_after_landed_s, 1.6,
         "+-1.6 s: 1 Hz HEARTBEAT and EXTENDED_SYS_STATE granularity (PX4 measured 2.8-3.2)")
     for name in RATE_MESSAGES:
