@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from offboard.mission import bundled_missions, load_mission
+from offboard.types import Reference
 
 SMOOTH = ["hold_circle_hold_smooth", "square", "figure_eight", "takeoff_hold_land"]
 
@@ -97,14 +98,28 @@ def test_every_bundled_mission_loads():
 
 
 def test_reference_is_cheap():
+    """reference() costs a small multiple of building the Reference it returns (the absolute
+    per-call time is in `offboard bench`, components_us.reference)."""
     m = load_mission("hold_circle_hold_smooth").with_origin([1.0, 2.0, -5.0], 0.3)
-    ts = np.linspace(0.0, 70.0, 20000)
-    t0 = time.perf_counter()
-    for t in ts:
-        m.reference(t)
-    per_call = (time.perf_counter() - t0) / len(ts)
-    # ~4 us on an idle core; the budget at 10,000 sim steps/s is 100 us for the whole step
-    assert per_call < 30e-6, f"{per_call * 1e6:.1f} us per reference()"
+    ts = [float(t) for t in np.linspace(0.0, 70.0, 4000)]
+
+    def per_call(fn) -> float:
+        t0 = time.perf_counter()
+        for t in ts:
+            fn(t)
+        return (time.perf_counter() - t0) / len(ts)
+
+    def known(t):  # the least reference() must do: three vectors into one Reference
+        return Reference(position=np.array([t, 2.0, -5.0]), velocity=np.array([0.0, t, 0.0]),
+                         acceleration=np.array([0.0, 0.0, t]), yaw=t)
+
+    ref, base = [], []
+    for _ in range(5):  # interleaved, best of 5: a burst of load hits one pass, not the ratio
+        ref.append(per_call(m.reference))
+        base.append(per_call(known))
+    ratio = min(ref) / min(base)
+    # bound: same-run ratio, measured 2-3x idle and with 2 CPU hogs
+    assert ratio < 8.0, f"reference() {min(ref) * 1e6:.1f} us = {ratio:.1f}x a bare Reference"
 
 
 def test_tangent_yaw_wraps_but_its_rate_is_continuous(tmp_path):

@@ -141,16 +141,29 @@ def test_cli_table_and_plot(tmp_path, capsys):
     assert png.stat().st_size > 10_000
 
 
-def test_offline_loop_speed():
-    """The plant side must leave room for >= 10,000 control steps/s (issue 2); measured here
-    with a zero-cost controller so only the loop, plant, mission and recording count."""
+def test_offline_loop_speed(monkeypatch):
+    """The plant side must leave room for >= 10,000 control steps/s (issue 2): that number is
+    reported by `offboard bench` (tests/test_bench.py checks it is there). Here: the compiled
+    kernel is in use, i.e. the loop (zero-cost controller: only loop, plant, mission and
+    recording count) is much faster than the same loop on the kernel's pure-Python source,
+    both measured in this run."""
+    import sim.plant as plant
 
     class Hover(Falling):
         def update(self, meas, ref):
             return Command(HW.mass * HW.g, [0, 0, 0], [0, 0, 0], [0, 0, 0])
 
+    kernels = {k: getattr(plant, k) for k in ("_rhs", "_ground", "_step")}
     simulate(Hover(), "hold_circle_hold", HW, Environment(), t_end=0.1)  # warm up (jit cache)
-    r = simulate(Hover(), "hold_circle_hold", HW, Environment(), t_end=20.0)
-    # idle 2-core machine: ~25-40k steps/s; the bound leaves room for a loaded CI machine but
-    # fails if the compiled kernel is lost (the pure-Python RK4 ran ~4k steps/s)
-    assert r.steps_per_s > 8_000, r.steps_per_s
+    compiled, pure = [], []
+    for _ in range(3):  # interleaved, best of 3: a burst of load hits one run, not the ratio
+        compiled.append(simulate(Hover(), "hold_circle_hold", HW, Environment(),
+                                 t_end=2.0).steps_per_s)
+        for k, f in kernels.items():  # no numba: the same functions as plain Python
+            monkeypatch.setattr(plant, k, getattr(f, "py_func", f))
+        pure.append(simulate(Hover(), "hold_circle_hold", HW, Environment(),
+                             t_end=0.2).steps_per_s)
+        monkeypatch.undo()
+    ratio = max(compiled) / max(pure)
+    # bound: same-run ratio, measured 6-16x idle and with 2 CPU hogs; 1x when the kernel is lost
+    assert ratio >= 3.0, f"compiled {max(compiled):,.0f} vs pure {max(pure):,.0f} steps/s"

@@ -85,11 +85,19 @@ def test_speed_factor_runs_sim_time_faster_than_wall():
     opts = VehicleOptions.ephemeral(speed=2.0)
     with start_vehicle(opts) as ep, RawClient(ep.offboard_port) as c:
         c.wait_for("HEARTBEAT", 5.0)
-        t0, w0 = ep.vehicle.t, time.perf_counter()
-        time.sleep(1.5)
-        t1, w1 = ep.vehicle.t, time.perf_counter()
+        v = ep.vehicle
+        samples = [(v.t, time.perf_counter())]
+        for _ in range(20):  # 2 s in 0.1 s slices
+            time.sleep(0.1)
+            samples.append((v.t, time.perf_counter()))
+        t1 = samples[-1][0]
         # telemetry carries sim time
         m = c.wait_for("ATTITUDE", 2.0, lambda m: m.time_boot_ms * 1e-3 > t1 - 0.1)
         assert m is not None
-    factor = (t1 - t0) / (w1 - w0)
-    assert math.isclose(factor, 2.0, rel_tol=0.2), factor
+    factors = [(b[0] - a[0]) / (b[1] - a[1]) for a, b in zip(samples, samples[1:], strict=False)]
+    # bound: the median slice, so a stall (the vehicle resyncs, sim time pauses) costs a slice,
+    # not the result; a vehicle ignoring --speed gives 1.0, an unpaced one far more than 2.4
+    assert math.isclose(float(np.median(factors)), 2.0, rel_tol=0.2), factors
+    # bound: pacing never runs ahead of F x wall, load can only slow it (sim/vehicle.py run())
+    total = (samples[-1][0] - samples[0][0]) / (samples[-1][1] - samples[0][1])
+    assert total <= 2.0 * 1.05, total
