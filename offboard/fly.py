@@ -348,6 +348,8 @@ async def fly(opts: FlyOptions, on_state=None, events: Events | None = None) -> 
         link.close()
     rmse = _rmse(log_path) if log_path.exists() else None
     timing = loop_result.timing if loop_result else {}
+    if timing:  # reordered / duplicated ATTITUDE datagrams the link dropped (vehicle time)
+        timing = {**timing, "attitude_out_of_order": link.out_of_order}
     if timing:
         ev(f"timing: loop rate {1e3 / max(timing['period_mean_ms'], 1e-9):.0f} Hz (the "
            "autopilot's ATTITUDE stream; asked 250 Hz), "

@@ -277,7 +277,14 @@ class ControlLoop:
                     out.send(link, last_sp)
                     last_send = time.perf_counter()
                 elif phase != "stopping":
-                    to_stopping(f"stale telemetry: no new sample for {tel_age * 1e3:.0f} ms")
+                    # say how long the vehicle has been silent (or its samples too late to
+                    # use), not only the newest sample's age: under load a late sample can
+                    # arrive within the hold and still leave the loop without usable data
+                    to_stopping(f"stale telemetry: no usable attitude from the vehicle for "
+                                f"{t_wake - stale_since + lim.stale_cycles * PERIOD:.2f} s "
+                                f"(limit {lim.stale_hold_time:g} s; newest sample "
+                                f"{tel_age * 1e3:.0f} ms old): link down or vehicle not "
+                                "sending")
                 # done once the autopilot confirmed Hold; if the stop command failed (no
                 # link), keep waiting: telemetry comes back, or link_lost_time ends the loop
                 if stop_task is not None and stop_task.done() and \

@@ -30,6 +30,10 @@ import numpy as np
 from offboard.types import Measurement
 
 DEG = math.pi / 180.0
+#: an ATTITUDE sample older than the newest by less than this (s, vehicle time) is a reordered
+#: or duplicated datagram and is dropped; a larger step back is the vehicle's clock restarting
+#: (a reboot) and is taken as the new newest
+REORDER_WINDOW = 1.0
 
 
 class LinkError(Exception):
@@ -144,6 +148,7 @@ class MavsdkLink:
         self.flight_mode = Latest("flight_mode")
         self.health = Latest("health")
         self.connected = Latest("connected")
+        self.out_of_order = 0  # ATTITUDE samples dropped as older than the newest
         self.status_texts: deque[tuple[float, str, str]] = deque(maxlen=200)
         self.mavsdk_log: deque[tuple[float, str, str]] = deque(maxlen=200)
         self._lock = threading.Lock()
@@ -221,8 +226,16 @@ class MavsdkLink:
         tel = self._tel
 
         def on_att(e) -> None:
-            self.attitude.put(Attitude(e.timestamp_us * 1e-6,
-                                       (e.roll_deg * DEG, e.pitch_deg * DEG, e.yaw_deg * DEG)))
+            t = e.timestamp_us * 1e-6
+            last = self.attitude.sample
+            if last is not None and 0.0 < t <= last.value.t and \
+                    last.value.t - t < REORDER_WINDOW:
+                # older than what we have (a reordered or duplicated datagram): "newest
+                # sample" means newest in vehicle time, or the controller steps back in time
+                self.out_of_order += 1
+                return
+            self.attitude.put(Attitude(t, (e.roll_deg * DEG, e.pitch_deg * DEG,
+                                           e.yaw_deg * DEG)))
 
         def on_pv(pv) -> None:
             p, v = pv.position, pv.velocity
