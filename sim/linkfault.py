@@ -127,6 +127,10 @@ class DirectionStats:
     delay_max_ms: float = 0.0
     last_rx: float = 0.0        # time.time() of the last arrival / departure (0: none)
     last_tx: float = 0.0
+    # silences of the sender itself (arrivals, before any fault): tells a vehicle or app that
+    # stopped sending (a starved process) from what the faults did
+    rx_gap_max_ms: float = 0.0
+    rx_gaps_over_100ms: int = 0
 
     @property
     def dropped(self) -> int:
@@ -140,6 +144,7 @@ class DirectionStats:
         d["delay_mean_ms"] = round(self.delay_sum_ms / sent, 3) if sent else 0.0
         d["delay_sum_ms"] = round(self.delay_sum_ms, 1)
         d["delay_max_ms"] = round(self.delay_max_ms, 3)
+        d["rx_gap_max_ms"] = round(self.rx_gap_max_ms, 1)
         d["loss_rate"] = round(self.dropped / self.rx, 4) if self.rx else 0.0
         return d
 
@@ -402,6 +407,10 @@ class LinkFaultProxy:
         wall = time.time()
         st.rx += 1
         st.bytes_rx += len(data)
+        if st.last_rx:
+            gap = (wall - st.last_rx) * 1e3
+            st.rx_gap_max_ms = max(st.rx_gap_max_ms, gap)
+            st.rx_gaps_over_100ms += gap > 100.0
         st.last_rx = wall
         seq = d.seq_in
         d.seq_in += 1
@@ -446,6 +455,18 @@ class LinkFaultProxy:
         st.tx += 1
         st.bytes_tx += len(data)
         st.last_tx = time.time()
+
+    def send_to_vehicle(self, data: bytes) -> bool:
+        """Inject one datagram into the uplink, faults bypassed (a test's own command, e.g.
+        MAV_CMD_INJECT_FAILURE); from the vehicle socket, so the vehicle takes it for the
+        app's. Thread-safe. False if the vehicle's address is not known yet."""
+        if self.vehicle_addr is None:
+            return False
+        try:
+            self._vsock.sendto(data, self.vehicle_addr)
+        except OSError:
+            return False
+        return True
 
     # ------------------------------------------------------------------ reporting
     def stats(self) -> dict:

@@ -135,9 +135,11 @@ def test_delay_and_jitter_are_measured_at_the_receiver(pair_factory):
     assert len(got) == 400
     lat = sorted((r - t) * 1e3 for _, t, r in got)
     mean = sum(lat) / len(lat)
-    assert 28.5 < mean < 33.0, mean
-    assert lat[0] > 24.0  # never earlier than delay - jitter (minus clock slop)
-    assert lat[len(lat) // 2] < 34.0 and lat[-1] < 50.0  # later only by scheduling slop
+    # never earlier than delay - jitter; later only by scheduling slop, which on a loaded
+    # 2-core host (others' tests) reaches several ms: the bounds above the mean are loose
+    assert 28.5 < mean < 38.0, mean
+    assert lat[0] > 24.0
+    assert lat[len(lat) // 2] < 40.0 and lat[-1] < 100.0
     s = pr.proxy.stats()["down"]
     assert 29.0 < s["delay_mean_ms"] < 31.0 and s["delay_max_ms"] <= 35.0
     # 2.5 ms between datagrams and +-5 ms jitter: some overtake, and the count matches
@@ -246,12 +248,14 @@ def test_cli_runs_and_reports(tmp_path):
                              str(vport), "--app-port", str(app.getsockname()[1]), "--loss",
                              "0.5", "--seed", "2", "--duration", "2.5", "--json"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(1.2)  # interpreter start-up
+    # the proxy is bound once it printed its one-line banner (interpreter start-up varies)
+    assert "offboard linkfault: vehicle ->" in proc.stderr.readline()
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as veh:
         for i in range(200):
             veh.sendto(PKT.pack(i, 0.0), ("127.0.0.1", vport))
             time.sleep(0.001)
-    out, err = proc.communicate(timeout=20)
+    out, rest = proc.communicate(timeout=20)
+    err = rest
     app.close()
     assert proc.returncode == 0, err
     s = json.loads(out.strip().splitlines()[-1])

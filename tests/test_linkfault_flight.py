@@ -1,0 +1,106 @@
+"""End-to-end flights through the link fault injector: the real bundled vehicle in its own
+process in real time (so delays are real), the real MAVSDK app (offboard.fly.fly), and
+sim/linkfault.py between them. No mocks. A short mission (2 m line) keeps each flight ~20 s."""
+
+from __future__ import annotations
+
+import asyncio
+import math
+import time
+from pathlib import Path
+
+import pytest
+
+from offboard.fly import Events, FlyOptions, fly
+from sim.linkfault import DirectionFaults, LinkFaultProxy
+from sim.vehicle import free_udp_port, spawn_vehicle
+from tests.app_support import assert_log_intact, wait_until
+
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(150)]
+
+MISSION = """\
+name: short_line
+frame: relative
+start_altitude: 2.5
+segments:
+  - {type: hold, duration: 2.0}
+  - {type: line, by: [2.0, 0.0, 0.0], speed: 1.0, accel: 0.8}
+  - {type: hold, duration: 3.0}
+"""
+
+
+def _fly_through(tmp_path: Path, faults: DirectionFaults | None = None,
+                 outage_after_offboard: tuple[float, float] | None = None):
+    """One flight through a fresh proxy and vehicle. outage_after_offboard: (s after the app's
+    "OFFBOARD active" event, duration s). Returns (FlightResult, proxy stats, events)."""
+    mission = tmp_path / "short_line.yaml"
+    mission.write_text(MISSION)
+    app_port = free_udp_port()
+    faults = faults or DirectionFaults()
+    with LinkFaultProxy(0, app_port, up=faults, down=DirectionFaults(**vars(faults)),
+                        seed=4) as proxy, \
+            spawn_vehicle(["--config", "default", "--seed", "3", "--port-offboard",
+                           str(proxy.vehicle_port)]):
+        ev = Events(tmp_path / "events.txt", echo=False)
+        marks: dict[str, float] = {}
+
+        def on_event(t: float, msg: str) -> None:
+            if msg.startswith("OFFBOARD active") and outage_after_offboard:
+                marks["fault_start"] = t + outage_after_offboard[0]
+                proxy.add_outage(proxy.now() + outage_after_offboard[0],
+                                 outage_after_offboard[1])
+            if (msg.startswith("FAILSAFE") or msg.startswith("LINK LOST")) and \
+                    "failsafe_at" not in marks:
+                marks["failsafe_at"] = t
+
+        ev.listeners.append(on_event)
+        opts = FlyOptions(url=f"udpin://0.0.0.0:{app_port}", mission=str(mission),
+                          output="rates", log_dir=str(tmp_path / "run"), echo_events=False)
+        t0 = time.monotonic()
+        res = asyncio.run(fly(opts, events=ev))
+        ev.close()
+        wall = time.monotonic() - t0
+        # the vehicle's own view (its raw downlink, before the faults): down and disarmed
+        assert wait_until(lambda: proxy.watch.snapshot()["armed"] is False, 40.0), \
+            proxy.watch.snapshot()
+        stats = proxy.stats()
+    return res, stats, marks, wall
+
+
+def test_ten_percent_loss_and_delay_completes(tmp_path):
+    res, stats, _, _ = _fly_through(tmp_path, DirectionFaults(loss=0.1, delay_ms=20.0,
+                                                              jitter_ms=10.0))
+    assert res.end == "complete", res.failsafe
+    assert res.rmse is not None and math.isfinite(res.rmse["total"]) and \
+        res.rmse["total"] < 0.6, res.rmse
+    for d in ("up", "down"):
+        s = stats[d]
+        assert s["rx"] > 1000 and 0.07 < s["loss_rate"] < 0.13, (d, s)
+        assert 18.0 < s["delay_mean_ms"] < 22.0
+    assert_log_intact(res.log)
+
+
+def test_outage_longer_than_stale_limit_fails_safe_with_log_intact(tmp_path):
+    res, stats, marks, _ = _fly_through(tmp_path, outage_after_offboard=(2.0, 2.0))
+    assert res.end == "failsafe", (res.end, res.failsafe)
+    assert "telemetry" in res.failsafe and "vehicle" in res.failsafe, res.failsafe
+    # the stale hold (0.5 s) then leaving offboard: the failsafe fires 0.5-0.8 s into the cut
+    react = marks["failsafe_at"] - marks["fault_start"]
+    assert 0.45 < react < 0.9, react
+    # the app stops streaming into the dead link after the stale hold: of the 2 s cut, only
+    # ~0.5 s of 250 Hz setpoints (+ MAVSDK's command retries) hit it, not 2 s worth (500)
+    assert stats["up"]["dropped_outage"] < 250, stats["up"]
+    d = assert_log_intact(res.log)
+    assert str(d["failsafe"][-1]).startswith("stale telemetry")
+    events = Path(tmp_path / "events.txt").read_text()
+    assert "landed" in events and "disarmed" in events
+
+
+def test_outage_longer_than_link_lost_time_ends_without_hanging(tmp_path):
+    res, stats, marks, wall = _fly_through(tmp_path, outage_after_offboard=(1.0, 5.0))
+    assert res.end == "link_lost", (res.end, res.failsafe)
+    # the app gave the vehicle to its own failsafe at link_lost_time (3 s), not later
+    react = marks["failsafe_at"] - marks["fault_start"]
+    assert 0.45 < react < 0.9  # the stale failsafe first; link lost follows at 3 s
+    assert wall < 60.0
+    assert_log_intact(res.log)
