@@ -109,7 +109,7 @@ def _resolve_inputs(controller, mission, airframe, env, gains, dt):
         from offboard.config import ConfigError
         from offboard.control import CONTROLLERS, build_controller
 
-        if controller not in CONTROLLERS:  # e.g. px4-native: needs a real autopilot
+        if controller == "px4-native":  # the autopilot's own controller: no offline form
             raise ConfigError(f"--controller: expected one of {', '.join(CONTROLLERS)} offline, "
                               f"got {controller!r} (px4-native flies only on a vehicle)")
         controller = build_controller(controller, airframe, gains, dt)
