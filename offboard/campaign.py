@@ -179,7 +179,8 @@ def _vehicle_end(watch: dict, z_home: float | None) -> str:
     mode, armed, z = watch.get("mode"), watch.get("armed"), watch.get("z")
     if mode is None:
         return "no heartbeat"
-    alt = "" if (z is None or z_home is None) else f", {z_home - z:.1f} m up"
+    up = None if (z is None or z_home is None) else round(z_home - z, 1) + 0.0  # no "-0.0"
+    alt = "" if up is None else f", {up:.1f} m up"
     return f"{mode}, {'armed' if armed else 'disarmed'}{alt}"
 
 
