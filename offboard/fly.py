@@ -370,15 +370,16 @@ async def fly(opts: FlyOptions, on_state=None, events: Events | None = None) -> 
 async def _fit_rate_lookahead(opts: FlyOptions, link, airframe, controller, ev):
     """Rates output: the t_r of the body-rate setpoint must match the rate loop that tracks it
     (offboard.output.rate_lookahead_from_params). Read the autopilot's MC_*RATE_* and rebuild
-    the EHGO controller with them; keep the gains file's t_r if they cannot be read."""
+    the controller (EHGO or DOB-CSMC: those that turn a torque into a rate setpoint) with them;
+    keep the gains file's t_r if they cannot be read."""
     import dataclasses
 
     from offboard.control import build_controller
     from offboard.control.factory import EHGO_CONTROLLERS
     from offboard.output import RATE_PARAMS, rate_lookahead_from_params
 
-    if opts.output != "rates" or opts.controller not in EHGO_CONTROLLERS:
-        return controller
+    if opts.output != "rates" or opts.controller not in (*EHGO_CONTROLLERS, "dob-csmc"):
+        return controller  # the PID cascade outputs rates of its own; px4-native none
     file_tr = tuple(round(v, 3) for v in controller.gains.rate_lookahead)
     if opts.rate_lookahead != "autopilot":
         ev(f"rate lookahead from the gains file: {file_tr} s")

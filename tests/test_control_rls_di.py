@@ -1,6 +1,7 @@
 """RLS-DI (7)-(10) / (27): drives F to zero (sub-step remedy and continuous), the closed form
 equals explicit sub-steps, and the literal discrete form diverges (DESIGN.md's trap)."""
 
+import dataclasses
 import math
 import warnings
 
@@ -71,8 +72,8 @@ def test_scalar_trap_of_design_md():
 
 
 def test_literal_form_diverges_in_the_full_controller():
-    """Same measurement held for every period (vehicle frozen): the literal (27) blows U_R up,
-    the sub-step remedy settles at once."""
+    """Same measurement every period (vehicle frozen, time advancing 4 ms a period): the literal
+    (27) blows U_R up, the sub-step remedy settles at once."""
     meas = Measurement(0.0, [0.3, -0.2, -5.0], [0.05, -0.05, 0.1])
     ref = Reference([0.0, 0.0, -5.0])
     peaks = {}
@@ -84,8 +85,8 @@ def test_literal_form_diverges_in_the_full_controller():
         c.reset(meas, ref)
         peak = 0.0
         with np.errstate(all="ignore"):
-            for _k in range(40):
-                tau = c.update(meas, ref).torque
+            for k in range(40):
+                tau = c.update(dataclasses.replace(meas, t=0.004 * (k + 1)), ref).torque
                 peak = max(peak, float(np.max(np.abs(tau)))) if np.all(np.isfinite(tau)) \
                     else math.inf
         peaks[gains] = peak
@@ -101,8 +102,9 @@ def test_rls_di_and_fl_agree_when_the_di_has_converged():
     a, b = build_controller("ehgo-rls-di", AF), build_controller("ehgo-fl", AF)
     a.reset(meas, ref)
     b.reset(meas, ref)
-    for _ in range(5):
-        ta, tb = a.update(meas, ref).torque, b.update(meas, ref).torque
+    for k in range(5):
+        m = dataclasses.replace(meas, t=0.004 * (k + 1))  # frozen vehicle, time advancing
+        ta, tb = a.update(m, ref).torque, b.update(m, ref).torque
     assert np.allclose(ta, tb, rtol=1e-9, atol=1e-12)
 
 

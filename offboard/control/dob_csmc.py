@@ -86,7 +86,7 @@ class DobCsmcGains:
     rotational: LoopGains
     max_tilt: float  # rad
     min_lift: float  # m/s^2: f_z - g is capped at -min_lift in the inversion (12)
-    rate_lookahead: float  # s
+    rate_lookahead: tuple[float, float, float]  # s, roll, pitch, yaw
     source: str = ""
 
 
@@ -118,7 +118,8 @@ def load_gains(path: str | Path | None = None, dt: float | None = None) -> DobCs
     rs = s.section("rotational")
     rot = _loop(rs)
     rs.done()
-    t_r = s.number("rate_lookahead", 0.05, min=0.0)
+    t_r = tuple(s.vector("rate_lookahead", 3, [0.05, 0.05, 0.05]))
+    s.check("rate_lookahead", min(t_r) >= 0, f"expected numbers >= 0 s, got {list(t_r)}")
     source = s.string("source", "")
     s.done()
     if dt is not None:
@@ -222,9 +223,9 @@ class DobCsmc:
         # Body-rate setpoint of the contract: omega + t_r I^-1 (tau - omega x I omega).
         p, q, r = model.body_rates(phi, theta, *rates)
         t_r = self.gains.rate_lookahead
-        rates_sp = (p + t_r * (tau[0] - q * r * (izz - iyy)) / ixx,
-                    q + t_r * (tau[1] - r * p * (ixx - izz)) / iyy,
-                    r + t_r * (tau[2] - p * q * (iyy - ixx)) / izz)
+        rates_sp = (p + t_r[0] * (tau[0] - q * r * (izz - iyy)) / ixx,
+                    q + t_r[1] * (tau[1] - r * p * (ixx - izz)) / iyy,
+                    r + t_r[2] * (tau[2] - p * q * (iyy - ixx)) / izz)
         xa = np.asarray(xc, dtype=float)
         est = {
             "X_hat": xa[[0, 1, 3, 4, 6, 7]],  # (x1, x2, y1, y2, z1, z2)
@@ -296,6 +297,9 @@ class DobCsmc:
         return cmd
 
 
-def build(airframe: Airframe, gains: str | Path | None = None, dt: float = 0.004) -> DobCsmc:
-    """Factory hook for offboard.control.build_controller("dob-csmc", ...)."""
-    return DobCsmc(airframe, load_gains(gains, dt), dt)
+def build(airframe: Airframe, gains: str | Path | DobCsmcGains | None = None,
+          dt: float = 0.004) -> DobCsmc:
+    """Factory hook for offboard.control.build_controller("dob-csmc", ...); gains may be a
+    loaded DobCsmcGains (e.g. with the autopilot's rate lookahead)."""
+    return DobCsmc(airframe, gains if isinstance(gains, DobCsmcGains) else load_gains(gains, dt),
+                   dt)
