@@ -1,16 +1,13 @@
 """`offboard fly --output actuator` is refused before arming when the autopilot reports
 PX4 >= 1.14 (which ignores SET_ACTUATOR_CONTROL_TARGET in offboard): exit 2, one line, no
 traceback, nothing armed, no run directory. Against the bundled vehicle with --px4-version,
-and against the real PX4 SITL (instance 3) when ../shared/px4-sitl/run exists."""
+and against the real PX4 SITL (the `px4` fixture: skipped where none is installed)."""
 
 from __future__ import annotations
 
 import os
-import signal
 import subprocess
 import sys
-import tempfile
-import time
 from pathlib import Path
 
 import pytest
@@ -20,9 +17,6 @@ from offboard.output import followed_outputs
 from sim.vehicle import VehicleOptions
 
 pytestmark = pytest.mark.timeout(120)
-
-PX4_RUN = Path(__file__).resolve().parents[2] / "shared" / "px4-sitl" / "run"
-PX4_INSTANCE = 3  # the instance reserved for this test; MAVSDK listens on 14540 + N
 
 
 def _fly_cli(url: str, tmp_path: Path, output: str = "actuator",
@@ -35,7 +29,7 @@ def _fly_cli(url: str, tmp_path: Path, output: str = "actuator",
         capture_output=True, text=True, env=env, timeout=timeout)
 
 
-def _assert_refused(proc: subprocess.CompletedProcess, tmp_path: Path, version: str) -> None:
+def assert_refused(proc: subprocess.CompletedProcess, tmp_path: Path, version: str) -> None:
     lines = proc.stderr.strip().splitlines()
     assert proc.returncode == 2, proc.stderr[-2000:]
     assert len(lines) == 1, proc.stderr
@@ -66,7 +60,7 @@ def test_actuator_refused_before_arming_on_px4_1_17(tmp_path):
         ap = ep.vehicle.autopilot
         assert not ap.armed and ap.mode != "OFFBOARD"
         assert ep.vehicle.counters["setpoints"] == 0  # nothing was streamed either
-    _assert_refused(proc, tmp_path, "1.17.0")
+    assert_refused(proc, tmp_path, "1.17.0")
 
 
 def test_sim_cli_flag_sets_the_reported_version(tmp_path):
@@ -74,42 +68,11 @@ def test_sim_cli_flag_sets_the_reported_version(tmp_path):
 
     with spawn_vehicle(["--lockstep", "--px4-version", "1.14.0"]) as ep:
         proc = _fly_cli(ep.offboard_url, tmp_path)
-    _assert_refused(proc, tmp_path, "1.14.0")
+    assert_refused(proc, tmp_path, "1.14.0")
 
 
-def _stop_group(proc: subprocess.Popen) -> None:
-    """SIGINT, then SIGKILL, to PX4's whole process group (the run script execs px4, which
-    starts helper processes)."""
-    if proc.poll() is not None:
-        return
-    for sig, wait in ((signal.SIGINT, 10), (signal.SIGKILL, 5)):
-        try:
-            os.killpg(proc.pid, sig)
-        except ProcessLookupError:
-            return
-        try:
-            proc.wait(wait)
-            return
-        except subprocess.TimeoutExpired:
-            continue
-
-
-@pytest.mark.skipif(not PX4_RUN.exists(), reason=f"no PX4 SITL at {PX4_RUN}")
-def test_actuator_refused_on_real_px4_sitl(tmp_path):
-    work = tempfile.mkdtemp(prefix="px4-refusal-")
-    log = open(tmp_path / "px4.txt", "w")  # noqa: SIM115 - closed in finally
-    proc = subprocess.Popen([str(PX4_RUN), "-i", str(PX4_INSTANCE), "-w", work],
-                            stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
-    try:
-        t_end = time.monotonic() + 60
-        while "Ready for takeoff!" not in (tmp_path / "px4.txt").read_text(errors="replace"):
-            assert proc.poll() is None, (tmp_path / "px4.txt").read_text()[-2000:]
-            assert time.monotonic() < t_end, "PX4 SITL not ready within 60 s"
-            time.sleep(0.5)
-        res = _fly_cli(f"udpin://0.0.0.0:{14540 + PX4_INSTANCE}", tmp_path, timeout=60)
-    finally:
-        _stop_group(proc)
-        log.close()
+def test_actuator_refused_on_real_px4_sitl(px4, tmp_path):
+    res = _fly_cli(px4.offboard_url, tmp_path, timeout=60)
     lines = res.stderr.strip().splitlines()
     assert res.returncode == 2 and len(lines) == 1, res.stderr[-2000:]
     assert "the autopilot is PX4 1.1" in lines[0] and "use --output rates" in lines[0]

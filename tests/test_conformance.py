@@ -1,9 +1,10 @@
 """sim/conformance.py: the same client scenario against the bundled vehicle and real PX4 SITL.
 
 Both vehicles must meet the same expectations (`expectations`), and where the scenario says
-they must agree (`compare`: exact for ACK results and modes, tolerance for times and rates),
-they do. PX4 runs when ../shared/px4-sitl/run exists (instance 4, a fresh temporary working
-directory, its own process group, always stopped by offboard.px4_sitl), else it is skipped.
+they must agree (`compare`: exact for ACK results and modes, tolerance for times; stream
+rates are held to the expectations on each), they do. PX4 runs when ../shared/px4-sitl/run
+exists (instance 4, a fresh temporary working directory, its own process group, always
+stopped by offboard.px4_sitl), else it is skipped.
 Real time: about 40 s for the bundled vehicle, 60 s for PX4 (boot included).
 """
 
