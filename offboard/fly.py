@@ -298,7 +298,8 @@ async def fly(opts: FlyOptions, on_state=None, events: Events | None = None) -> 
            f", heading {math.degrees(heading):.1f} deg")
         if getattr(mission, "frame", "relative") == "relative":
             # segments without their own yaw hold the heading tracking starts with (a takeoff
-            # leaves the vehicle facing wherever it was armed), as Mission.with_origin says
+            # leaves the vehicle facing wherever it was armed), as Mission.with_origin says;
+            # the loop places it again at the pose where offboard becomes active
             mission = mission.with_origin(origin, heading)
 
         extra = ["t_vehicle", *out.columns, "period_ms", "compute_ms", "latency_ms", "phase",
@@ -310,7 +311,8 @@ async def fly(opts: FlyOptions, on_state=None, events: Events | None = None) -> 
         with FlightLog(log_path, extra_columns=extra, meta=meta) as log:
             cl = ControlLoop(link, controller, mission, out, limits, home, log=log,
                              on_event=ev, on_state=on_state,
-                             inject_nan_at=opts.inject_nan_at, signals=signals)
+                             inject_nan_at=opts.inject_nan_at, signals=signals,
+                             place_at_start=True)
             loop_result = await cl.run()
             end, failsafe = loop_result.end, loop_result.failsafe
             if signals.name:

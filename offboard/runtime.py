@@ -182,10 +182,12 @@ class ControlLoop:
                  home: np.ndarray, log=None, on_event: Callable[[str], None] | None = None,
                  on_state: Callable[[dict], None] | None = None,
                  inject_nan_at: float | None = None,
-                 signals: SignalFlag | None = None) -> None:
+                 signals: SignalFlag | None = None, place_at_start: bool = False) -> None:
         self.link = link
         self.controller = controller
         self.mission = mission
+        # a relative mission is (re)placed at the measured pose when offboard becomes active
+        self.place_at_start = place_at_start and getattr(mission, "frame", "") == "relative"
         self.output = output
         self.limits = limits
         self.monitor = SafetyMonitor(limits, home)
@@ -306,6 +308,13 @@ class ControlLoop:
                     return self._result("failsafe", failsafe, t_track, t_mission, meas)
                 phase, t_track = "tracking", meas.t
                 self._t_track = t_track
+                if self.place_at_start:
+                    # x_init of Section 6.4 is where tracking starts, not where the vehicle
+                    # was before the pre-stream: PX4's Hold wanders 0.1-0.3 m meanwhile
+                    self.mission = self.mission.with_origin(meas.position, float(meas.euler[2]))
+                    self.on_event("mission placed at the tracking start: NED "
+                                  f"{np.round(meas.position, 2).tolist()}, heading "
+                                  f"{math.degrees(meas.euler[2]):.1f} deg")
                 # until now the autopilot ignored our setpoints: an observer that assumed they
                 # were applied has booked their absence as disturbance. Start it afresh.
                 self.controller.reset(meas, self.mission.reference(0.0))

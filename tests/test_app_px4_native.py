@@ -2,6 +2,7 @@
 same app (SET_POSITION_TARGET_LOCAL_NED with velocity and acceleration feed-forward), against
 the bundled vehicle's PX4 v1.14 cascade in lockstep; and the option rules around it."""
 
+import numpy as np
 import pytest
 from app_support import assert_log_intact, fly_against, vehicle
 
@@ -25,6 +26,10 @@ def test_px4_native_flies_the_square_through_position_setpoints(tmp_path):
     tracking = d["phase"] == "tracking"
     # the logged setpoint is the reference itself
     assert abs(d["sp_x"][tracking] - d["xr"][tracking]).max() < 1e-9
+    # the mission starts where the vehicle is when offboard becomes active (x_init)
+    i0 = int(np.argmax(tracking))
+    assert all(d[a + "r"][i0] == d[a][i0] for a in "xyz"), [(d[a][i0], d[a + "r"][i0])
+                                                            for a in "xyz"]
     # PX4's cascade follows a 1 m/s square to well under its 4 m legs; a vehicle ignoring the
     # setpoints would sit at the origin (RMSe ~1.5 m per moving axis)
     assert res.rmse["x"] < 0.5 and res.rmse["y"] < 0.5, res.rmse
