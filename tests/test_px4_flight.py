@@ -48,8 +48,11 @@ def test_demo_flies_px4_sitl_with_rates_and_reports_ground_truth(tmp_path):
     rm = res["rmse"]
     assert rm["total"] < 0.35, rm
     gt = res["rmse_ground_truth"]
-    # ground truth (ULog) differs from the estimate by the EKF's drift (0.1-0.3 m), not more
-    assert gt is not None and gt["total"] < rm["total"] + 0.6, (rm, gt)
+    # ground truth (ULog) is off the estimate by the EKF's drift: up to 0.45 m per axis measured
+    # (altitude most), 0.06-0.16 rad in heading; a frame or clock error (SIH's raw frame sits
+    # ~1 m away in z) would exceed these
+    assert gt is not None, res
+    assert all(gt[a] < 0.6 for a in "xyz") and gt["psi"] < 0.25, (rm, gt)
     assert list((tmp_path / "run").glob("*.ulg")), "the PX4 ULog is kept beside the flight log"
     # our thrust normalisation (px4_sih: m g / (4 SIH_T_MAX) = 0.4905) against what PX4's own
     # hover-thrust estimator finds in the same flight (measured 0.492)
