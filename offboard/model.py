@@ -167,6 +167,17 @@ def rotational_accel(euler, euler_rate, torque, inertia) -> np.ndarray:
         np.asarray(torque, dtype=float)
 
 
+def rate_setpoint(w, tau, inertia, t_r) -> tuple[float, float, float]:
+    """Body-rate setpoint (rad/s) that a rate loop of lookahead t_r (s, per axis) turns into the
+    torque tau (N m): omega_sp = omega + t_r I^-1 (tau - omega x I omega), w = omega (rad/s,
+    FRD), inertia = diag(Ixx, Iyy, Izz) kg m^2 (README, "Rates output")."""
+    p, q, r = w
+    ixx, iyy, izz = inertia
+    return (p + t_r[0] * (tau[0] - q * r * (izz - iyy)) / ixx,
+            q + t_r[1] * (tau[1] - r * p * (ixx - izz)) / iyy,
+            r + t_r[2] * (tau[2] - p * q * (iyy - ixx)) / izz)
+
+
 def body_rates_from_euler_rates(euler, euler_rate) -> np.ndarray:
     """omega = Psi^-1 Theta_2, rad/s."""
     return np.array(body_rates(float(euler[0]), float(euler[1]), *map(float, euler_rate)))

@@ -33,7 +33,7 @@ from offboard.control.ehgo import THETA_GUARD, Ehgo
 from offboard.control.gains import Gains, check_discrete
 from offboard.control.timing import MAX_STEP_PERIODS, sample_interval
 from offboard.control.translational import invert
-from offboard.model import b_d, body_rates, euler_rates, f_theta1
+from offboard.model import b_d, body_rates, euler_rates, f_theta1, rate_setpoint
 from offboard.types import Command, Measurement, Reference
 
 _TWO_PI = 2.0 * math.pi
@@ -190,12 +190,7 @@ class EhgoController:
         Mr = self._Mr
         w = body_rates(q1[3], max(-THETA_GUARD, min(THETA_GUARD, q1[4])),
                        _sat(q2[3], Mr), _sat(q2[4], Mr), _sat(q2[5], Mr))
-        ixx, iyy, izz = self.inertia
-        tr = self.gains.rate_lookahead
-        p, q, r = w
-        wsp = (p + tr[0] * (tau[0] - q * r * (izz - iyy)) / ixx,
-               q + tr[1] * (tau[1] - r * p * (ixx - izz)) / iyy,
-               r + tr[2] * (tau[2] - p * q * (iyy - ixx)) / izz)
+        wsp = rate_setpoint(w, tau, self.inertia, self.gains.rate_lookahead)
         flat = np.array([q1[0], q2[0], q1[1], q2[1], q1[2], q2[2], s[0], s[1], s[2],
                          q1[3], q2[3], q1[4], q2[4], q1[5], q2[5], s[3], s[4], s[5],
                          *tau, phv, thv, psi_r, *wsp, *rot])

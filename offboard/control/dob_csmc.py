@@ -221,11 +221,8 @@ class DobCsmc:
                               a[0] - drift[0], a[1] - drift[1], a[2] - drift[2])
 
         # Body-rate setpoint of the contract: omega + t_r I^-1 (tau - omega x I omega).
-        p, q, r = model.body_rates(phi, theta, *rates)
-        t_r = self.gains.rate_lookahead
-        rates_sp = (p + t_r[0] * (tau[0] - q * r * (izz - iyy)) / ixx,
-                    q + t_r[1] * (tau[1] - r * p * (ixx - izz)) / iyy,
-                    r + t_r[2] * (tau[2] - p * q * (iyy - ixx)) / izz)
+        rates_sp = model.rate_setpoint(model.body_rates(phi, theta, *rates), tau,
+                                       self._inertia, self.gains.rate_lookahead)
         xa = np.asarray(xc, dtype=float)
         est = {
             "X_hat": xa[[0, 1, 3, 4, 6, 7]],  # (x1, x2, y1, y2, z1, z2)
