@@ -131,6 +131,19 @@ class DirectionStats:
     # stopped sending (a starved process) from what the faults did
     rx_gap_max_ms: float = 0.0
     rx_gaps_over_100ms: int = 0
+    # what an outage swallowed, by MAVLink message id (the datagram's first frame): tells the
+    # sender's stream from its retries and heartbeats
+    outage_msgids: dict[int, int] = field(default_factory=dict)
+    # proxy time s (LinkFaultProxy.now) of the last datagram an outage swallowed, by message id:
+    # whether the sender went quiet, which a count cannot tell when a starved reader drains a
+    # backlog of datagrams sent before the outage into it
+    outage_last_t: dict[int, float] = field(default_factory=dict)
+
+    def count_outage(self, data: bytes, t: float) -> None:
+        self.dropped_outage += 1
+        msgid = first_msgid(data)
+        self.outage_msgids[msgid] = self.outage_msgids.get(msgid, 0) + 1
+        self.outage_last_t[msgid] = round(t, 4)
 
     @property
     def dropped(self) -> int:
@@ -147,6 +160,15 @@ class DirectionStats:
         d["rx_gap_max_ms"] = round(self.rx_gap_max_ms, 1)
         d["loss_rate"] = round(self.dropped / self.rx, 4) if self.rx else 0.0
         return d
+
+
+def first_msgid(data: bytes) -> int:
+    """Message id of a datagram's first MAVLink frame (v2 or v1); -1 if it is not MAVLink."""
+    if len(data) >= 10 and data[0] == 0xFD:
+        return data[7] | (data[8] << 8) | (data[9] << 16)
+    if len(data) >= 6 and data[0] == 0xFE:
+        return data[5]
+    return -1
 
 
 # ----------------------------------------------------------------------------- vehicle watch
@@ -426,7 +448,7 @@ class LinkFaultProxy:
             dst, out = self.vehicle_addr, self._vsock
         t = self.now()
         if self.outages and self._cut(t, d.name):
-            st.dropped_outage += 1
+            st.count_outage(data, t)
             return
         delays = d.decide()
         if delays is None:
@@ -441,8 +463,9 @@ class LinkFaultProxy:
 
     def _egress(self, d: _Direction, data: bytes, out: socket.socket, dst, seq: int) -> None:
         st = d.stats
-        if self.outages and self._cut(self.now(), d.name):
-            st.dropped_outage += 1  # in flight when the link went down
+        t = self.now()
+        if self.outages and self._cut(t, d.name):
+            st.count_outage(data, t)  # in flight when the link went down
             return
         if seq < d.max_seq_out:
             st.reordered += 1

@@ -87,9 +87,15 @@ def test_outage_longer_than_stale_limit_fails_safe_with_log_intact(tmp_path):
     # the stale hold (0.5 s) then leaving offboard: the failsafe fires 0.5-0.8 s into the cut
     react = marks["failsafe_at"] - marks["fault_start"]
     assert 0.45 < react < 0.9, react
-    # the app stops streaming into the dead link after the stale hold: of the 2 s cut, only
-    # ~0.5 s of 250 Hz setpoints (+ MAVSDK's command retries) hit it, not 2 s worth (500)
-    assert stats["up"]["dropped_outage"] < 250, stats["up"]
+    # the app stops streaming into the dead link after the stale hold: the last setpoint
+    # (SET_ATTITUDE_TARGET, id 82) the cut swallowed reached the proxy ~0.5-0.8 s into the 2 s
+    # cut, not at its end. Timed, not counted: the busy CI machine saw 385 swallowed against
+    # ~85 on a quiet one, and a count cannot tell a sender that kept going from a starved proxy
+    # thread draining datagrams sent before the cut into it; the last one's time can.
+    up = stats["up"]
+    cut = stats["outages"][0]["start"]
+    last_sp = up["outage_last_t"][82] - cut
+    assert 0.3 < last_sp < 1.2, (last_sp, up["outage_msgids"])
     d = assert_log_intact(res.log)
     assert str(d["failsafe"][-1]).startswith("stale telemetry")
     events = Path(tmp_path / "events.txt").read_text()
