@@ -2,11 +2,9 @@
 
 import io
 import json
-import math
 import subprocess
 import sys
 
-import numpy as np
 import pytest
 
 from offboard.log import FlightLog
@@ -90,4 +88,9 @@ def test_dashboard_renders_state_and_failsafe():
     s = buf.getvalue()
     assert "circle" in s and "OFFBOARD" in s and "FAILSAFE: geofence" in s and "armed" in s
     assert "-0.100" in s and "0.3600" in s and "x (m)" in s  # x error, running RMSe
-    assert not math.isnan(np.sum(st["rmse"]))
+    # before tracking there is no RMSe yet: the panel says so instead of printing nan
+    buf = io.StringIO()
+    Console(file=buf, width=120).print(_render("demo", {**st, "rmse": None, "phase": "prestream",
+                                                        "failsafe": None}, []))
+    s = buf.getvalue()
+    assert "prestream" in s and "nan" not in s.lower() and "FAILSAFE" not in s

@@ -31,9 +31,13 @@ def test_bad_safety_file_one_line(tmp_path):
     with pytest.raises(ConfigError) as e:
         load_safety(p)
     assert "altitude_max" in str(e.value) and "\n" not in str(e.value)
-    p.write_text(p.read_text() + "tilt_limt: 3\n")
-    with pytest.raises(ConfigError, match="altitude_max|tilt_limt"):
+    # an unknown key in an otherwise valid file is named (a typo must not silently keep the
+    # default limit)
+    p.write_text(p.read_text().replace("altitude_min: 5, altitude_max: 2",
+                                       "altitude_min: 1, altitude_max: 20") + "tilt_limt: 3\n")
+    with pytest.raises(ConfigError) as e:
         load_safety(p)
+    assert "tilt_limt" in str(e.value) and "\n" not in str(e.value)
 
 
 def test_monitor_geofence_tilt_nan():

@@ -252,11 +252,22 @@ def test_takeoff_to_mis_takeoff_alt_then_land_and_disarm():
 
 
 def test_param_change_takes_effect():
-    f = Flight()
-    f.take_off(2.0)
-    f.params["MPC_XY_P"] = 0.0  # no horizontal position hold at all
-    f.run(0.2)
-    assert f.ap.pos_ctl.gains.xy_p == 0.0
+    def pushed(**params: float) -> float:
+        """Hold at 2 m, displaced 1 m in x (velocity zero), after 3 s: distance to the hold."""
+        f = Flight()
+        f.take_off(2.0)
+        f.params.update(params)  # changed in flight, as PARAM_SET does
+        f.run(0.2)
+        x = f.plant.state
+        x[0] += 1.0
+        f.plant.set_state(x, f.t)
+        f.run(3.0)
+        return abs(float(f.plant.position[0]))
+
+    # default MPC_XY_P (0.95 1/s) pulls the vehicle most of the way back in 3 s; with the
+    # position gain set to 0 only the velocity loop acts, which holds it where it was pushed
+    assert pushed() < 0.3
+    assert pushed(MPC_XY_P=0.0) > 0.8
 
 
 def test_integrators_do_not_wind_up_on_the_ground():

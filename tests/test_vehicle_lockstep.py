@@ -1,6 +1,7 @@
 """--lockstep and --speed: a client that answers every telemetry step with one setpoint flies
-the same trajectory twice (same seed, same wind), faster than real time when the round trip
-allows; a different seed flies a different wind; --speed F runs sim time F times wall time."""
+the same trajectory twice (same seed, same wind); a different seed flies a different wind;
+--speed F runs sim time F times wall time. How fast lockstep runs (sim s per wall s: the round
+trip sets it, so a loaded 2-core machine changes it) is printed for information, not asserted."""
 
 from __future__ import annotations
 

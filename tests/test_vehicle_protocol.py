@@ -43,7 +43,7 @@ def test_heartbeat_identifies_a_px4_quadrotor(vehicle_client):
     assert not hb.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED
     assert hb.custom_mode == px4_custom_mode("AUTO.LOITER")  # PX4 sits in Hold after boot
     assert hb.system_status == M.MAV_STATE_STANDBY
-    assert hb.get_header().mlen or True  # MAVLink 2 framing
+    assert hb.get_msgbuf()[0] == 0xFD  # MAVLink 2 framing (v1 frames start 0xFE)
     assert c.wait_for("EXTENDED_SYS_STATE", 3.0).landed_state == M.MAV_LANDED_STATE_ON_GROUND
 
 

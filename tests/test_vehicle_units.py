@@ -4,6 +4,7 @@ stream scheduling (SET_MESSAGE_INTERVAL semantics), message builders, link parsi
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 import pytest
@@ -155,10 +156,17 @@ def test_vehicle_options_wind_seed_and_validation():
 def test_jitter_floor_reports_the_app_target_figures(capsys):
     from sim import jitter
 
+    t0 = time.perf_counter()
     p = jitter.paced(0.1)
-    assert p["cycles"] == 25 and p["period_err_p99_ms"] >= 0.0
-    assert {"periods_over_8ms", "late_over_1ms", "period_err_over_0_5ms"} <= set(p)
+    # paced, never ahead: 25 deadlines 4 ms apart take at least 0.1 s of wall time
+    assert p["cycles"] == 25 and time.perf_counter() - t0 >= 0.1
+    assert p["period_err_p50_ms"] <= p["period_err_p99_ms"] <= p["period_err_max_ms"]
+    for k in ("periods_over_8ms", "late_over_1ms", "period_err_over_0_5ms"):
+        assert 0 <= p[k] <= p["cycles"], (k, p)
     s = jitter.stalls(0.05)
-    assert s["cpu_charged_gaps"] >= 0 and s["descheduled_gaps"] >= 0
+    # every gap counted is > 1 ms and inside the 50 ms window
+    for kind in ("cpu_charged", "descheduled"):
+        assert s[f"{kind}_ms"] <= 50.0 + s[f"{kind}_max_ms"]
+        assert s[f"{kind}_ms"] >= 1.0 * s[f"{kind}_gaps"]
     assert jitter.main(["0.05"]) == 0
     assert "no-work 250 Hz loop" in capsys.readouterr().out
