@@ -23,11 +23,19 @@ RMSe: the paper's definition (offboard.metrics.rmse) over the whole flight [0, t
 rmse_window says otherwise; on the measured values (what the app logs) and on the truth.
 Divergence: the run stops early and is flagged when a command or state is not finite, or the
 position error exceeds `diverge_bound` m, or the tilt exceeds 90 deg.
+
+Scenario (model mismatch between the vehicle and the controller, see the Scenario class): a
+`scenario=Scenario(...)` changes the world (wind, plant input Jacobian, motor lag, sensor noise),
+the start (heading and position error), the loop (a control delay of whole periods) and the
+controller's own model (mass, inertia, input Jacobian / P0), on top of airframe / env. The
+plant always keeps the true airframe; only the controller is built from the erroneous one.
 """
 
 from __future__ import annotations
 
 import argparse
+import collections
+import dataclasses
 import json
 import math
 import time
@@ -91,7 +99,170 @@ class SimResult:
         }
 
 
-def _resolve_inputs(controller, mission, airframe, env, gains, dt):
+JACOBIAN_PLACEMENTS = ("plant", "controller", "both")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """How the simulated vehicle differs from the controller's model (all default: no change).
+
+    World and vehicle (the truth):
+      wind: mean wind speed m/s (W20) replacing the environment's; None keeps it. gusts: Dryden
+        gusts with that wind (True as in the paper's outdoor test). wind_direction_deg: where it
+        comes from, deg clockwise from north; None keeps the environment's.
+      jacobian_error e and jacobian_placement, Section 5's input-Jacobian perturbation:
+        "plant": the vehicle's torque effectiveness is (1+e) times the model's (the plant's
+          B_d gets D = e I^-1 added, see sim/plant.py; the controllers stay nominal);
+        "controller": the controller's own input-Jacobian term is (1+e) times the truth while
+          the plant and the EHGO observer stay nominal: the B_d that EHGO-FL and DOB-CSMC
+          invert (their inertia model / (1+e)), the P0 of RLS-DI's (7) (P0 (1+e)), PID's
+          torque per normalised unit (its rate-loop torque scale / (1+e));
+        "both": both at once.
+      jacobian_observer: also give the EHGO observer's model the controller's (1+e) B_d (the
+        EHGO controllers only; the others have no separate observer model of B_d).
+      motor_time_constant: s, the vehicle's first-order rotor lag; setting it flies the plant
+        through the rotors (rotor level, thrust limits; 0 = rotors without lag). None keeps the
+        airframe's and the environment's choice.
+      noise_scale: multiplies every measurement-noise std of the environment (0 = ideal
+        sensors). Scaling an environment without noise is refused (it would do nothing).
+    Controller's model: mass_error, inertia_error: the controller is built from an airframe
+      with mass (1+mass_error) and inertia (1+inertia_error) times the truth (-0.3 = 30 % low).
+    Loop: delay_periods: the plant receives the command computed that many control periods
+      earlier (transport / actuator delay in whole periods; hover wrench before the first).
+    Start: heading_error_deg: the vehicle starts turned by this much from the reference
+      heading; position_error_m: the vehicle starts this far from the t = 0 reference, a
+      number (north offset) or an (north, east, down) vector, m.
+    """
+
+    wind: float | None = None
+    gusts: bool = True
+    wind_direction_deg: float | None = None
+    jacobian_error: float = 0.0
+    jacobian_placement: str = "plant"
+    jacobian_observer: bool = False
+    mass_error: float = 0.0
+    inertia_error: float = 0.0
+    motor_time_constant: float | None = None
+    noise_scale: float = 1.0
+    delay_periods: int = 0
+    heading_error_deg: float = 0.0
+    position_error_m: float | tuple[float, float, float] = 0.0
+
+    def __post_init__(self) -> None:
+        if self.jacobian_placement not in JACOBIAN_PLACEMENTS:
+            raise ValueError(f"jacobian_placement: expected one of "
+                             f"{', '.join(JACOBIAN_PLACEMENTS)}, got {self.jacobian_placement!r}")
+        for k in ("jacobian_error", "mass_error", "inertia_error"):
+            if not getattr(self, k) > -1.0:
+                raise ValueError(f"{k}: expected a relative error > -1, got {getattr(self, k)}")
+        if self.wind is not None and not 0.0 <= self.wind <= 30.0:
+            raise ValueError(f"wind: expected a mean speed in [0, 30] m/s, got {self.wind}")
+        if self.motor_time_constant is not None and not self.motor_time_constant >= 0.0:
+            raise ValueError(f"motor_time_constant: expected >= 0 s, got "
+                             f"{self.motor_time_constant}")
+        if not self.noise_scale >= 0.0:
+            raise ValueError(f"noise_scale: expected >= 0, got {self.noise_scale}")
+        if int(self.delay_periods) != self.delay_periods or self.delay_periods < 0:
+            raise ValueError(f"delay_periods: expected a whole number >= 0, got "
+                             f"{self.delay_periods}")
+
+    @property
+    def position_offset(self) -> np.ndarray:
+        """Initial position error as an NED vector, m."""
+        p = self.position_error_m
+        if isinstance(p, (int, float)):
+            return np.array([float(p), 0.0, 0.0])
+        return np.asarray(p, dtype=float).reshape(3)
+
+    @property
+    def plant_jacobian(self) -> float:
+        return self.jacobian_error if self.jacobian_placement in ("plant", "both") else 0.0
+
+    @property
+    def controller_jacobian(self) -> float:
+        return self.jacobian_error if self.jacobian_placement in ("controller", "both") else 0.0
+
+    @property
+    def changes_controller(self) -> bool:
+        """The controller must be built here (from a name) to carry the model errors."""
+        return bool(self.mass_error or self.inertia_error or self.controller_jacobian
+                    or (self.jacobian_observer and self.jacobian_error))
+
+    def environment(self, env, airframe):
+        """The true world: env with this scenario's wind, plant Jacobian, rotors and noise."""
+        if self.wind is not None or self.wind_direction_deg is not None:
+            w = env.wind
+            env = env.replace(wind=dataclasses.replace(
+                w, mean_speed=w.mean_speed if self.wind is None else float(self.wind),
+                gusts=bool(self.gusts) if self.wind is not None else w.gusts,
+                direction_deg=(w.direction_deg if self.wind_direction_deg is None
+                               else float(self.wind_direction_deg))))
+        e = self.plant_jacobian
+        if e:
+            d = np.asarray(env.perturbation) + e / np.asarray(airframe.inertia, dtype=float)
+            env = env.replace(perturbation=tuple(float(v) for v in d))
+        if self.motor_time_constant is not None:
+            env = env.replace(rotor_level=True, motor_lag=self.motor_time_constant > 0)
+        if self.noise_scale != 1.0:
+            if not env.noise.any and self.noise_scale > 0:
+                raise ValueError(f"noise_scale {self.noise_scale:g}: environment "
+                                 f"{env.name!r} has no sensor noise to scale")
+            n = env.noise
+            env = env.replace(noise=dataclasses.replace(
+                n, **{k: getattr(n, k) * self.noise_scale
+                      for k in ("position", "euler", "velocity", "body_rates")}))
+        return env
+
+    def plant_airframe(self, airframe):
+        """The true vehicle: the airframe with this scenario's motor time constant."""
+        if self.motor_time_constant is None:
+            return airframe
+        return dataclasses.replace(airframe, motor_time_constant=float(self.motor_time_constant))
+
+    def model_airframe(self, airframe):
+        """The controller's airframe: mass and inertia off by mass_error / inertia_error."""
+        if not (self.mass_error or self.inertia_error):
+            return airframe
+        return dataclasses.replace(airframe, mass=airframe.mass * (1.0 + self.mass_error),
+                                   inertia=np.asarray(airframe.inertia, dtype=float)
+                                   * (1.0 + self.inertia_error))
+
+    def build_controller(self, name: str, airframe, gains, dt: float):
+        """Build controller `name` with this scenario's model errors (see the class docstring
+        for what the input-Jacobian error changes in each controller)."""
+        from offboard.control import build_controller
+
+        model = self.model_airframe(airframe)
+        ec = self.controller_jacobian
+        if name == "ehgo-rls-di" and ec:
+            from offboard.control.factory import DEFAULT_GAINS
+            from offboard.control.gains import Gains, load_gains
+
+            g = gains if isinstance(gains, Gains) else load_gains(gains or DEFAULT_GAINS)
+            gains = dataclasses.replace(g, rls=dataclasses.replace(g.rls,
+                                                                    P0=g.rls.P0 * (1.0 + ec)))
+        if name == "dob-csmc" and ec:
+            model = dataclasses.replace(model, inertia=np.asarray(model.inertia) / (1.0 + ec))
+        ctrl = build_controller(name, model, gains, dt)
+        if name == "ehgo-fl" and ec:
+            # only the inverted B_d = Psi I^-1: the observer keeps its own copy of the inertia
+            # (f_theta1's gyroscopic terms depend on inertia ratios, unchanged by a scale)
+            ctrl.inertia = tuple(v / (1.0 + ec) for v in ctrl.inertia)
+        if name == "pid" and ec:
+            ctrl.rate.torque_scale = ctrl.rate.torque_scale / (1.0 + ec)
+        if self.jacobian_observer and self.jacobian_error and hasattr(ctrl, "obs"):
+            ctrl.obs.inertia = tuple(v / (1.0 + self.jacobian_error)
+                                     for v in ctrl.obs.inertia)
+        return ctrl
+
+    def as_dict(self) -> dict:
+        d = dataclasses.asdict(self)
+        if not isinstance(self.position_error_m, (int, float)):
+            d["position_error_m"] = [float(v) for v in self.position_error_m]
+        return d
+
+
+def _resolve_inputs(controller, mission, airframe, env, gains, dt, scenario=None):
     from offboard.airframe import Airframe, load_airframe
     from sim.environment import Environment, load_environment
 
@@ -112,7 +283,16 @@ def _resolve_inputs(controller, mission, airframe, env, gains, dt):
         if controller == "px4-native":  # the autopilot's own controller: no offline form
             raise ConfigError(f"--controller: expected one of {', '.join(CONTROLLERS)} offline, "
                               f"got {controller!r} (px4-native flies only on a vehicle)")
-        controller = build_controller(controller, airframe, gains, dt)
+        if scenario is not None:
+            controller = scenario.build_controller(controller, airframe, gains, dt)
+        else:
+            controller = build_controller(controller, airframe, gains, dt)
+    elif scenario is not None and scenario.changes_controller:
+        raise ValueError("a scenario with controller model errors needs the controller by "
+                         "name (it builds the controller from the erroneous model)")
+    if scenario is not None:
+        env = scenario.environment(env, airframe)
+        airframe = scenario.plant_airframe(airframe)
     return controller, mission, airframe, env
 
 
@@ -121,7 +301,7 @@ def simulate(controller, mission, airframe=None, env=None, t_end: float | None =
              output: str = "wrench", log: FlightLog | str | Path | None = None, *,
              gains=None, initial: dict | None = None,
              rmse_window: tuple[float | None, float | None] | None = None,
-             diverge_bound: float = 50.0) -> SimResult:
+             diverge_bound: float = 50.0, scenario: Scenario | None = None) -> SimResult:
     """Fly `mission` with `controller` against the plant; see the module docstring.
 
     controller: a Controller (its dt should equal dt) or a name for build_controller (with
@@ -130,13 +310,15 @@ def simulate(controller, mission, airframe=None, env=None, t_end: float | None =
     paper_sim for absolute ones). t_end: s (default: the mission duration). seed: wind gusts
     and sensor noise. output: "wrench" | "rotors". log: a FlightLog or a path to write one.
     initial: {"position", "velocity", "euler", "body_rates"} overrides the start state.
+    scenario: a Scenario (vehicle / model mismatch, delay, start errors) applied on top of
+    airframe and env; it is recorded in SimResult.meta["scenario"].
     """
     from sim.plant import Plant
 
     if output not in ("wrench", "rotors"):
         raise ValueError(f"output must be 'wrench' or 'rotors', got {output!r}")
     controller, mission, airframe, env = _resolve_inputs(controller, mission, airframe, env,
-                                                         gains, dt)
+                                                         gains, dt, scenario)
     if output == "rotors" and not env.rotor_level:
         env = env.replace(rotor_level=True)
     if getattr(controller, "dt", dt) and abs(getattr(controller, "dt", dt) - dt) > 1e-12:
@@ -149,6 +331,14 @@ def simulate(controller, mission, airframe=None, env=None, t_end: float | None =
     r0 = mission.reference(0.0)  # x_init for relative missions
     init.setdefault("position", r0.position)
     init.setdefault("euler", (0.0, 0.0, float(r0.yaw)))
+    delay = 0
+    if scenario is not None:
+        init["position"] = np.asarray(init["position"], dtype=float) + scenario.position_offset
+        e0 = np.asarray(init["euler"], dtype=float).copy()
+        e0[2] = (e0[2] + math.radians(scenario.heading_error_deg) + math.pi) % (2 * math.pi) \
+            - math.pi
+        init["euler"] = e0
+        delay = int(scenario.delay_periods)
     plant = Plant(airframe, env, rng_seed=seed, position=init["position"],
                   velocity=init.get("velocity", (0.0, 0.0, 0.0)), euler=init["euler"],
                   body_rates=init.get("body_rates", (0.0, 0.0, 0.0)))
@@ -168,6 +358,9 @@ def simulate(controller, mission, airframe=None, env=None, t_end: float | None =
     diverged, reason = False, ""
     meas = plant.measurement(0.0)
     controller.reset(meas, mission.reference(0.0))
+    # control delay: the plant flies the command of `delay` periods ago (hover before that)
+    pending: collections.deque = collections.deque(
+        [(airframe.mass * airframe.g, np.zeros(3))] * delay)
     wall0 = time.perf_counter()
     try:
         for k in range(n + 1):
@@ -207,6 +400,9 @@ def simulate(controller, mission, airframe=None, env=None, t_end: float | None =
                 break
             if k == n:
                 break
+            if delay:
+                pending.append((thrust, np.array(tq, dtype=float)))
+                thrust, tq = pending.popleft()
             plant.step(t, dt, thrust=thrust, torque=tq, max_substep=physics_dt)
     finally:
         wall = time.perf_counter() - wall0
@@ -231,7 +427,8 @@ def simulate(controller, mission, airframe=None, env=None, t_end: float | None =
     return SimResult(arrays, r, rt, (t0, t1), diverged, reason, len(rows), wall,
                      controller=getattr(controller, "name", "?"), mission=mission.name,
                      environment=env.describe(), seed=seed,
-                     meta={"output": output, "dt": dt, "physics_dt": physics_dt})
+                     meta={"output": output, "dt": dt, "physics_dt": physics_dt,
+                           **({"scenario": scenario.as_dict()} if scenario else {})})
 
 
 # ---------------------------------------------------------------------- CLI
