@@ -18,6 +18,29 @@ from sim.vehicle import VehicleOptions, start_vehicle
 LOCKSTEP = {"lockstep": True, "lockstep_timeout": 0.003}
 
 
+def offline_total_rmse(mission: Path | str, controller: str, seed: int,
+                       sim: str = "windy") -> float:
+    """Total RMSe of the same case flown offline (offboard.simulate: same airframe, gains,
+    environment, seed; rotor-level output as the bundled vehicle's actuator path): the
+    independent yardstick for a real-time flight's RMSe bound."""
+    from offboard.control.factory import EHGO_CONTROLLERS, FLIGHT_GAINS
+    from offboard.simulate import simulate
+
+    gains = FLIGHT_GAINS if controller in EHGO_CONTROLLERS else None
+    return float(simulate(controller, str(mission), "paper_hw", sim, seed=seed,
+                          output="rotors", gains=gains).rmse["total"])
+
+
+#: a flight over MAVLink against the bundled vehicle scores within this of the offline run of
+#: the same case: measured 0.044 vs 0.058 (demo hold, seed 7), 0.084 vs 0.100 and 0.32 vs 0.28
+#: (compare hold, seed 3, EHGO-RLS-DI / PID); the start (after a real takeoff and settle, not
+#: at rest on the reference) and the link's latency account for the rest. The bound tests that
+#: the MAVLink path loses nothing against the controller's own offline quality, which the
+#: offline tests (test_simulate, test_control_closed_loop) bound on their own
+def flight_bound(offline: float) -> float:
+    return 1.5 * offline + 0.03
+
+
 def vehicle(**kw):
     return start_vehicle(VehicleOptions.ephemeral(**{**LOCKSTEP, **kw}))
 

@@ -7,6 +7,8 @@ import sys
 
 import pytest
 
+from tests.app_support import flight_bound, offline_total_rmse
+
 pytestmark = pytest.mark.timeout(150)
 
 HOLD = "name: hold3\nframe: relative\nstart_altitude: 2.0\nsegments:\n" \
@@ -23,9 +25,13 @@ def test_compare_two_controllers_json(tmp_path):
     d = json.loads(p.stdout)
     assert set(d["controllers"]) == {"ehgo-rls-di", "pid"}
     for c in d["controllers"].values():
-        assert c["end"] == "complete" and 0 < c["rmse"]["total"] < 1.5
+        assert c["end"] == "complete"
+    for name, c in d["controllers"].items():
+        offline = offline_total_rmse(m, name, seed=3)
+        assert 0 < c["rmse"]["total"] < flight_bound(offline), (name, c["rmse"], offline)
     imp = d["improvement_pct"]["ehgo-rls-di vs pid"]
     r0, r1 = (d["controllers"][k]["rmse"]["total"] for k in ("ehgo-rls-di", "pid"))
+    assert r0 < r1, (r0, r1)  # the ranking the offline runs give (0.10 against 0.28) holds
     assert imp["total"] == pytest.approx(100 * (r1 - r0) / r1, abs=0.06)
     assert d["paper"]["ehgo-rls-di"]["total"] == 0.4776
     assert (tmp_path / "cmp" / "compare.json").is_file()

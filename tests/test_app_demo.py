@@ -8,6 +8,8 @@ from pathlib import Path
 
 import pytest
 
+from tests.app_support import flight_bound, offline_total_rmse
+
 pytestmark = pytest.mark.timeout(120)
 
 HOLD = "name: hold4\nframe: relative\nstart_altitude: 2.0\nsegments:\n" \
@@ -24,7 +26,9 @@ def test_demo_json(tmp_path):
     d = json.loads(p.stdout.strip().splitlines()[-1])
     assert set(d) >= {"rmse", "timing", "failsafe", "log", "plot"}
     assert d["failsafe"] is None
-    assert set(d["rmse"]) == {"x", "y", "z", "psi", "total"} and d["rmse"]["total"] < 1.0
+    assert set(d["rmse"]) == {"x", "y", "z", "psi", "total"}
+    offline = offline_total_rmse(m, "ehgo-rls-di", seed=7)  # the demo's windy seed
+    assert d["rmse"]["total"] < flight_bound(offline), (d["rmse"], offline)
     assert set(d["timing"]) == {"period_err_p99_ms", "latency_p99_ms", "overruns"}
     assert Path(d["plot"]).stat().st_size > 20000
     run = Path(d["log"]).parent
