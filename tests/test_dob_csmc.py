@@ -117,7 +117,9 @@ def test_tracks_section5_reference_with_paper_disturbances():
     refs = np.array([section5_ref(t).position for t in ts])
     late = ts > 5.0
     rms = np.sqrt(np.mean((xs[late, :3] - refs[late]) ** 2, axis=0))
-    assert rms.sum() < 1.2, rms  # measured 0.82 (x, y, z summed) with the default gains
+    # regression pin, not an independent bound: measured 0.82 (x, y, z summed) with the
+    # default gains, 1.5x margin; the paper gives no DOB-CSMC number (Table 1: "degraded")
+    assert rms.sum() < 1.2, rms
     assert np.all(np.isfinite(xs))
 
 
@@ -250,7 +252,9 @@ def test_sim_plant_section5_at_250hz():
     err = fly_plant("paper_sim", "paper_sim", "paper_sim", 12.0, start=(1.0, 1.0, 1.0))
     late = err[int(5.0 / 0.004):]
     rms = np.sqrt(np.mean(late ** 2, axis=0))
-    assert rms.sum() < 1.2, rms  # measured 0.88 (0.82 against the Euler model above)
+    # regression pin (measured 0.88; 0.82 against the Euler model above): the two plants of
+    # one law agree to 10 %, which is the independent part of this check
+    assert rms.sum() < 1.2, rms
 
 
 def test_sim_plant_hold_circle_hold_in_wind():
@@ -258,8 +262,10 @@ def test_sim_plant_hold_circle_hold_in_wind():
     the hold and the first 10 s of the circle (the paper's jump at t = 15 s included)."""
     err = fly_plant("paper_hw", "windy", "hold_circle_hold", 25.0, start=(0.0, 0.0, -5.0))
     hold = np.sqrt(np.mean(err[: int(15 / 0.004)] ** 2, axis=0))
-    assert hold.sum() < 0.05, hold  # measured 0.015 (seed 0)
-    assert np.max(np.abs(err[int(20 / 0.004):, :3])) < 0.05  # measured 0.014 m
+    # regression pins (measured 0.015 total, seed 0, and 0.014 m): 3x margin for seeds and
+    # platforms; no paper number exists for DOB-CSMC on this plant
+    assert hold.sum() < 0.05, hold
+    assert np.max(np.abs(err[int(20 / 0.004):, :3])) < 0.05
 
 
 def test_cli_bad_gains_is_one_line_exit_2(tmp_path, capsys):

@@ -51,9 +51,9 @@ def test_hold_circle_hold_in_wind_through_the_rotors():
     r = simulate("ehgo-rls-di", "hold_circle_hold_smooth", HW, env, output="rotors", seed=1)
     assert not r.diverged and r.steps == 17501
     assert r.rmse_window == (0.0, 70.0)
-    # bound for the smooth mission in 3.2 m/s gusts: measured 0.70 total (seeds 0 and 1), of
-    # which y 0.55-0.60 m is the steady offset the paper_hw second-order EHGO leaves against
-    # the mean-wind drag (0.45 m/s^2); DOB-CSMC flies the same wind at 0.04
+    # regression pin for the smooth mission in 3.2 m/s gusts: measured 0.70 total (seeds 0
+    # and 1), of which y 0.55-0.60 m is the steady offset the paper_hw second-order EHGO
+    # leaves against the mean-wind drag (0.45 m/s^2); DOB-CSMC flies the same wind at 0.04
     assert r.rmse["total"] < 1.2
     assert r.rmse["z"] < 0.1
     # the wind was really there: gusts vary, mean blows east (from 270 deg); the 70 s mean of
