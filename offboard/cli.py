@@ -24,6 +24,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "px4-sitl": ("offboard.px4_sitl", "run a real PX4 SITL (SIH quadrotor) in the foreground"),
     "linkfault": ("sim.linkfault", "UDP proxy that injects link faults between app and vehicle"),
     "campaign": ("offboard.campaign", "fly a mission through the link fault injector, per fault"),
+    "sweep": ("offboard.sweep.cli", "robustness maps: a grid of scenarios x controllers, on Dask"),
 }
 
 
