@@ -347,6 +347,7 @@ async def fly(opts: FlyOptions, on_state=None, events: Events | None = None) -> 
         signals.remove()
         if tlog is not None:
             tlog.close()
+        await _finish_pending_calls()
         link.close()
     rmse = _rmse(log_path) if log_path.exists() else None
     timing = loop_result.timing if loop_result else {}
@@ -500,6 +501,21 @@ def print_result(res: FlightResult, as_json: bool, title: str = "") -> None:
     if res.failsafe:
         print(f"failsafe: {res.failsafe}")
     print(f"log: {res.log}")
+
+
+#: s to let autopilot commands still in flight end before MAVSDK is destroyed (MAVSDK times
+#: a command out after its retries, ~1.5-3 s)
+PENDING_CALLS_TIMEOUT = 10.0
+
+
+async def _finish_pending_calls(timeout: float = PENDING_CALLS_TIMEOUT) -> None:
+    """Wait (bounded) for the MAVSDK calls the asyncio wrapper runs in the default executor.
+
+    After a link loss the "offboard stop" sent into the dead link is still waiting for its
+    ACK; destroying MAVSDK under it leaves that call blocked for good, and asyncio.run (which
+    joins the executor at exit) then hangs the app after the flight is over."""
+    with contextlib.suppress(asyncio.TimeoutError, RuntimeError):
+        await asyncio.wait_for(asyncio.get_running_loop().shutdown_default_executor(), timeout)
 
 
 def exit_code(res: FlightResult) -> int:
