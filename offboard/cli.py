@@ -25,6 +25,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "linkfault": ("sim.linkfault", "UDP proxy that injects link faults between app and vehicle"),
     "campaign": ("offboard.campaign", "fly a mission through the link fault injector, per fault"),
     "sweep": ("offboard.sweep.cli", "robustness maps: a grid of scenarios x controllers, on Dask"),
+    "tune": ("offboard.tune", "gains search for EHGO-RLS-DI over a sweep grid, on Dask"),
 }
 
 

@@ -43,6 +43,28 @@ def _world(mission: str, sim: str, airframe: str):
     return load_mission(mission), load_environment(sim), load_airframe(airframe)
 
 
+@functools.lru_cache(maxsize=64)
+def _gains(base: str, overrides_json: str):
+    """A Gains from `base` with `overrides` deep-merged over it, via a file in this worker's
+    temporary directory that `extends` the base by name (so a remote worker resolves the base
+    in its own config/gains)."""
+    import json
+    import tempfile
+
+    import yaml
+
+    from offboard.control.gains import load_gains
+
+    data = {"extends": base or "paper_hw", **json.loads(overrides_json)}
+    data.setdefault("name", f"{base}+overrides")
+    with tempfile.NamedTemporaryFile("w", suffix=".yaml", delete=False) as f:
+        yaml.safe_dump(data, f)
+    try:
+        return load_gains(f.name)
+    finally:
+        os.unlink(f.name)
+
+
 def fly(flight: Flight) -> dict:
     """One flight -> one row of COLUMNS. Never raises for a flight's own failure: a controller
     or scenario that cannot be built gives a row with `error` set (diverged False)."""
@@ -55,8 +77,13 @@ def fly(flight: Flight) -> dict:
     t0 = time.perf_counter()
     try:
         mission, env, airframe = _world(flight.mission, flight.sim, flight.airframe)
+        gains = flight.gains or None
+        if flight.gains_overrides:
+            import json
+
+            gains = _gains(flight.gains, json.dumps(flight.gains_overrides, sort_keys=True))
         res = simulate(flight.controller, mission, airframe, env, t_end=flight.t_end,
-                       seed=flight.seed, output=flight.output, gains=flight.gains or None,
+                       seed=flight.seed, output=flight.output, gains=gains,
                        diverge_bound=flight.diverge_bound,
                        scenario=Scenario(**flight.scenario))
     except Exception as e:  # a flight that cannot fly is a result, not a crash of the sweep
@@ -156,7 +183,7 @@ def connect(scheduler: str | None, workers: int):
             raise UserError(f"--scheduler: cannot reach {scheduler} ({e})") from None
         return client, None
     cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                           dashboard_address=None, silence_logs=logging.ERROR)
+                           dashboard_address=":0", silence_logs=logging.ERROR)
     return Client(cluster), cluster
 
 

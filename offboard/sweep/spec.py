@@ -60,16 +60,22 @@ class Flight:
     seed: int
     diverge_bound: float
     scenario: dict
+    #: gains-file keys over `gains` ({"eps2": 0.002, "translational": {"k1": [...]}}), as a
+    #: file `extends: gains` would set them (offboard tune's candidates); {} for none
+    gains_overrides: dict = field(default_factory=dict)
 
     @property
     def key(self) -> str:
         """Stable hash of every parameter (resume skips flights whose key is in the table)."""
         d = dataclasses.asdict(self)
+        if not d["gains_overrides"]:
+            del d["gains_overrides"]  # keys of plain sweep flights stay what they were
         return hashlib.sha1(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
 
     def params(self) -> dict:
         """Flat row: the flight's parameters, every Scenario field as its own column."""
-        d = {k: v for k, v in dataclasses.asdict(self).items() if k != "scenario"}
+        d = {k: v for k, v in dataclasses.asdict(self).items()
+             if k not in ("scenario", "gains_overrides")}
         full = {**SCENARIO_DEFAULTS, **self.scenario}
         return {"key": self.key, **d, **full}
 
