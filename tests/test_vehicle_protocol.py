@@ -1,6 +1,7 @@
 """The vehicle's MAVLink protocol through a raw pymavlink client (no MAVSDK): heartbeat and
 PX4 mode encoding, COMMAND_ACK results, REQUEST_MESSAGE, SET_MESSAGE_INTERVAL, parameters,
-TIMESYNC, and the CLI's one-line errors."""
+TIMESYNC, the answers to parameter-by-index, home and capability requests, the setpoint type
+masks as decoded, and the CLI's one-line errors."""
 
 from __future__ import annotations
 
@@ -221,3 +222,103 @@ def test_cli_port_in_use_names_the_port():
         r = _cli("--local-port-offboard", str(port), "--no-gcs")
     assert r.returncode == 2 and "Traceback" not in r.stderr
     assert f"127.0.0.1:{port}" in r.stderr and "in use" in r.stderr
+
+
+def test_param_read_by_index_answers_that_parameter(vehicle_client):
+    ep, c = vehicle_client
+    store = load_params()
+    for i in (0, len(store.names) // 2, len(store.names) - 1):
+        c.send(M.MAVLink_param_request_read_message(1, 1, b"", i))
+        m = c.wait_for("PARAM_VALUE", 2.0, lambda m, i=i: m.param_index == i)
+        assert m is not None, i
+        assert m.param_id == store.names[i] and m.param_count == len(store.names)
+        # the same value the by-name read gives
+        c.send(M.MAVLink_param_request_read_message(1, 1, m.param_id.encode(), -1))
+        by_name = c.wait_for("PARAM_VALUE", 2.0, lambda n, pid=m.param_id: n.param_id == pid)
+        assert by_name.param_value == m.param_value and by_name.param_index == i
+    c.send(M.MAVLink_param_request_read_message(1, 1, b"", len(store.names)))  # one past
+    assert c.wait_for("PARAM_VALUE", 0.5, lambda m: m.param_index == len(store.names)) is None
+
+
+def test_home_position_and_capabilities_on_request(vehicle_client):
+    ep, c = vehicle_client
+    gpi = c.wait_for("GLOBAL_POSITION_INT", 3.0)
+    ack = c.command(M.MAV_CMD_GET_HOME_POSITION)
+    assert ack is not None and ack.result == M.MAV_RESULT_ACCEPTED
+    home = c.wait_for("HOME_POSITION", 2.0)
+    # on the ground at boot: home is where the vehicle stands, in both frames
+    assert (home.x, home.y, home.z) == pytest.approx((0.0, 0.0, 0.0), abs=0.05)
+    assert abs(home.latitude - gpi.lat) <= 2 and abs(home.longitude - gpi.lon) <= 2  # 1e-7 deg
+    ack = c.command(M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES, 1)
+    assert ack is not None and ack.result == M.MAV_RESULT_ACCEPTED
+    v = c.wait_for("AUTOPILOT_VERSION", 2.0)
+    for cap in (M.MAV_PROTOCOL_CAPABILITY_MAVLINK2, M.MAV_PROTOCOL_CAPABILITY_COMMAND_INT,
+                M.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE,
+                M.MAV_PROTOCOL_CAPABILITY_SET_ATTITUDE_TARGET,
+                M.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED):
+        assert v.capabilities & cap, cap
+    # PX4's flight_sw_version: major << 24 | minor << 16 | patch << 8 | type (255 = release)
+    fw = v.flight_sw_version
+    assert ((fw >> 24) & 0xFF, (fw >> 16) & 0xFF, (fw >> 8) & 0xFF) == ep.vehicle.px4_version
+    assert fw & 0xFF == 255
+
+
+def test_setpoint_type_masks_over_the_wire(vehicle_client):
+    """What the vehicle decodes from each SET_ATTITUDE_TARGET / SET_POSITION_TARGET_LOCAL_NED
+    type mask (PX4's mavlink_receiver rules): ignored rates are zero, an ignored thrust keeps
+    the previous one, and a position target carries only the fields the mask keeps."""
+    from sim import autopilot as ap
+
+    ep, c = vehicle_client
+    v = ep.vehicle
+
+    def sent(msg, kind):
+        n = v.counters["setpoints"]
+        c.send(msg)
+        assert wait_for_count(v, n + 1), "no setpoint decoded"
+        sp = v._last_sp
+        assert isinstance(sp, kind), sp
+        return sp
+
+    q = [1.0, 0.0, 0.0, 0.0]
+    sp = sent(M.MAVLink_set_attitude_target_message(0, 1, 1, 128, q, 0.1, 0.2, 0.3, 0.6),
+              ap.RatesSetpoint)
+    assert list(sp.rates) == pytest.approx([0.1, 0.2, 0.3]) and sp.thrust == pytest.approx(0.6)
+    sp = sent(M.MAVLink_set_attitude_target_message(0, 1, 1, 128 | 1 | 64, q, 0.1, 0.2, 0.3,
+                                                    0.9), ap.RatesSetpoint)
+    assert list(sp.rates) == pytest.approx([0.0, 0.2, 0.3])  # roll rate ignored
+    assert sp.thrust == pytest.approx(0.6)  # thrust ignored: the previous one stays
+    sp = sent(M.MAVLink_set_attitude_target_message(0, 1, 1, 1 | 2 | 4, [0.0, 1.0, 0.0, 0.0],
+                                                    0.0, 0.0, 0.0, 0.5), ap.AttitudeSetpoint)
+    assert list(sp.q) == pytest.approx([0.0, 1.0, 0.0, 0.0]) and sp.body_rates is None
+    no_accel_no_yaw_rate = 0b111 << 6 | 1 << 11  # POSITION_TARGET_TYPEMASK bits 6-8, 11
+    # position + velocity, yaw ignored (bit 10)
+    mask = no_accel_no_yaw_rate | 1 << 10
+    sp = sent(M.MAVLink_set_position_target_local_ned_message(
+        0, 1, 1, M.MAV_FRAME_LOCAL_NED, mask, 1.0, 2.0, -3.0, 0.5, 0.0, 0.0, 0, 0, 0, 1.2, 0),
+        ap.PositionSetpoint)
+    assert list(sp.position) == pytest.approx([1.0, 2.0, -3.0])
+    assert list(sp.velocity) == pytest.approx([0.5, 0.0, 0.0]) and sp.yaw is None
+    # velocity only (position bits set), with yaw
+    mask = 0b111 | no_accel_no_yaw_rate
+    sp = sent(M.MAVLink_set_position_target_local_ned_message(
+        0, 1, 1, M.MAV_FRAME_LOCAL_NED, mask, 9.0, 9.0, 9.0, 0.0, 1.0, 0.0, 0, 0, 0, 0.7, 0),
+        ap.PositionSetpoint)
+    assert sp.position is None and list(sp.velocity) == pytest.approx([0.0, 1.0, 0.0])
+    assert sp.yaw == pytest.approx(0.7)
+    # a frame PX4 does not fly this way is refused, not misread
+    n = v.counters["setpoints_rejected"]
+    c.send(M.MAVLink_set_position_target_local_ned_message(
+        0, 1, 1, M.MAV_FRAME_BODY_NED, 0, 1.0, 0.0, 0.0, 0, 0, 0, 0, 0, 0, 0, 0))
+    assert wait_for_count(v, n + 1, "setpoints_rejected")
+
+
+def wait_for_count(v, n: int, key: str = "setpoints", timeout: float = 2.0) -> bool:
+    import time
+
+    t_end = time.monotonic() + timeout
+    while time.monotonic() < t_end:
+        if v.counters[key] >= n:
+            return True
+        time.sleep(0.01)
+    return False
