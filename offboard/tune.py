@@ -254,7 +254,7 @@ def run(args) -> int:
     import os
 
     from offboard.cli import UserError
-    from offboard.sweep.cli import _json_safe, _progress
+    from offboard.sweep.cli import _json_safe, _progress, _term_is_interrupt
     from offboard.sweep.runner import TableWriter, connect, read_table, run_flights
     from offboard.sweep.table import typed
 
@@ -274,6 +274,7 @@ def run(args) -> int:
     interrupted = False
     wall = 0.0
     if todo:
+        _term_is_interrupt()
         client, cluster = connect(args.scheduler, args.workers or os.cpu_count() or 1)
         writer = TableWriter(table)
         try:

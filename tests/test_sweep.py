@@ -9,6 +9,7 @@ from __future__ import annotations
 import csv
 import json
 import os
+import signal
 import socket
 import subprocess
 import sys
@@ -153,24 +154,47 @@ def dask_cluster():
             c.wait_for_workers(1, timeout=30)
         yield addr, procs[1].pid
     finally:
-        for p in reversed(procs):
+        for p in reversed(procs):  # worker first, then the scheduler
             p.terminate()
-        for p in reversed(procs):
             try:
-                p.wait(timeout=20)
+                p.wait(timeout=5)
             except subprocess.TimeoutExpired:
                 p.kill()
                 p.wait()
 
 
 def test_against_a_separately_started_scheduler_and_worker(tmp_path, capsys, dask_cluster):
+    """Ctrl-C keeps the finished flights (exit 130), and a rerun on the external cluster flies
+    exactly the rest, every flight in the external worker's process."""
     addr, worker_pid = dask_cluster
-    spec = write_spec(tmp_path / "s.yaml", winds=(0.0,))
+    spec = tmp_path / "s.yaml"
+    spec.write_text(SPEC.format(winds=[0.0, 3.0, 6.0]).replace("t_end: 1.0", "t_end: 2.0"))
     out = tmp_path / "out"
+    p = subprocess.Popen([sys.executable, "-m", "offboard", "sweep", "--spec", str(spec),
+                          "--out", str(out), "--scheduler", addr], cwd=REPO,
+                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and p.poll() is None:
+            if (out / "flights.csv").exists() and len(rows(out)) >= 2:
+                break
+            time.sleep(0.1)
+        p.send_signal(signal.SIGINT)
+        rc = p.wait(timeout=60)
+    finally:
+        if p.poll() is None:
+            p.kill()
+    assert rc == 130, p.stderr.read()
+    kept = rows(out)
+    assert 2 <= len(kept) < 12
+    assert json.loads((out / "summary.json").read_text())["done"] == len(kept)
+
     s = sweep(capsys, "--spec", str(spec), "--out", str(out), "--scheduler", addr)
+    assert s["this_run"]["flights"] == 12 - len(kept) and s["this_run"]["scheduler"] == addr
     table = rows(out)
-    assert len(table) == 4 and s["this_run"]["scheduler"] == addr
+    assert len(table) == 12 and len({r["key"] for r in table}) == 12
     # every flight ran in the external worker's process, not here
     assert {r["worker"].rsplit(":", 1)[1] for r in table} == {str(worker_pid)}
     assert str(os.getpid()) != str(worker_pid)
-    assert s["controllers"]["dob-csmc"]["diverged"] == 1
+    assert s["controllers"]["dob-csmc"]["diverged"] == 3

@@ -1,6 +1,6 @@
 # Start-up cliffs (issue 8): the vehicle starts turned away from the reference heading and off
 # its start point, in mean wind with gusts; the first 30 s of hold_circle_hold_smooth (the 15 s
-# hold and the start of the circle). 4 controllers x 5 winds x 5 headings x 2 offsets = 200.
+# hold and the start of the circle). 4 controllers x 4 winds x 3 headings x 2 offsets = 96.
 name: heading
 source: "issue 8: DOB-CSMC reported to diverge at 3.2 m/s with a 90 deg initial heading error"
 mission: hold_circle_hold_smooth
@@ -12,8 +12,8 @@ gains:
   ehgo-fl: paper_hw_ekf
 seeds: [7]
 grid:
-  wind: [0.0, 3.2, 6.0, 9.0, 12.0]
-  heading_error_deg: [0.0, 45.0, 90.0, 135.0, 179.0]
+  wind: [0.0, 3.2, 8.0, 12.0]
+  heading_error_deg: [0.0, 90.0, 179.0]
   position_error_m: [0.0, 2.0]
 fixed:
   gusts: true

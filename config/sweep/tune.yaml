@@ -8,7 +8,7 @@ base_gains: paper_hw_ekf
 grid: tune_grid
 compare: [ehgo-fl, dob-csmc, pid]
 search:
-  candidates: 12
+  candidates: 8
   seed: 1
 parameters:                    # factor ranges on paper_hw_ekf's values (log-uniform)
   translational.k1: [0.7, 3.0]

@@ -73,6 +73,7 @@ def run(args) -> int:
     if todo:
         from rich.console import Console
 
+        _term_is_interrupt()
         client, cluster = connect(args.scheduler, workers)
         n_workers = len(client.scheduler_info()["workers"])
         writer = TableWriter(table)
@@ -125,6 +126,19 @@ def run(args) -> int:
     else:
         _print(summary, out)
     return 130 if interrupted else 0
+
+
+def _term_is_interrupt() -> None:
+    """SIGTERM ends a sweep like Ctrl-C: finished flights kept, cluster closed, summary
+    written (a batch system or `kill` stops it cleanly)."""
+    import signal
+    import threading
+
+    def handler(signum, frame):
+        raise KeyboardInterrupt
+
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, handler)
 
 
 def _json_safe(v):
