@@ -34,7 +34,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from offboard.safety import SafetyLimits, SafetyMonitor
+from offboard.link.probe import LinkProbe
+from offboard.safety import (
+    SafetyLimits,
+    SafetyMonitor,
+    check_estimator,
+    check_link_quality,
+    position_lost,
+)
 from offboard.types import Command, Measurement, Reference
 
 PERIOD = 0.004  # s, the control period (250 Hz)
@@ -203,6 +210,8 @@ class ControlLoop:
         self.n_err = 0
         self._t_pre: float | None = None
         self._t_track: float | None = None
+        self._old_reported = link.out_of_order  # ATTITUDE samples the link dropped as old
+        self._old_t = -math.inf
 
     @property
     def signal(self) -> str | None:
@@ -233,6 +242,7 @@ class ControlLoop:
         t_phase = time.perf_counter()
         offboard_task: asyncio.Task | None = None
         stop_task: asyncio.Task | None = None
+        stop_what = "Hold"  # what leaving offboard asked the autopilot for
         t_track: float | None = None  # vehicle time at tracking start
         t_mission = 0.0
         failsafe: str | None = None
@@ -242,23 +252,33 @@ class ControlLoop:
         meas: Measurement | None = link.measurement()
         if meas is None:
             raise RuntimeError("ControlLoop.run: no telemetry yet")
+        if lim.link_probe_rate > 0:
+            link.start_probe(LinkProbe(lim.link_probe_rate, lim.link_window,
+                                       lim.link_reply_timeout))
         ref = self.mission.reference(0.0)
         self.controller.reset(meas, ref)
         self.on_event("prestream: controller running, streaming setpoints")
 
         def to_stopping(reason: str | None) -> None:
-            nonlocal phase, failsafe, stop_task
+            nonlocal phase, failsafe, stop_task, stop_what
+            # Hold needs a position estimate: PX4 answers TEMPORARILY_REJECTED without one and
+            # stays in OFFBOARD (rates setpoints need no position, so its own failsafe does
+            # not fire); Land (PX4: Descend without position) is what is left
+            land = reason is not None and position_lost(reason) and phase != "stopping"
             if reason is not None and failsafe is None:
                 failsafe = reason
-                self.on_event(f"FAILSAFE {reason}: leaving offboard (-> Hold)")
+                self.on_event(f"FAILSAFE {reason}: leaving offboard "
+                              f"{'(-> Land: Hold needs a position)' if land else '(-> Hold)'}")
             if phase != "stopping":
                 phase = "stopping"
-                stop_task = loop.create_task(link.stop_offboard())
+                stop_what = "Land" if land else "Hold"
+                stop_task = loop.create_task(link.land() if land else link.stop_offboard())
 
         while True:
             # 1. newest telemetry (or a timeout when it is stale)
             fresh = await trigger.wait(PERIOD * 1.5)
             t_wake = time.perf_counter()
+            link.send_probe(t_wake)
             if self.signal and failsafe is None:
                 to_stopping(f"interrupted ({self.signal})")
             att = link.attitude.sample
@@ -297,6 +317,11 @@ class ControlLoop:
 
             # 3. measurement and reference at mission time
             meas = link.measurement()
+            # the vehicle's clock first: after a restart or a jump meas.t means nothing, and
+            # the mission clock below must not run on it (a jump read as "mission complete")
+            clock_bad = self.monitor.clock.update(meas.t, att.t_arrival)
+            if clock_bad is not None and phase != "stopping":
+                to_stopping(clock_bad)
             if phase == "prestream" and offboard_task is None and \
                     t_wake - t_phase >= lim.prestream_time:
                 offboard_task = loop.create_task(link.start_offboard())
@@ -335,15 +360,16 @@ class ControlLoop:
 
             # 5. safety, then the setpoint
             reason = self.monitor.check_measurement(meas, tracking=phase == "tracking")
+            reason = reason or self._check_sources(t_wake)
             sp = out.convert(cmd)
             reason = reason or self.monitor.check_command(cmd, sp)
             reason = reason or self.monitor.check_following(
                 meas, cmd, link.value("flight_mode"), tracking=phase == "tracking")
             if reason is not None and phase != "stopping":
                 to_stopping(reason)
-            if reason is None or not reason.startswith("nan"):
+            if clock_bad is None and (reason is None or not reason.startswith("nan")):
                 if np.all(np.isfinite(sp)):
-                    last_sp = sp
+                    last_sp = sp  # computed from a sample we trust
             out.send(link, last_sp)
             t_sent = time.perf_counter()
             period = t_sent - last_send
@@ -357,12 +383,38 @@ class ControlLoop:
                 if stop_task.exception() is not None:
                     self.on_event(f"offboard stop failed: {stop_task.exception()}")
                 else:
-                    self.on_event("offboard stopped: vehicle in Hold")
+                    # accepted is not obeyed: PX4 in its own failsafe (e.g. Descend after
+                    # losing position) ACKs the Hold request and stays where it is
+                    self.on_event(f"offboard stopped: the autopilot accepted {stop_what} "
+                                  f"(mode now reported: {link.value('flight_mode', '?')})")
                 break
         end = "failsafe" if failsafe else "complete"
         return self._result(end, failsafe, t_track, t_mission, meas)
 
     # ------------------------------------------------------------------ helpers
+    def _check_sources(self, t_wake: float) -> str | None:
+        """Is the telemetry still valid and current (its clock is checked in the loop, before
+        the mission time)? The estimator's own verdict (ESTIMATOR_STATUS), and local
+        position still arriving (PX4 keeps sending ATTITUDE when LOCAL_POSITION_NED stops;
+        the loop runs on attitude)."""
+        lim = self.limits
+        n_old = self.link.out_of_order
+        if n_old != self._old_reported and t_wake - self._old_t >= 5.0:
+            # ignored, not a failsafe: the newest sample is still there; said at most every 5 s
+            self.on_event(f"telemetry: ignored {n_old - self._old_reported} ATTITUDE sample(s) "
+                          "older than the newest (replayed, reordered or duplicated datagrams)")
+            self._old_reported, self._old_t = n_old, t_wake
+        est = self.link.value("estimator")
+        reason = check_estimator(None if est is None else est.flags)
+        if reason is None and self.link.probe is not None:
+            reason = check_link_quality(self.link.probe.loss(t_wake), lim)
+        pos_age = self.link.posvel.age(t_wake)
+        if reason is None and pos_age > lim.stale_hold_time + lim.stale_cycles * PERIOD:
+            reason = (f"stale position: no local position from the vehicle for {pos_age:.2f} s "
+                      f"while attitude arrives (limit {lim.stale_hold_time:g} s): the "
+                      "autopilot's position estimate stopped")
+        return reason
+
     def _result(self, end, failsafe, t_track, t_mission, meas) -> LoopResult:
         pos = None if meas is None else np.array(meas.position)
         return LoopResult(end, failsafe, self.timing.summary(), t_track, t_mission, pos)

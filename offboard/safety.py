@@ -10,6 +10,11 @@ Each check returns None (fine) or a short failsafe name + reason, e.g.
   - the vehicle not following the setpoints (FollowCheck: the autopilot not in OFFBOARD while
     we track, or the measured roll/pitch not following the commanded virtual attitude):
     leave offboard (-> Hold), land if configured;
+  - the autopilot's estimator no longer has a valid position or velocity (ESTIMATOR_STATUS
+    flags, e.g. GPS lost), the vehicle's clock restarting or jumping (a reboot, or a second
+    autopilot with our system id), an attitude outside its range, or local position no longer
+    arriving while attitude does: leave offboard (-> Hold; -> Land when the position itself is
+    lost, as Hold needs one), land if configured;
   - SIGINT/SIGTERM: leave offboard, land, disarm, exit.
 """
 
@@ -35,7 +40,10 @@ class SafetyLimits:
     follow_*: the not-following check (FollowCheck): follow_error rad (filtered roll/pitch
     error limit), follow_filter s (its low-pass time constant), follow_time s (how long the
     limit must be exceeded), follow_mode_time s (tracking while the autopilot reports a mode
-    other than OFFBOARD)."""
+    other than OFFBOARD).
+    link_*: the link-quality check (offboard/link/probe.py): link_probe_rate Hz of TIMESYNC
+    round trips (0: off), link_window s, link_reply_timeout s, link_max_loss (0..1) of
+    round trips lost over the window."""
 
     geofence_radius: float = 15.0
     altitude_min: float = 0.2
@@ -52,6 +60,10 @@ class SafetyLimits:
     follow_filter: float = 0.3
     follow_time: float = 1.0
     follow_mode_time: float = 2.0
+    link_probe_rate: float = 20.0
+    link_window: float = 3.0
+    link_reply_timeout: float = 0.5
+    link_max_loss: float = 0.35
     source: str = ""
 
 
@@ -76,6 +88,12 @@ def load_safety(path: str | Path = "default") -> SafetyLimits:
     f_time = fo.number("hold_time", 1.0, positive=True, max=10.0)
     f_mode = fo.number("mode_time", 2.0, min=1.05, max=10.0)  # > PX4's 1 Hz HEARTBEAT period
     fo.done()
+    lq = s.section("link_quality", {})
+    lq_rate = lq.number("probe_rate", 20.0, min=0.0, max=100.0)
+    lq_window = lq.number("window", 3.0, positive=True, max=30.0)
+    lq_timeout = lq.number("reply_timeout", 0.5, positive=True, max=5.0)
+    lq_loss = lq.number("max_loss", 0.35, positive=True, max=1.0)
+    lq.done()
     lim = SafetyLimits(
         geofence_radius=radius, altitude_min=amin, altitude_max=amax,
         tilt_limit=math.radians(tilt), stale_cycles=cycles, stale_hold_time=hold,
@@ -86,6 +104,8 @@ def load_safety(path: str | Path = "default") -> SafetyLimits:
         prestream_time=s.number("prestream_time", 1.5, min=1.05),
         follow_error=math.radians(f_err), follow_filter=f_filter, follow_time=f_time,
         follow_mode_time=f_mode,
+        link_probe_rate=lq_rate, link_window=lq_window, link_reply_timeout=lq_timeout,
+        link_max_loss=lq_loss,
         source=str(p),
     )
     s.check("link_lost_time", lim.link_lost_time > lim.stale_hold_time,
@@ -174,6 +194,72 @@ class FollowCheck:
                 f"for {t - self._over_since:.1f} s)")
 
 
+#: ESTIMATOR_STATUS_FLAGS (MAVLink common.xml) the position-tracking controller needs; PX4's EKF2
+#: sets POS_HORIZ_REL and VELOCITY_HORIZ exactly when its local position is valid
+#: (ekf_helper.cpp, get_ekf_soln_status). Healthy PX4 SIH hover: 0x37f; 5.4 s after its
+#: simulated GPS lost the fix (dead-reckoning time EKF2_NOAID_TOUT): 0x365.
+ESTIMATOR_REQUIRED = {1: "attitude", 2: "horizontal velocity", 4: "vertical velocity",
+                      8: "horizontal position", 32: "altitude"}
+#: a vehicle-clock step (s) between consecutive samples beyond their arrival step + this is a
+#: clock restart or jump, not jitter (the link already drops steps back shorter than 1 s)
+CLOCK_JUMP = 2.0
+
+
+#: failsafe reasons that mean the vehicle has no usable position: leave offboard by landing
+POSITION_LOST = ("position estimate lost", "stale position", "nan: non-finite position")
+
+
+def position_lost(reason: str) -> bool:
+    """The failsafe `reason` leaves the autopilot without a position (so no Hold)."""
+    return reason.startswith(POSITION_LOST)
+
+
+def check_link_quality(loss: tuple[float, int] | None, lim: SafetyLimits) -> str | None:
+    """loss: (lost fraction, probes) from LinkProbe.loss, None while not known yet."""
+    if loss is None or loss[0] <= lim.link_max_loss:
+        return None
+    return (f"link quality: {100 * loss[0]:.0f} % of {loss[1]} round trips to the autopilot "
+            f"lost over {lim.link_window:g} s (limit {100 * lim.link_max_loss:.0f} %): the "
+            "link is too poor to fly offboard")
+
+
+def check_estimator(flags: int | None) -> str | None:
+    """None while the estimator reports what position control needs (or never reported)."""
+    if flags is None:
+        return None
+    missing = [name for bit, name in ESTIMATOR_REQUIRED.items() if not flags & bit]
+    if not missing:
+        return None
+    return (f"position estimate lost: the autopilot's estimator has no valid "
+            f"{', '.join(missing)} (ESTIMATOR_STATUS flags 0x{flags:x}; GPS or other position "
+            "source lost): position control is not possible")
+
+
+class ClockCheck:
+    """The vehicle's clock (ATTITUDE time_boot_ms) must advance with the arrival clock: a step
+    back (the link keeps only steps back > REORDER_WINDOW, 1 s) is the autopilot restarting
+    (a reboot mid-flight: its estimator, mode and setpoints start over) or a second autopilot
+    answering with our system id; a step forward CLOCK_JUMP s beyond the arrival step is a
+    clock jump. Either way the telemetry's meaning is unknown."""
+
+    def __init__(self) -> None:
+        self._prev: tuple[float, float] | None = None
+
+    def update(self, t_vehicle: float, t_arrival: float) -> str | None:
+        """t_vehicle: sample time on the vehicle's clock s; t_arrival: perf_counter s."""
+        prev, self._prev = self._prev, (t_vehicle, t_arrival)
+        if prev is None:
+            return None
+        dv, da = t_vehicle - prev[0], t_arrival - prev[1]
+        if dv < 0.0:
+            return (f"vehicle clock went back from {prev[0]:.2f} s to {t_vehicle:.2f} s: the "
+                    "autopilot restarted (reboot) or a second autopilot uses our system id")
+        if dv > da + CLOCK_JUMP:
+            return (f"vehicle clock jumped {dv:.1f} s ahead in {da:.2f} s: a second autopilot "
+                    "with our system id, or a corrupt clock")
+        return None
+
+
 class SafetyMonitor:
     """Per-cycle checks against SafetyLimits around a home position (NED, m). Stateless
     except for check_following (a filter and timers, see FollowCheck)."""
@@ -183,6 +269,7 @@ class SafetyMonitor:
         self.home = np.asarray(home, dtype=float).reshape(3)
         self._home = tuple(self.home.tolist())
         self.following = FollowCheck(limits)
+        self.clock = ClockCheck()
 
     def check_following(self, meas: Measurement, cmd: Command, mode: str | None,
                         tracking: bool = True) -> str | None:
@@ -195,7 +282,16 @@ class SafetyMonitor:
         x, y, z = meas.position.tolist()
         phi, theta, psi = meas.euler.tolist()
         if not math.isfinite(x + y + z + phi + theta + psi):
-            return "nan: non-finite telemetry"
+            what = "position (LOCAL_POSITION_NED)" if not math.isfinite(x + y + z) else \
+                "attitude (ATTITUDE)"
+            return f"nan: non-finite {what} from the vehicle: its estimate or the link is corrupt"
+        # Euler angles from ATTITUDE: roll, yaw in [-pi, pi], pitch in [-pi/2, pi/2]; outside
+        # is a corrupt message, not a tilt (1e-3 rad slack for float rounding)
+        if abs(phi) > math.pi + 1e-3 or abs(theta) > math.pi / 2 + 1e-3 or \
+                abs(psi) > math.pi + 1e-3:
+            return (f"invalid telemetry: attitude roll/pitch/yaw {math.degrees(phi):.0f}/"
+                    f"{math.degrees(theta):.0f}/{math.degrees(psi):.0f} deg out of range "
+                    "(corrupt ATTITUDE)")
         tilt = max(abs(phi), abs(theta))
         if tilt > lim.tilt_limit:
             return (f"tilt: {math.degrees(tilt):.1f} deg > "

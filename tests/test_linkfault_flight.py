@@ -30,9 +30,11 @@ segments:
 
 
 def _fly_through(tmp_path: Path, faults: DirectionFaults | None = None,
-                 outage_after_offboard: tuple[float, float] | None = None):
+                 outage_after_offboard: tuple[float, float] | None = None,
+                 faults_from_offboard: DirectionFaults | None = None):
     """One flight through a fresh proxy and vehicle. outage_after_offboard: (s after the app's
-    "OFFBOARD active" event, duration s). Returns (FlightResult, proxy stats, events)."""
+    "OFFBOARD active" event, duration s); faults_from_offboard: both directions' faults from
+    that event on (before it: `faults`). Returns (FlightResult, proxy stats, events)."""
     mission = tmp_path / "short_line.yaml"
     mission.write_text(MISSION)
     app_port = free_udp_port()
@@ -45,6 +47,10 @@ def _fly_through(tmp_path: Path, faults: DirectionFaults | None = None,
         marks: dict[str, float] = {}
 
         def on_event(t: float, msg: str) -> None:
+            if msg.startswith("OFFBOARD active") and faults_from_offboard:
+                marks["fault_start"] = t
+                proxy.up.faults = faults_from_offboard
+                proxy.down.faults = DirectionFaults(**vars(faults_from_offboard))
             if msg.startswith("OFFBOARD active") and outage_after_offboard:
                 marks["fault_start"] = t + outage_after_offboard[0]
                 proxy.add_outage(proxy.now() + outage_after_offboard[0],
@@ -110,3 +116,23 @@ def test_outage_longer_than_link_lost_time_ends_without_hanging(tmp_path):
     assert 0.45 < react < 0.9  # the stale failsafe first; link lost follows at 3 s
     assert wall < 60.0
     assert_log_intact(res.log)
+
+
+def test_thirty_percent_loss_fails_safe_on_link_quality(tmp_path):
+    # from "OFFBOARD active" on: with it from the start MAVSDK's arm command (3 tries, each
+    # needing both ways) times out in ~1 of 8 flights, before there is anything to fail safe
+    res, stats, marks, wall = _fly_through(tmp_path,
+                                           faults_from_offboard=DirectionFaults(loss=0.3))
+    assert res.end == "failsafe", (res.end, res.failsafe)
+    assert res.failsafe.startswith("link quality"), res.failsafe
+    # judged once a full window of probes (3 s) is old enough to count (+ 0.5 s timeout);
+    # the window began in the pre-stream, before the loss started
+    react = marks["failsafe_at"] - marks["fault_start"]
+    assert 0.0 < react < 3.6, react
+    # the measured round-trip loss the app reported is the proxy's, compounded both ways
+    lost = float(res.failsafe.split(":")[1].split("%")[0])
+    expect = 100 * (1 - (1 - stats["up"]["loss_rate"]) * (1 - stats["down"]["loss_rate"]))
+    assert abs(lost - expect) < 15.0, (lost, expect)
+    assert wall < 60.0
+    d = assert_log_intact(res.log)
+    assert str(d["failsafe"][-1]).startswith("link quality")

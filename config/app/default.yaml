@@ -17,3 +17,8 @@ following:              # the vehicle follows our setpoints (offboard/safety.py 
   filter_time: 0.3      # s, time constant of that low-pass
   hold_time: 1.0        # s above attitude_error -> failsafe "vehicle not following setpoints"
   mode_time: 2.0        # s tracking while the autopilot reports a mode other than OFFBOARD (PX4 heartbeat 1 Hz)
+link_quality:           # round trips to the autopilot (TIMESYNC, offboard/link/probe.py), any phase of the loop
+  probe_rate: 20.0      # Hz (0: off)
+  window: 3.0           # s of probes judged together
+  reply_timeout: 0.5    # s without an answer: that probe is lost
+  max_loss: 0.35        # fraction lost over the window -> failsafe (10 % each way loses ~19 %, 30 % each way ~51 %)

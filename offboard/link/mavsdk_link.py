@@ -18,6 +18,7 @@ Actions (arm, takeoff, offboard start/stop ...) wait for a COMMAND_ACK and stay 
 from __future__ import annotations
 
 import asyncio
+import json
 import math
 import threading
 import time
@@ -34,6 +35,11 @@ DEG = math.pi / 180.0
 #: or duplicated datagram and is dropped; a larger step back is the vehicle's clock restarting
 #: (a reboot) and is taken as the new newest
 REORDER_WINDOW = 1.0
+#: ESTIMATOR_STATUS (MAVLink id 230) rate asked for, Hz: PX4 streams it at 1 Hz on the onboard
+#: link by default, too slow to leave offboard within 1 s of the estimate going invalid
+ESTIMATOR_STATUS_HZ = 50.0
+ESTIMATOR_STATUS_ID = 230
+MAV_CMD_SET_MESSAGE_INTERVAL = 511
 
 
 class LinkError(Exception):
@@ -120,6 +126,16 @@ class Attitude:
 
 
 @dataclass
+class EstimatorStatus:
+    """ESTIMATOR_STATUS: flags (ESTIMATOR_STATUS_FLAGS bits; PX4 sets POS_HORIZ_REL exactly
+    when its local position is valid, vehicle_local_position.xy_valid), horizontal position
+    accuracy m (1-sigma)."""
+
+    flags: int
+    pos_horiz_accuracy: float
+
+
+@dataclass
 class PosVel:
     """LOCAL_POSITION_NED: position m, velocity m/s, NED."""
 
@@ -147,8 +163,11 @@ class MavsdkLink:
         self.landed_state = Latest("landed_state")
         self.flight_mode = Latest("flight_mode")
         self.health = Latest("health")
+        self.estimator = Latest("estimator")  # None until the autopilot sends ESTIMATOR_STATUS
         self.connected = Latest("connected")
         self.out_of_order = 0  # ATTITUDE samples dropped as older than the newest
+        self._clock_seen = False  # an ATTITUDE with time_boot_ms > 0 has arrived
+        self.probe = None  # offboard.link.probe.LinkProbe once start_probe() was called
         self.status_texts: deque[tuple[float, str, str]] = deque(maxlen=200)
         self.mavsdk_log: deque[tuple[float, str, str]] = deque(maxlen=200)
         self._lock = threading.Lock()
@@ -263,10 +282,52 @@ class MavsdkLink:
         # MAVSDK's callbacks receive (data, user_data)
         for sub, cb in subs:
             self._handles.append(sub(lambda d, _ud, cb=cb: cb(d)))
+        # ESTIMATOR_STATUS has no MAVSDK telemetry stream (its Health is built from SYS_STATUS
+        # and stayed "local position ok" for 10 s after PX4's EKF had declared it invalid)
+        self._handles.append(self._direct.subscribe_message(
+            "ESTIMATOR_STATUS", lambda m, _ud=None: self._on_estimator(m)))
+        self._handles.append(self._direct.subscribe_message(
+            "TIMESYNC", lambda m, _ud=None: self._on_timesync(m)))
         sysn = self.system._system
         self._handles.append(sysn.subscribe_is_connected(
             lambda c, _ud=None: self.connected.put(bool(c))))
         self.connected.put(True)
+
+    def _on_estimator(self, m) -> None:
+        if m.system_id != self._target or m.component_id != 1:
+            return  # another system's (or a companion's) estimator is not the one flying us
+        try:
+            d = json.loads(m.fields_json)
+            flags = int(d["flags"])
+            acc = float(d.get("pos_horiz_accuracy") or math.nan)
+        except (ValueError, KeyError, TypeError):
+            return  # malformed: the autopilot's next one will tell
+        self.estimator.put(EstimatorStatus(flags, acc))
+
+    def _on_timesync(self, m) -> None:
+        probe = self.probe
+        if probe is None or m.system_id != self._target:
+            return
+        try:
+            d = json.loads(m.fields_json)
+            if int(d["tc1"]) != 0:  # an answer (tc1 = 0 is the autopilot's own request)
+                probe.on_reply(int(d["ts1"]))
+        except (ValueError, KeyError, TypeError):
+            return
+
+    def start_probe(self, probe) -> None:
+        """Round-trip probes from now on (offboard.link.probe.LinkProbe); send_probe() sends
+        the ones that are due."""
+        self.probe = probe
+
+    def send_probe(self, now: float) -> None:
+        """A TIMESYNC request (tc1 = 0) if the probe is due (now: perf_counter s)."""
+        ts1 = self.probe.due(now) if self.probe is not None else None
+        if ts1 is None:
+            return
+        f = (f'{{"tc1": 0, "ts1": {ts1}, "target_system": {self._target}, '
+             f'"target_component": 1}}')
+        self._direct.send_message(self._MavlinkMessage("TIMESYNC", 0, 0, self._target, 1, f))
 
     # ------------------------------------------------------------------ telemetry
     def listen(self, loop: asyncio.AbstractEventLoop, cb, streams=("attitude", "posvel")) -> None:
@@ -281,6 +342,18 @@ class MavsdkLink:
                 await f(hz)
             except Exception as e:  # noqa: BLE001 - reported, not fatal
                 raise LinkError(f"cannot set telemetry rate to {hz:g} Hz: {e}") from None
+        self.request_message_rate(ESTIMATOR_STATUS_ID, ESTIMATOR_STATUS_HZ)
+
+    def request_message_rate(self, msg_id: int, hz: float, copies: int = 3) -> None:
+        """MAV_CMD_SET_MESSAGE_INTERVAL for msg_id at hz, fire and forget (sent `copies` times:
+        a lossy link may eat one; an autopilot without the message ignores it)."""
+        f = json.dumps({"target_system": self._target, "target_component": 1,
+                        "command": MAV_CMD_SET_MESSAGE_INTERVAL, "confirmation": 0,
+                        "param1": msg_id, "param2": 1e6 / hz, "param3": 0, "param4": 0,
+                        "param5": 0, "param6": 0, "param7": 0})
+        for _ in range(copies):
+            self._direct.send_message(self._MavlinkMessage("COMMAND_LONG", 0, 0, self._target,
+                                                           1, f))
 
     def measurement(self, with_rates: bool = True) -> Measurement | None:
         """Newest sample as a Measurement (t = vehicle time of the attitude sample, s)."""
@@ -289,8 +362,12 @@ class MavsdkLink:
             return None
         r = self.rates.sample
         # vehicle time of the sample; an autopilot that leaves time_boot_ms at 0 gets the
-        # arrival time (the mission clock must advance either way)
-        t = a.value.t if a.value.t > 0.0 else a.t_arrival
+        # arrival time (the mission clock must advance either way). A 0 after real times is
+        # that clock restarting (a reboot, or a second autopilot just booted), not such an
+        # autopilot: keep it, so the clock check sees it go back
+        if a.value.t > 0.0:
+            self._clock_seen = True
+        t = a.value.t if (a.value.t > 0.0 or self._clock_seen) else a.t_arrival
         return Measurement(t, np.array(pv.value.position), np.array(a.value.euler),
                            velocity=np.array(pv.value.velocity),
                            body_rates=np.array(r.value) if (with_rates and r) else None)
