@@ -44,6 +44,7 @@ import socket
 import struct
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 
 # ----------------------------------------------------------------------------- configuration
@@ -201,12 +202,15 @@ class VehicleState:
     t_heartbeat: float = 0.0
     heartbeats: int = 0
     transitions: list[tuple[float, str, bool]] = field(default_factory=list)
+    est_flags: int | None = None    # ESTIMATOR_STATUS flags (when the app asked for it)
+    est_transitions: list[tuple[float, int]] = field(default_factory=list)  # (t, new flags)
 
 
 class VehicleWatch:
     """Scans downlink datagrams (MAVLink 1 and 2 frames back to back) for component 1's
-    HEARTBEAT and LOCAL_POSITION_NED; everything else is skipped by its length field, so the
-    cost is a few struct reads per datagram."""
+    HEARTBEAT, LOCAL_POSITION_NED and ESTIMATOR_STATUS (flag changes, so a campaign can time
+    the app's reaction from the moment the estimate went invalid); everything else is skipped
+    by its length field, so the cost is a few struct reads per datagram."""
 
     def __init__(self) -> None:
         self.state = VehicleState()
@@ -235,6 +239,8 @@ class VehicleWatch:
                 self._heartbeat(payload.ljust(9, b"\0"), now)
             elif msgid == 32:
                 self._position(payload.ljust(28, b"\0"))
+            elif msgid == 230:  # MAVLink 2 trims trailing zero bytes: pad to the full 42
+                self._estimator(struct.unpack_from("<H", payload.ljust(42, b"\0"), 40)[0], now)
 
     def _heartbeat(self, p: bytes, now: float) -> None:
         custom_mode, _type, autopilot, base_mode = struct.unpack_from("<IBBB", p)
@@ -256,12 +262,20 @@ class VehicleWatch:
             s.z = z
             s.z_min = z if s.z_min is None else min(s.z_min, z)
 
+    def _estimator(self, flags: int, now: float) -> None:
+        with self._lock:
+            s = self.state
+            if flags != s.est_flags:
+                s.est_transitions.append((now, flags))
+            s.est_flags = flags
+
     def snapshot(self) -> dict:
         with self._lock:
             s = self.state
             return {"mode": s.mode, "armed": s.armed, "z": s.z, "z_min": s.z_min,
                     "t_heartbeat": s.t_heartbeat, "heartbeats": s.heartbeats,
-                    "transitions": list(s.transitions)}
+                    "transitions": list(s.transitions), "est_flags": s.est_flags,
+                    "est_transitions": list(s.est_transitions)}
 
 
 # ----------------------------------------------------------------------------- the proxy
@@ -323,12 +337,14 @@ class LinkFaultProxy:
     vehicle_port: port the vehicle sends to (bound here; 0 = any free, see .vehicle_port);
     app_port: the app's udpin port (we send there); seed: one seed for both directions (each
     draws from its own generator, so changing one direction's faults leaves the other's draws
-    as they were)."""
+    as they were); down_transform: applied to each downlink datagram after the vehicle watch
+    and before the faults (a hostile wire, sim/wire_hostile.py); returning None drops it."""
 
     def __init__(self, vehicle_port: int, app_port: int, up: DirectionFaults | None = None,
                  down: DirectionFaults | None = None, outages: list[Outage] | None = None,
                  seed: int = 0, bind: str = "127.0.0.1", app_host: str = "127.0.0.1",
-                 vehicle_addr: tuple[str, int] | None = None) -> None:
+                 vehicle_addr: tuple[str, int] | None = None,
+                 down_transform: Callable[[bytes], bytes | None] | None = None) -> None:
         self.up_faults = up or DirectionFaults()
         self.down_faults = down or DirectionFaults()
         self.up_faults.validate("up")
@@ -341,6 +357,7 @@ class LinkFaultProxy:
         self.app_addr = (app_host, app_port)
         self.vehicle_addr = vehicle_addr
         self.watch = VehicleWatch()
+        self.down_transform = down_transform
         # sockets are bound here, in the caller's thread, so a port in use is an OSError now
         self._vsock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self._asock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -441,6 +458,10 @@ class LinkFaultProxy:
                 self.vehicle_addr = addr  # the vehicle's source (it may restart on a new port)
             self.watch.feed(data, wall)
             dst, out = self.app_addr, self._asock
+            if self.down_transform is not None:
+                data = self.down_transform(data)
+                if data is None:
+                    return
         else:
             if self.vehicle_addr is None:
                 st.dropped_no_peer += 1
@@ -487,6 +508,15 @@ class LinkFaultProxy:
             return False
         try:
             self._vsock.sendto(data, self.vehicle_addr)
+        except OSError:
+            return False
+        return True
+
+    def send_to_app(self, data: bytes) -> bool:
+        """Inject one datagram into the downlink, faults bypassed, from the app-side socket (the
+        app takes it for the vehicle's: a second autopilot on the same link). Thread-safe."""
+        try:
+            self._asock.sendto(data, self.app_addr)
         except OSError:
             return False
         return True
