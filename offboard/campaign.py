@@ -11,7 +11,9 @@ time after the app's "OFFBOARD active" event, which the campaign watches in even
 Columns (CSV, JSON and the printed table):
   fault, level; end (complete / failsafe: reason / link lost / error / hang); rmse (the paper's
   total over the tracking window, m + rad); react_s (s from the fault's start to the app's
-  FAILSAFE or LINK LOST event, both on events.txt's clock; continuous faults: "-");
+  FAILSAFE or LINK LOST event, both on events.txt's clock; continuous faults: "-"; PX4
+  estimate faults: from the first ESTIMATOR_STATUS that says local position is invalid, as the
+  proxy saw it on the vehicle's raw downlink);
   vehicle (what the vehicle's own downlink said at the end, seen by the proxy before any
   fault: final mode, armed or not, altitude above where it armed); logs (flight.csv,
   events.txt and flight.tlog read back: csv via offboard.log.read_log, the tlog via pymavlink,
@@ -19,7 +21,8 @@ Columns (CSV, JSON and the printed table):
   vehicle_gap_ms (the longest silence of the vehicle itself, seen by the proxy before any
   fault: a starved vehicle process looks like an outage to the app); load (the
   host's 1-min load average at the flight's end: real-time flights on a shared 2-core machine
-  also measure the machine).
+  also measure the machine); note (estimate faults: when the estimate went invalid after the
+  injection, and when PX4 itself left OFFBOARD after that, from its ULog).
 """
 
 from __future__ import annotations
@@ -32,6 +35,7 @@ import re
 import subprocess
 import sys
 import time
+from collections.abc import Iterable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -45,20 +49,34 @@ PX4_INSTANCE = 2
 @dataclass
 class FaultCase:
     """One row: name (the --faults key), fault and level as printed; per-direction faults as
-    DirectionFaults keyword dicts; outage (duration s) or PX4 failure (unit, type) started
-    FAULT_AT s into the mission."""
+    DirectionFaults keyword dicts; outage (duration s), PX4 failure (MAV_CMD_INJECT_FAILURE
+    unit, type, instance) or PX4 parameter (name, int value) set FAULT_AT s into the
+    mission. estimate: the fault takes PX4's position estimate away, so react_s is timed from
+    the moment the estimate went invalid (ESTIMATOR_STATUS on the vehicle's downlink)."""
 
     name: str
     fault: str
     level: str
     faults: dict = field(default_factory=dict)  # both directions
     outage: float | None = None
-    failure: tuple[int, int] | None = None
+    failure: tuple[int, int, int] | None = None
+    param: tuple[str, int] | None = None
     px4_only: bool = False
+    estimate: bool = False
+
+    @property
+    def scheduled(self) -> bool:
+        return self.outage is not None or self.failure is not None or self.param is not None
 
 
-# MAVLink FAILURE_UNIT_SENSOR_GPS = 4, FAILURE_TYPE_OFF = 1 (common.xml; PX4's commander
-# handles MAV_CMD_INJECT_FAILURE = 420 when SYS_FAILURE_EN = 1, as in SITL)
+# PX4 failure injection on SIH (PX4 main 02e73e3b6f48, read in its source): MAV_CMD_INJECT_FAILURE
+# (420) reaches commander only when SYS_FAILURE_EN = 1 (as in SITL); for sensors only
+# simulator_mavlink (Gazebo's bridge) acts on it, SIH and its sensor_gps_sim do not, and
+# nobody ACKs it: GPS "off" (unit 4) is accepted silently and changes nothing. Motors (unit
+# 101) go through commander's FailureInjector -> control_allocator's motor_stop_mask, which
+# SIH honours. GPS loss on SIH: sensor_gps_sim reports no fix when SIM_GPS_USED < 4 (read on
+# every parameter update): EKF2 stops fusing GNSS and dead-reckons for EKF2_NOAID_TOUT (5 s),
+# then declares local position invalid.
 CASES: tuple[FaultCase, ...] = (
     FaultCase("clean", "clean", "-"),
     FaultCase("loss10", "loss + delay", "10 % each way, 20 +- 10 ms",
@@ -71,8 +89,12 @@ CASES: tuple[FaultCase, ...] = (
     FaultCase("outage5", "outage", "5 s both ways", outage=5.0),
     FaultCase("dupreorder", "duplicate + reorder", "5 % dup, 5 % held 8 ms",
               {"dup": 0.05, "reorder": 0.05, "reorder_ms": 8.0}),
-    FaultCase("gps", "PX4 failure injection", "GPS off (unit 4, type 1)", failure=(4, 1),
-              px4_only=True),
+    FaultCase("gps", "PX4 GPS loss", "SIH GPS no fix (SIM_GPS_USED 0)",
+              param=("SIM_GPS_USED", 0), px4_only=True, estimate=True),
+    FaultCase("gps-inject", "PX4 failure injection", "GPS off (INJECT_FAILURE unit 4, type 1)",
+              failure=(4, 1, 0), px4_only=True, estimate=True),
+    FaultCase("motor", "PX4 failure injection", "motor 1 off (INJECT_FAILURE unit 101)",
+              failure=(101, 1, 1), px4_only=True),
 )
 
 
@@ -173,6 +195,7 @@ class CaseResult:
     failsafe: str | None = None
     fault_start_event_s: float | None = None
     load: float | None = None  # 1-min load average at the flight's end (2-core machine)
+    note: str = ""
 
 
 def _vehicle_end(watch: dict, z_home: float | None) -> str:
@@ -186,9 +209,10 @@ def _vehicle_end(watch: dict, z_home: float | None) -> str:
 
 def fly_case(case: FaultCase, vehicle: str, mission: str, out_dir: Path, seed: int,
              timeout: float, sim: str = "windy", sim_seed: int = 7,
-             echo=print) -> CaseResult:
+             echo=print, px4_instances: Iterable[int] = (PX4_INSTANCE,)) -> CaseResult:
     """Fly `mission` once under `case` (fresh vehicle, fresh proxy); never raises for a flight
-    that goes wrong: that is what the row reports."""
+    that goes wrong: that is what the row reports. px4_instances: PX4 SITL instances to pick a
+    free one from (the tests use their own range)."""
     import contextlib
 
     from sim.linkfault import DirectionFaults, LinkFaultProxy
@@ -197,6 +221,7 @@ def fly_case(case: FaultCase, vehicle: str, mission: str, out_dir: Path, seed: i
     run_dir = out_dir / case.name
     run_dir.mkdir(parents=True, exist_ok=True)
     app_port = free_udp_port()
+    sysid = 1  # the bundled vehicle's; PX4 instance N: N + 1
     faults = DirectionFaults(**case.faults)
     t_wall = time.monotonic()
     with contextlib.ExitStack() as stack:
@@ -215,11 +240,12 @@ def fly_case(case: FaultCase, vehicle: str, mission: str, out_dir: Path, seed: i
             launcher = find_px4_sitl()
             if launcher is None:
                 raise ConfigError("--vehicle px4: no PX4 SITL found (PX4_SITL)")
-            stack.enter_context(px4_sitl(instance=PX4_INSTANCE, launcher=launcher,
-                                         ulog_dest=run_dir, keep_workdir=False))
+            px4 = stack.enter_context(px4_sitl(instances=px4_instances, launcher=launcher,
+                                               ulog_dest=run_dir, keep_workdir=False))
+            sysid = px4.system_id
             # PX4 sends to 14540+N: the proxy takes that port once PX4 checked it was free
             proxy = stack.enter_context(LinkFaultProxy(
-                instance_ports(PX4_INSTANCE)[0], app_port, up=DirectionFaults(**case.faults),
+                instance_ports(px4.instance)[0], app_port, up=DirectionFaults(**case.faults),
                 down=faults, seed=seed))
             fly_args = ["--airframe", "px4_sih", "--gains", "px4_sih"]
         # where the vehicle stands before it arms: the altitude reference of the vehicle column
@@ -235,7 +261,8 @@ def fly_case(case: FaultCase, vehicle: str, mission: str, out_dir: Path, seed: i
         with open(run_dir / "fly.stdout", "w") as fo, open(run_dir / "fly.stderr", "w") as fe:
             proc = subprocess.Popen(cmd, stdout=fo, stderr=fe, env=env, cwd=str(REPO_ROOT))
             try:
-                fault_start_ev, _ = _watch_flight(proc, case, proxy, run_dir, timeout)
+                fault_start_ev, wall_offset = _watch_flight(proc, case, proxy, run_dir,
+                                                            timeout, sysid)
             finally:
                 hang = proc.poll() is None  # timed out (or the campaign was interrupted)
                 if hang:
@@ -252,12 +279,27 @@ def fly_case(case: FaultCase, vehicle: str, mission: str, out_dir: Path, seed: i
     result = json.loads(res_path.read_text()) if res_path.exists() else {}
     items, _ = read_events(run_dir / "events.txt")
     end, failsafe = _end(proc.returncode, hang, result, run_dir)
-    react = None
-    if fault_start_ev is not None:
+    react, note = None, ""
+    t_from = fault_start_ev
+    if case.estimate and fault_start_ev is not None and wall_offset is not None:
+        # timed from the estimate going invalid (the vehicle's own ESTIMATOR_STATUS as the
+        # proxy saw it, before any fault), not from the injection: EKF2 dead-reckons first
+        t_inv = estimate_invalid_at(watch["est_transitions"], fault_start_ev + wall_offset)
+        t_from = None if t_inv is None else t_inv - wall_offset
+        note = ("estimate stayed valid" if t_from is None else
+                f"estimate invalid {t_from - fault_start_ev:.1f} s after injection")
+        ulogs = sorted(run_dir.glob("*.ulg"))
+        if t_from is not None and ulogs:
+            try:
+                tl = px4_estimate_timeline(ulogs[-1])
+                if tl["left_after_s"] is not None:
+                    note += f"; PX4 itself left OFFBOARD {tl['left_after_s']:.2f} s after (ULog)"
+            except Exception as e:  # noqa: BLE001 - a note, not the row
+                note += f"; ULog unreadable ({type(e).__name__})"
+    if t_from is not None:
         for t, msg in items:
-            if t >= fault_start_ev and (msg.startswith("FAILSAFE") or
-                                        msg.startswith("LINK LOST")):
-                react = round(t - fault_start_ev, 3)
+            if t >= t_from and (msg.startswith("FAILSAFE") or msg.startswith("LINK LOST")):
+                react = round(t - t_from, 3)
                 break
     logs = check_logs(run_dir, up_last_rx)
     rmse = (result.get("rmse") or {}).get("total")
@@ -266,20 +308,22 @@ def fly_case(case: FaultCase, vehicle: str, mission: str, out_dir: Path, seed: i
                      all(v.get("ok") for v in logs.values()), logs,
                      None if hang else proc.returncode, round(time.monotonic() - t_wall, 1),
                      str(run_dir), pstats, failsafe, fault_start_ev,
-                     round(os.getloadavg()[0], 1))
+                     round(os.getloadavg()[0], 1), note)
     echo(f"{case.name}: {end}; rmse {rmse}; react {react}; vehicle {row.vehicle}; logs "
          f"{'ok' if row.logs_ok else logs}")
     return row
 
 
-def _watch_flight(proc, case: FaultCase, proxy, run_dir: Path, timeout: float):
+def _watch_flight(proc, case: FaultCase, proxy, run_dir: Path, timeout: float,
+                  sysid: int = 1):
     """Poll events.txt (5 ms) while the flight runs; start the scheduled fault FAULT_AT s after
-    "OFFBOARD active". Returns (fault start on events.txt's clock s or None, clock offset)."""
+    "OFFBOARD active". Returns (fault start on events.txt's clock s or None, wall clock offset
+    time.time() - events clock s, an upper bound by one poll, or None)."""
     t_end = time.monotonic() + timeout
     ev_path = run_dir / "events.txt"
-    offset = None  # proxy clock - events clock, s (upper bound by one poll)
+    wall_offset = None
     fault_start_ev = None
-    scheduled = case.outage is None and case.failure is None
+    scheduled = not case.scheduled
     pos = 0
     while proc.poll() is None and time.monotonic() < t_end:
         time.sleep(0.005)
@@ -295,35 +339,96 @@ def _watch_flight(proc, case: FaultCase, proxy, run_dir: Path, timeout: float):
             m = _EVENT.match(line)
             if m and m.group(2).startswith("OFFBOARD active"):
                 t_ev = float(m.group(1))
-                offset = proxy.now() - t_ev
-                start = t_ev + FAULT_AT + offset
+                wall_offset = time.time() - t_ev
+                start = proxy.now() + FAULT_AT  # the proxy's clock
                 fault_start_ev = t_ev + FAULT_AT
                 if case.outage is not None:
                     proxy.add_outage(start, case.outage)
                 else:
-                    _inject_failure_at(proxy, start, *case.failure)
+                    _px4_inject_at(proxy, start, case, sysid)
                 scheduled = True
-    return fault_start_ev, offset
+    return fault_start_ev, wall_offset
 
 
-def _inject_failure_at(proxy, start: float, unit: int, ftype: int) -> None:
-    """MAV_CMD_INJECT_FAILURE (420) to the vehicle at proxy time `start`, sent from the proxy's
-    vehicle socket (the vehicle takes it for the app's; the app never sees the ACK's meaning,
-    it only sees what the vehicle does next). Sent 3 times 0.1 s apart (COMMAND_LONG over UDP)."""
+def px4_fault_messages(case: FaultCase, sysid: int) -> list[bytes]:
+    """The datagram(s) that start `case`'s PX4 fault: COMMAND_LONG MAV_CMD_INJECT_FAILURE
+    (420: unit, type, instance) or PARAM_SET (an INT32; PX4 encodes parameters bytewise, and
+    the small values used here are exact in both encodings only for 0, so only 0 is allowed)."""
+    from pymavlink.dialects.v20 import common as mavlink
+
+    mav = mavlink.MAVLink(None, srcSystem=245, srcComponent=190)
+    if case.failure is not None:
+        unit, ftype, inst = case.failure
+        return [mav.command_long_encode(sysid, 1, 420, 0, unit, ftype, inst, 0, 0, 0, 0)
+                .pack(mav)]
+    if case.param is not None:
+        name, value = case.param
+        if value != 0:
+            raise ConfigError(f"campaign case {case.name}: PARAM_SET of {name} supports 0 only")
+        return [mav.param_set_encode(sysid, 1, name.encode(), 0.0,
+                                     mavlink.MAV_PARAM_TYPE_INT32).pack(mav)]
+    return []
+
+
+def _px4_inject_at(proxy, start: float, case: FaultCase, sysid: int) -> None:
+    """Send the fault's datagrams to the vehicle at proxy time `start`, from the proxy's
+    vehicle socket (the vehicle takes them for the app's; the app only sees what the vehicle
+    does next). 3 copies 0.1 s apart (UDP, no retries: injection and PARAM_SET are idempotent)."""
     import threading
 
-    from pymavlink.dialects.v20 import common as mavlink
+    msgs = px4_fault_messages(case, sysid)
 
     def send() -> None:
         time.sleep(max(start - proxy.now(), 0.0))
-        mav = mavlink.MAVLink(None, srcSystem=245, srcComponent=190)
-        sysid = 1 + PX4_INSTANCE
-        for i in range(3):
-            msg = mav.command_long_encode(sysid, 1, 420, i, unit, ftype, 0, 0, 0, 0, 0)
-            proxy.send_to_vehicle(msg.pack(mav))
+        for _ in range(3):
+            for m in msgs:
+                proxy.send_to_vehicle(m)
             time.sleep(0.1)
 
     threading.Thread(target=send, daemon=True).start()
+
+
+ESTIMATOR_POS_HORIZ_REL = 8
+
+
+def estimate_invalid_at(est_transitions: list[tuple[float, int]], after: float) -> float | None:
+    """Time (the transitions' clock) of the first ESTIMATOR_STATUS at or after `after` whose
+    flags say the local horizontal position is invalid (PX4: vehicle_local_position.xy_valid)."""
+    for t, flags in est_transitions:
+        if t >= after and not flags & ESTIMATOR_POS_HORIZ_REL:
+            return t
+    return None
+
+
+def px4_estimate_timeline(ulog_path: Path) -> dict:
+    """From PX4's ULog (its own clock, s): when local position became invalid in the air
+    (vehicle_local_position.xy_valid falling) and when PX4 left OFFBOARD after that
+    (vehicle_status.nav_state no longer 14); None where it did not happen."""
+    from offboard.ulog import load, topic
+
+    u = load(ulog_path, ["vehicle_local_position", "vehicle_status"])
+    lp, vs = topic(u, "vehicle_local_position"), topic(u, "vehicle_status")
+    t_invalid = None
+    valid = lp["xy_valid"].astype(bool)
+    for i in range(1, len(valid)):
+        if valid[i - 1] and not valid[i]:
+            t_invalid = float(lp["t"][i])
+            break
+    t_left = None
+    if t_invalid is not None:
+        nav = vs["nav_state"].astype(int)
+        was_off = False
+        for t, n in zip(vs["t"], nav, strict=True):
+            if t < t_invalid - 5.0:
+                continue
+            if n == 14:
+                was_off = True
+            elif was_off and t >= t_invalid - 0.5:
+                t_left = float(t)
+                break
+    return {"t_invalid": t_invalid, "t_left_offboard": t_left,
+            "left_after_s": None if (t_invalid is None or t_left is None)
+            else round(t_left - t_invalid, 3)}
 
 
 def _end(rc: int | None, hang: bool, result: dict, run_dir: Path) -> tuple[str, str | None]:
@@ -345,7 +450,7 @@ def _end(rc: int | None, hang: bool, result: dict, run_dir: Path) -> tuple[str, 
 
 # ----------------------------------------------------------------------------- the table
 COLUMNS = ("fault", "level", "end", "rmse", "react_s", "vehicle", "logs", "vehicle_gap_ms",
-           "load")
+           "load", "note")
 
 
 def table_rows(rows: list[CaseResult]) -> list[dict]:
@@ -359,7 +464,7 @@ def table_rows(rows: list[CaseResult]) -> list[dict]:
                     "logs": "intact" if not bad else "BAD: " + ", ".join(bad),
                     "vehicle_gap_ms": str(round((r.proxy.get("down") or {}).get(
                         "rx_gap_max_ms", 0.0))),
-                    "load": "-" if r.load is None else f"{r.load:.1f}"})
+                    "load": "-" if r.load is None else f"{r.load:.1f}", "note": r.note})
     return out
 
 

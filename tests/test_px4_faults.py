@@ -1,0 +1,50 @@
+"""PX4 SITL failing under the app mid-mission: GPS loss takes the EKF's local position away.
+
+One real flight (~60 s): PX4 SITL (SIH) behind the link fault injector with no link faults,
+`offboard fly` in a subprocess (the campaign's own fly_case, so the test and the campaign's
+row measure the same thing), SIM_GPS_USED set to 0 five seconds into the mission (SIH has no
+GPS failure injection; see offboard/campaign.py). EKF2 dead-reckons for EKF2_NOAID_TOUT, then
+declares local position invalid; from that moment the app must leave offboard within 1 s with
+a reason a pilot understands, land, and leave readable logs."""
+
+from __future__ import annotations
+
+import pytest
+
+from offboard.campaign import CASES, fly_case, px4_estimate_timeline, read_events
+from tests.conftest import TEST_INSTANCES
+
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(300)]
+
+
+def test_gps_loss_on_px4_leaves_offboard_within_a_second(tmp_path):
+    from offboard.px4_sitl import find_px4_sitl
+
+    if find_px4_sitl() is None:
+        pytest.skip("no PX4 SITL: set PX4_SITL or provide ../shared/px4-sitl/run")
+    case = next(c for c in CASES if c.name == "gps")
+    row = fly_case(case, "px4", "linkfault", tmp_path, seed=1, timeout=150.0,
+                   echo=lambda s: None, px4_instances=TEST_INSTANCES)
+    assert row.end.startswith("failsafe: position estimate lost"), row.end
+    assert "GPS" in row.end and "horizontal position" in row.end
+    # the app: FAILSAFE within 1 s of the first ESTIMATOR_STATUS that said "invalid", as the
+    # proxy saw it on PX4's raw downlink (one clock: the proxy's wall time vs events.txt)
+    assert row.react_s is not None and 0.0 <= row.react_s < 1.0, (row.react_s, row.note)
+    items, ok = read_events(tmp_path / "gps" / "events.txt")
+    assert ok
+    msgs = [m for _, m in items]
+    assert not any(m.startswith("mission complete") for m in msgs), msgs
+    i_fs = next(i for i, m in enumerate(msgs) if m.startswith("FAILSAFE"))
+    t_fs = items[i_fs][0]
+    t_stop = next(t for t, m in items[i_fs:] if m.startswith("offboard stopped"))
+    assert t_stop - t_fs < 1.0, (t_fs, t_stop)
+    assert "landed" in msgs and "disarmed" in msgs
+    # the vehicle itself (PX4's ULog, its clock): out of OFFBOARD within 1 s of xy_valid
+    # falling, whoever switched first (the app's Hold request or PX4's own failsafe)
+    ulogs = sorted((tmp_path / "gps").glob("*.ulg"))
+    assert ulogs
+    tl = px4_estimate_timeline(ulogs[-1])
+    assert tl["t_invalid"] is not None, tl
+    assert tl["left_after_s"] is not None and tl["left_after_s"] < 1.0, tl
+    assert row.logs_ok, row.logs
+    assert "disarmed" in row.vehicle, row.vehicle
