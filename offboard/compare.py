@@ -88,6 +88,7 @@ def run(args) -> int:
     summary = {
         "mission": args.mission, "vehicle": args.vehicle,
         "sim": None if px4 else args.sim, "seed": None if px4 else args.seed,
+        "clock": "real time" if px4 else ("lockstep" if lockstep else f"{args.speed:g}x"),
         "controllers": {n: {"rmse": r.rmse, "rmse_ground_truth": ground_truth.get(n),
                             "end": r.end, "failsafe": r.failsafe,
                             "log": r.log} for n, r in results.items()},

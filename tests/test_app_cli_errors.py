@@ -79,3 +79,44 @@ def test_report_bad_log(tmp_path):
     assert_one_line_error(rc, err, "x.csv", "not a flight log")
     rc, _, err = _run("report", str(tmp_path / "missing.csv"))
     assert_one_line_error(rc, err, "missing.csv")
+
+
+def test_bad_airframe_file(tmp_path):
+    bad = tmp_path / "af.yaml"
+    bad.write_text("name: af\nmass: -1\n")
+    rc, _, err = _run("fly", "--connect", "udpin://127.0.0.1:9", "--mission", "square",
+                      "--airframe", str(bad), "--no-dashboard")
+    assert_one_line_error(rc, err, "af.yaml")
+
+
+def test_bad_discrete_settings_file(tmp_path):
+    bad = tmp_path / "disc.yaml"
+    bad.write_text("foo: 1\n")
+    rc, _, err = _run("reproduce", "discrete", "--settings", str(bad))
+    assert_one_line_error(rc, err, "disc.yaml", "missing required key")
+
+
+def test_rt_priority_out_of_range():
+    rc, _, err = _run("fly", "--connect", "udpin://127.0.0.1:9", "--mission", "square",
+                      "--rt-priority", "0", "--no-dashboard")
+    assert_one_line_error(rc, err, "--rt-priority", "1..99")
+
+
+def test_rt_priority_without_the_capability_flies_on_at_normal_priority():
+    """Without CAP_SYS_NICE (dropped by setpriv, as for a normal user) SCHED_FIFO is refused:
+    a one-line note, and the command goes on (here to the next problem: no autopilot)."""
+    import shutil
+
+    from sim.vehicle import free_udp_port
+
+    setpriv = shutil.which("setpriv")
+    assert setpriv, "util-linux setpriv is needed to drop CAP_SYS_NICE"
+    p = subprocess.run([setpriv, "--bounding-set=-sys_nice", "--inh-caps=-sys_nice",
+                        sys.executable, "-m", "offboard", "fly", "--rt-priority", "10",
+                        "--connect", f"udpin://127.0.0.1:{free_udp_port()}", "--mission",
+                        "square", "--timeout", "1.5", "--no-dashboard"],
+                       capture_output=True, text=True, timeout=40)
+    lines = [ln for ln in p.stderr.splitlines() if ln.strip()]
+    assert p.returncode == 2 and "Traceback" not in p.stderr, p.stderr
+    assert "--rt-priority 10: not applied" in lines[0] and "normal priority" in lines[0]
+    assert "no autopilot" in lines[1]

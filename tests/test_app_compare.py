@@ -41,3 +41,30 @@ def test_compare_rejects_unknown_controller():
     p = subprocess.run([sys.executable, "-m", "offboard", "compare", "--controllers",
                         "ehgo-rls-di,nope"], capture_output=True, text=True, timeout=60)
     assert p.returncode == 2 and "nope" in p.stderr and "Traceback" not in p.stderr
+
+
+def test_compare_speed_runs_the_vehicle_faster_than_wall_time(tmp_path):
+    """--speed 2: no lockstep, the vehicle's clock runs at twice the wall clock (the flight
+    log's vehicle time against the loop's measured wall periods), and the flight completes."""
+    import numpy as np
+
+    from offboard.log import read_log
+
+    m = tmp_path / "hold3.yaml"
+    m.write_text(HOLD)
+    p = subprocess.run([sys.executable, "-m", "offboard", "compare", "--mission", str(m),
+                        "--controllers", "ehgo-rls-di,pid", "--speed", "2", "--json", "--log",
+                        str(tmp_path / "cmp")], capture_output=True, text=True, timeout=140)
+    assert p.returncode == 0, p.stderr[-2000:]
+    d = json.loads(p.stdout)
+    assert d["clock"] == "2x"
+    c = d["controllers"]["ehgo-rls-di"]
+    assert c["end"] == "complete", c
+    log = read_log(c["log"])
+    tr = log["phase"] == "tracking"
+    vehicle_s = float(log["t_vehicle"][tr][-1] - log["t_vehicle"][tr][0])
+    wall_s = float(np.sum(log["period_ms"][tr][1:])) * 1e-3
+    # a vehicle ignoring --speed gives 1.0; measured 1.8-2.2 with the machine busy (the logged
+    # periods leave out the stale re-sends, so the ratio can read a little over 2); the
+    # vehicle's own pacing is bounded in test_vehicle_lockstep
+    assert vehicle_s / wall_s > 1.3, (vehicle_s, wall_s)
