@@ -102,6 +102,12 @@ class LoopResult:
     last_position: np.ndarray | None = None
 
 
+def _retrieve(task: asyncio.Task) -> None:
+    """Done callback: mark a background task's exception as seen (the loop reports it)."""
+    if not task.cancelled():
+        task.exception()
+
+
 class Trigger:
     """Wakes the loop when both position and attitude delivered a new sample since the last
     cycle, or `grace` s after the first of them (the vehicle sends them back to back)."""
@@ -273,6 +279,9 @@ class ControlLoop:
                 phase = "stopping"
                 stop_what = "Land" if land else "Hold"
                 stop_task = loop.create_task(link.land() if land else link.stop_offboard())
+                # retrieved even when the loop ends first (link lost: the stop times out in
+                # the dead link after we return), so no "exception never retrieved" traceback
+                stop_task.add_done_callback(_retrieve)
 
         while True:
             # 1. newest telemetry (or a timeout when it is stale)

@@ -168,7 +168,7 @@ def test_link_lost_exits_3_through_the_cli(tmp_path):
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         try:
             assert wait_until(lambda: proxy.watch.snapshot()["mode"] == "OFFBOARD", 90)
-            proxy.add_outage(proxy.now() + 1.0, 6.0)
+            proxy.add_outage(proxy.now() + 2.0, 6.0)
             try:
                 out, err = proc.communicate(timeout=60)
             except subprocess.TimeoutExpired:
@@ -184,5 +184,5 @@ def test_link_lost_exits_3_through_the_cli(tmp_path):
     assert proc.returncode == 3, (proc.returncode, err[-2000:])
     res = json.loads(out.strip().splitlines()[-1])
     assert "stale telemetry" in res["failsafe"], res  # first reason kept; link lost follows
-    assert "LINK LOST" in err
+    assert "LINK LOST" in err and "Traceback" not in err, err[-3000:]
     assert_log_intact(res["log"])
