@@ -5,8 +5,9 @@ Per case: a fresh vehicle (the bundled one in real time, or PX4 SITL instance 2)
 LinkFaultProxy between it and the app, and `offboard fly` in a subprocess (so a hang is a
 timeout, reported as "hang", not a stuck campaign). Continuous faults (loss, delay, bursts,
 duplicates, reordering) act on the whole flight, arming and takeoff included, as a bad radio
-would. Scheduled faults (outages, PX4 failure injection) start `--fault-at` s (5) of mission
-time after the app's "OFFBOARD active" event, which the campaign watches in events.txt.
+would. Scheduled faults (outages, hostile wire input from sim/wire_hostile.py, PX4 failure
+injection) start FAULT_AT s (5) of mission time after the app's "OFFBOARD active" event, which
+the campaign watches in events.txt.
 
 Columns (CSV, JSON and the printed table):
   fault, level; end (complete / failsafe: reason / link lost / error / hang); rmse (the paper's
@@ -38,8 +39,12 @@ import time
 from collections.abc import Iterable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from offboard.config import REPO_ROOT, ConfigError
+
+if TYPE_CHECKING:  # sim/ is imported where a flight needs it (as sim.linkfault is)
+    from sim.wire_hostile import WireRewriter
 
 DEFAULT_MISSION = "linkfault"
 FAULT_AT = 5.0  # s of mission time: the vehicle is flying the first line at 1 m/s
@@ -61,12 +66,13 @@ class FaultCase:
     outage: float | None = None
     failure: tuple[int, int, int] | None = None
     param: tuple[str, int] | None = None
+    wire: str | None = None  # sim/wire_hostile.py: a WireRewriter mode or "second"
     px4_only: bool = False
     estimate: bool = False
 
     @property
     def scheduled(self) -> bool:
-        return self.outage is not None or self.failure is not None or self.param is not None
+        return any(x is not None for x in (self.outage, self.failure, self.param, self.wire))
 
 
 # PX4 failure injection on SIH (PX4 main 02e73e3b6f48, read in its source): MAV_CMD_INJECT_FAILURE
@@ -89,6 +95,12 @@ CASES: tuple[FaultCase, ...] = (
     FaultCase("outage5", "outage", "5 s both ways", outage=5.0),
     FaultCase("dupreorder", "duplicate + reorder", "5 % dup, 5 % held 8 ms",
               {"dup": 0.05, "reorder": 0.05, "reorder_ms": 8.0}),
+    FaultCase("nanpos", "hostile wire", "NaN in LOCAL_POSITION_NED x", wire="nan_position"),
+    FaultCase("reboot", "hostile wire", "vehicle clock restarts (time_boot from 0.1 s)",
+              wire="reboot"),
+    FaultCase("second", "hostile wire", "second autopilot, same system id, 3 s",
+              wire="second"),
+    FaultCase("replay", "hostile wire", "every 4th ATTITUDE + one 0.2 s old", wire="replay"),
     FaultCase("gps", "PX4 GPS loss", "SIH GPS no fix (SIM_GPS_USED 0)",
               param=("SIM_GPS_USED", 0), px4_only=True, estimate=True),
     FaultCase("gps-inject", "PX4 failure injection", "GPS off (INJECT_FAILURE unit 4, type 1)",
@@ -144,8 +156,9 @@ def check_logs(run_dir: Path, app_last_datagram: float | None) -> dict:
 
         d = read_log(csv)
         rows = len(d["t"])
-        last_ok = rows > 0 and math.isfinite(float(d["t"][-1])) and \
-            math.isfinite(float(d["x"][-1]))
+        # the last row parses and has its time; its values are what arrived (NaN when the
+        # vehicle sent NaN: that is the log being faithful, not broken)
+        last_ok = rows > 0 and math.isfinite(float(d["t"][-1]))
         out["csv"] = {"ok": bool(last_ok), "rows": rows,
                       "tracking_rows": int(np.sum(d["phase"] == "tracking")),
                       "last_failsafe": str(d["failsafe"][-1]) if rows else ""}
@@ -217,19 +230,22 @@ def fly_case(case: FaultCase, vehicle: str, mission: str, out_dir: Path, seed: i
 
     from sim.linkfault import DirectionFaults, LinkFaultProxy
     from sim.vehicle import free_udp_port
+    from sim.wire_hostile import WireRewriter
 
     run_dir = out_dir / case.name
     run_dir.mkdir(parents=True, exist_ok=True)
     app_port = free_udp_port()
     sysid = 1  # the bundled vehicle's; PX4 instance N: N + 1
     faults = DirectionFaults(**case.faults)
+    rewriter = WireRewriter()
     t_wall = time.monotonic()
     with contextlib.ExitStack() as stack:
         if vehicle == "bundled":
             from sim.vehicle import spawn_vehicle
 
             proxy = stack.enter_context(LinkFaultProxy(
-                0, app_port, up=DirectionFaults(**case.faults), down=faults, seed=seed))
+                0, app_port, up=DirectionFaults(**case.faults), down=faults, seed=seed,
+                down_transform=rewriter))
             stack.enter_context(spawn_vehicle(["--config", sim, "--seed", str(sim_seed),
                                                "--airframe", "paper_hw", "--port-offboard",
                                                str(proxy.vehicle_port)]))
@@ -246,7 +262,7 @@ def fly_case(case: FaultCase, vehicle: str, mission: str, out_dir: Path, seed: i
             # PX4 sends to 14540+N: the proxy takes that port once PX4 checked it was free
             proxy = stack.enter_context(LinkFaultProxy(
                 instance_ports(px4.instance)[0], app_port, up=DirectionFaults(**case.faults),
-                down=faults, seed=seed))
+                down=faults, seed=seed, down_transform=rewriter))
             fly_args = ["--airframe", "px4_sih", "--gains", "px4_sih"]
         # where the vehicle stands before it arms: the altitude reference of the vehicle column
         t_end = time.monotonic() + 30.0
@@ -262,7 +278,7 @@ def fly_case(case: FaultCase, vehicle: str, mission: str, out_dir: Path, seed: i
             proc = subprocess.Popen(cmd, stdout=fo, stderr=fe, env=env, cwd=str(REPO_ROOT))
             try:
                 fault_start_ev, wall_offset = _watch_flight(proc, case, proxy, run_dir,
-                                                            timeout, sysid)
+                                                            timeout, sysid, rewriter)
             finally:
                 hang = proc.poll() is None  # timed out (or the campaign was interrupted)
                 if hang:
@@ -315,7 +331,7 @@ def fly_case(case: FaultCase, vehicle: str, mission: str, out_dir: Path, seed: i
 
 
 def _watch_flight(proc, case: FaultCase, proxy, run_dir: Path, timeout: float,
-                  sysid: int = 1):
+                  sysid: int = 1, rewriter: WireRewriter | None = None):
     """Poll events.txt (5 ms) while the flight runs; start the scheduled fault FAULT_AT s after
     "OFFBOARD active". Returns (fault start on events.txt's clock s or None, wall clock offset
     time.time() - events clock s, an upper bound by one poll, or None)."""
@@ -344,10 +360,27 @@ def _watch_flight(proc, case: FaultCase, proxy, run_dir: Path, timeout: float,
                 fault_start_ev = t_ev + FAULT_AT
                 if case.outage is not None:
                     proxy.add_outage(start, case.outage)
+                elif case.wire is not None:
+                    _wire_at(proxy, rewriter, FAULT_AT, case.wire, sysid)
                 else:
                     _px4_inject_at(proxy, start, case, sysid)
                 scheduled = True
     return fault_start_ev, wall_offset
+
+
+def _wire_at(proxy, rewriter: WireRewriter, after: float, mode: str, sysid: int) -> None:
+    """Start hostile wire input `after` s from now: the rewriter's mode, or ("second") a second
+    autopilot with the vehicle's system id for 3 s."""
+    import threading
+
+    from sim.wire_hostile import SecondAutopilot
+
+    if mode == "second":
+        second = SecondAutopilot(proxy.send_to_app, sysid=sysid, position=(5.0, 5.0, -8.0))
+        threading.Timer(after, second.start).start()
+        threading.Timer(after + 3.0, second.stop).start()
+    else:
+        threading.Timer(after, rewriter.start, (mode,)).start()
 
 
 def px4_fault_messages(case: FaultCase, sysid: int) -> list[bytes]:

@@ -45,6 +45,9 @@ from offboard.safety import (
 from offboard.types import Command, Measurement, Reference
 
 PERIOD = 0.004  # s, the control period (250 Hz)
+#: fresh attitude cycles without a new local position before "stale position" may fire (with
+#: stale_hold_time: both must be exceeded; PX4 sends ~120 position samples/s, 166-200 attitude)
+POS_MISSING_CYCLES = 25
 SWITCH_INTERVAL = 0.0005  # s, GIL switch interval while the loop runs
 #: Test hook: mission time (s) after which NaN is injected into the controller's thrust.
 INJECT_NAN_ENV = "OFFBOARD_INJECT_NAN"
@@ -217,6 +220,9 @@ class ControlLoop:
         self._t_pre: float | None = None
         self._t_track: float | None = None
         self._old_reported = link.out_of_order  # ATTITUDE samples the link dropped as old
+        self._pos_seq = link.posvel.seq  # the stale-position check (see _check_sources)
+        self._pos_missing_since: float | None = None
+        self._pos_missing_cycles = 0
         self._old_t = -math.inf
 
     @property
@@ -417,11 +423,21 @@ class ControlLoop:
         reason = check_estimator(None if est is None else est.flags)
         if reason is None and self.link.probe is not None:
             reason = check_link_quality(self.link.probe.loss(t_wake), lim)
-        pos_age = self.link.posvel.age(t_wake)
-        if reason is None and pos_age > lim.stale_hold_time + lim.stale_cycles * PERIOD:
-            reason = (f"stale position: no local position from the vehicle for {pos_age:.2f} s "
-                      f"while attitude arrives (limit {lim.stale_hold_time:g} s): the "
-                      "autopilot's position estimate stopped")
+        # counted in fresh cycles, not by the position's age alone: after a host stall both
+        # streams resume, and the first attitude may be in before the first position
+        seq = self.link.posvel.seq
+        if seq != self._pos_seq:
+            self._pos_seq, self._pos_missing_since, self._pos_missing_cycles = seq, None, 0
+        else:
+            self._pos_missing_cycles += 1
+            if self._pos_missing_since is None:
+                self._pos_missing_since = t_wake
+        gap = 0.0 if self._pos_missing_since is None else t_wake - self._pos_missing_since
+        if reason is None and gap > lim.stale_hold_time and \
+                self._pos_missing_cycles >= POS_MISSING_CYCLES:
+            reason = (f"stale position: no local position from the vehicle for {gap:.2f} s "
+                      f"while {self._pos_missing_cycles} attitude samples arrived (limit "
+                      f"{lim.stale_hold_time:g} s): the autopilot's position estimate stopped")
         return reason
 
     def _result(self, end, failsafe, t_track, t_mission, meas) -> LoopResult:

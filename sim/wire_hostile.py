@@ -9,6 +9,8 @@ bundled vehicle and PX4 SITL alike, and the vehicle itself stays honest):
   datagram's MAVLink frames (pymavlink), rewrites the ones the mode concerns and re-encodes
   them with their original system, component and sequence number:
     "nan_position"   LOCAL_POSITION_NED x = NaN;
+    "no_position"    LOCAL_POSITION_NED dropped, everything else passes (an estimator that
+                     stopped publishing while the attitude loop runs on);
     "nan_attitude"   ATTITUDE roll = NaN;
     "roll_range"     ATTITUDE roll = 7 rad (outside +-pi: a corrupt field, not a tilt);
     "replay"         every 4th ATTITUDE is followed by a copy of the one sent 0.2 s earlier
@@ -33,7 +35,7 @@ from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import common as mavlink
 
-MODES = ("nan_position", "nan_attitude", "roll_range", "replay", "reboot")
+MODES = ("nan_position", "no_position", "nan_attitude", "roll_range", "replay", "reboot")
 #: fields that carry the vehicle's boot clock, per unit (s per count)
 _CLOCK_FIELDS = {"time_boot_ms": 1e-3, "time_usec": 1e-6}
 
@@ -79,10 +81,12 @@ class WireRewriter:
         except mavlink.MAVError:
             self.stats.undecodable += 1
             return data
+        if not msgs:
+            return data  # not (whole) MAVLink frames: pass as it came
         out = bytearray()
         for m in msgs:
             out += self._rewrite(m, mode)
-        return bytes(out) if out else data
+        return bytes(out) if out else None  # None: every frame in it was dropped
 
     def _encoder(self, m) -> mavlink.MAVLink:
         key = (m.get_srcSystem(), m.get_srcComponent())
@@ -100,6 +104,9 @@ class WireRewriter:
     def _rewrite(self, m, mode: str) -> bytes:
         name = m.get_type()
         raw = bytes(m.get_msgbuf())
+        if mode == "no_position" and name == "LOCAL_POSITION_NED":
+            self.stats.rewritten += 1
+            return b""
         if mode == "nan_position" and name == "LOCAL_POSITION_NED":
             m.x = math.nan
             return self._pack(m)

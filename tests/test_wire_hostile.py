@@ -78,19 +78,21 @@ def _fly_hostile(tmp_path: Path, mode: str):
 
 @pytest.mark.slow
 @pytest.mark.timeout(150)
-@pytest.mark.parametrize("mode, expect", [
-    ("nan_position", "nan: non-finite position"),
-    ("reboot", "vehicle clock went back"),
-    ("second", "second autopilot"),
+@pytest.mark.parametrize("mode, expect, react_max", [
+    ("nan_position", "nan: non-finite position", 0.4),
+    ("no_position", "stale position", 0.9),  # the 0.5 s stale hold first
+    ("reboot", "vehicle clock went back", 0.4),
+    ("second", "second autopilot", 0.4),
 ])
-def test_hostile_telemetry_fails_safe_with_a_clear_reason(tmp_path, mode, expect):
+def test_hostile_telemetry_fails_safe_with_a_clear_reason(tmp_path, mode, expect, react_max):
     res, items, marks, rw, second = _fly_hostile(tmp_path, mode)
     assert res.end == "failsafe", (res.end, res.failsafe)
     assert expect in res.failsafe, res.failsafe
     assert rw.stats.rewritten > 0 or second.sent > 0
-    # at once: within the next few telemetry samples, not after a stale or geofence limit
+    # at once (within the next few telemetry samples, or the stale hold for a missing
+    # stream), not after a geofence limit or the link-lost time
     react = marks["failsafe_at"] - marks["start"]
-    assert -0.05 < react < 0.4, react
+    assert -0.05 < react < react_max, react
     msgs = [m for _, m in items]
     assert not any(m.startswith("mission complete") for m in msgs), msgs
     assert "landed" in msgs and "disarmed" in msgs, msgs
