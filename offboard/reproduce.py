@@ -1,10 +1,12 @@
 """`offboard reproduce table1|discrete`: the paper's simulation results, paper beside ours.
 
     offboard reproduce table1 [--json] [--plot FILE.png] [--no-sweep] [--check-accuracy]
+                              [--placements NAME,...] [--placement-sweep P1,P2,...]
     offboard reproduce discrete [--json] [--plot FILE.png]
+    offboard reproduce hardware [--json] [--jobs N]
 
-Settings (every assumption with its reason) are in config/reproduce/table1.yaml and
-discrete.yaml; --settings FILE uses another file. The work is in offboard/repro/.
+Settings (every assumption with its reason) are in config/reproduce/table1.yaml,
+discrete.yaml and hardware.yaml; --settings FILE uses another file. The work is in offboard/repro/.
 """
 
 from __future__ import annotations
@@ -35,6 +37,20 @@ def add_arguments(p) -> None:
     t.add_argument("--sweep", default=None, metavar="P1,P2,...",
                    help="override the sweep's relative perturbations (each > -1)")
     t.add_argument("--jobs", type=int, default=None, help="worker processes (default: 2)")
+    t.add_argument("--placements", default=None, metavar="NAME,...",
+                   help="where the perturbation sits: names from the settings' placements "
+                        "or 'all' (default: its default_placements; the first is the headline)")
+    t.add_argument("--placement-sweep", default=None, metavar="P1,P2,...",
+                   help="sweep of every placement but the first (default: the settings' "
+                        "placement_sweep)")
+    h = sub.add_parser("hardware", help="Table 2 setting: which vehicle-vs-model differences "
+                                        "separate RLS-DI from FL",
+                       description="EHGO-RLS-DI vs EHGO-FL on the Table 2 setting offline, "
+                                   "one vehicle-vs-model difference at a time "
+                                   "(config/reproduce/hardware.yaml)")
+    h.add_argument("--settings", default="hardware", help="config/reproduce file")
+    h.add_argument("--json", action="store_true", help="print one JSON object")
+    h.add_argument("--jobs", type=int, default=None, help="worker processes (default: 2)")
     d = sub.add_parser("discrete", help="Section 6.1: discrete controller step response",
                        description="Section 6.1: rise, peak and settling times at T = 0.004 s")
     d.add_argument("--settings", default="discrete", help="config/reproduce file")
@@ -53,6 +69,19 @@ def _clean(o):
     if isinstance(o, float) and not math.isfinite(o):
         return None
     return o
+
+
+def _numbers(flag: str, text: str) -> list[float]:
+    """Comma-separated relative perturbations, each > -1 (one-line UserError otherwise)."""
+    from offboard.cli import UserError
+
+    try:
+        vals = [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise UserError(f"{flag}: expected comma-separated numbers, got {text!r}") from None
+    if not vals or any(not v > -1 for v in vals):
+        raise UserError(f"{flag}: expected numbers > -1")
+    return vals
 
 
 def _run_table1(args) -> int:
@@ -78,18 +107,21 @@ def _run_table1(args) -> int:
         load_gains(args.gains)  # validate up front: one-line error before any worker starts
         s = replace(s, gains=str(args.gains))
     if args.sweep is not None:
+        s = replace(s, sweep=_numbers("--sweep", args.sweep))
+    pl_sweep = (_numbers("--placement-sweep", args.placement_sweep)
+                if args.placement_sweep is not None else None)
+    placements = None
+    if args.placements is not None:
         from offboard.cli import UserError
 
-        try:
-            vals = [float(v) for v in args.sweep.split(",") if v.strip()]
-        except ValueError:
-            raise UserError(f"--sweep: expected comma-separated numbers, got {args.sweep!r}")\
-                from None
-        if not vals or any(not v > -1 for v in vals):
-            raise UserError("--sweep: expected numbers > -1")
-        s = replace(s, sweep=vals)
+        placements = ([*s.placements] if args.placements.strip() == "all" else
+                      [v.strip() for v in args.placements.split(",") if v.strip()])
+        bad = [v for v in placements if v not in s.placements]
+        if not placements or bad:
+            raise UserError(f"--placements: expected names from {', '.join(s.placements)}, "
+                            f"got {args.placements!r}")
     res, trajs = run_table1(s, sweep=not args.no_sweep, check_accuracy=args.check_accuracy,
-                            jobs=args.jobs)
+                            jobs=args.jobs, placements=placements, placement_sweep=pl_sweep)
     if args.plot:
         from offboard.plots import fig3, fig4
 
@@ -134,7 +166,21 @@ def _run_discrete(args) -> int:
     return 0
 
 
+def _run_hardware(args) -> int:
+    from offboard.repro.hardware import format_hardware, load_hardware, run_hardware
+
+    if args.jobs is not None and args.jobs < 1:
+        from offboard.cli import UserError
+
+        raise UserError("--jobs: expected an integer >= 1")
+    res = run_hardware(load_hardware(args.settings), jobs=args.jobs)
+    print(json.dumps(_clean(res), indent=2) if args.json else format_hardware(res))
+    return 0
+
+
 def run(args) -> int:
     if args.which == "table1":
         return _run_table1(args)
+    if args.which == "hardware":
+        return _run_hardware(args)
     return _run_discrete(args)

@@ -152,6 +152,10 @@ def test_bundled_settings_load():
     (("t_end: 10.0", "t_end: 10.0\nbogus: 1"), "bogus: unknown key"),
     (("controllers: [ehgo-rls-di, ehgo-fl, dob-csmc]", "controllers: [lqr]"),
      "controllers: expected a non-empty list"),
+    (("controller:          {jacobian: controller,", "controller:          {jacobian: rotor,"),
+     "placements.controller.jacobian: expected one of plant, controller, both"),
+    (("default_placements: [plant,", "default_placements: [nowhere,"),
+     "default_placements: expected a non-empty list from plant"),
 ])
 def test_bad_table1_settings_fail_with_one_line(tmp_path, edit, message):
     from offboard.repro.settings import REPRO_DIR
@@ -168,10 +172,14 @@ def test_bad_table1_settings_fail_with_one_line(tmp_path, edit, message):
 # ---------------------------------------------------------------- closed loop (quick versions)
 
 
+QUICK_PLACEMENTS = ["plant", "controller", "controller_obs", "both"]
+
+
 @pytest.fixture(scope="module")
 def table1_json(tmp_path_factory):
-    """`offboard reproduce table1 --json --no-sweep` on a 6 s version of the bundled settings
-    (same perturbation, parameters and initial conditions; window 0-6 s, plus 3-6 s)."""
+    """`offboard reproduce table1 --json --no-sweep --placements plant` on a 6 s version of the
+    bundled settings (same perturbation, parameters and initial conditions; window 0-6 s, plus
+    3-6 s)."""
     import json
     import subprocess
     import sys
@@ -181,45 +189,160 @@ def table1_json(tmp_path_factory):
     text = (REPRO_DIR / "table1.yaml").read_text()
     for a, b in (("sweep_t_end: 10.0", "sweep_t_end: 6.0"), ("\nt_end: 10.0", "\nt_end: 6.0"),
                  ("window: [0.0, 10.0]", "window: [0.0, 6.0]"),
-                 ("extra_windows: [[0.0, 5.0], [5.0, 10.0]]", "extra_windows: [[3.0, 6.0]]")):
+                 ("extra_windows: [[0.0, 5.0], [5.0, 10.0]]", "extra_windows: [[3.0, 6.0]]"),
+                 # the evaluation budget (max_evals) still applies; no wall-clock stop on a
+                 # busy CI machine
+                 ("wall_budget_s: 300.0", "wall_budget_s: 3000.0")):
         assert a in text
         text = text.replace(a, b)
     p = tmp_path_factory.mktemp("repro") / "table1_quick.yaml"
     p.write_text(text)
     out = subprocess.run([sys.executable, "-m", "offboard", "reproduce", "table1", "--json",
-                          "--no-sweep", "--settings", str(p)], capture_output=True, text=True,
-                         timeout=120)
+                          "--no-sweep", "--settings", str(p), "--placements", "plant"],
+                         capture_output=True, text=True, timeout=850)
     assert out.returncode == 0, out.stderr
     return json.loads(out.stdout)
 
 
+@pytest.fixture(scope="module")
+def placements_res():
+    """run_table1 for the two EHGO controllers over 0-3 s in four placements (p = 0.5), and
+    the nominal p = 0 run as the first placement's only sweep point (the others' sweep is
+    their headline p, which reuses the headline runs): 10 short runs."""
+    from dataclasses import replace
+
+    from offboard.repro.table1 import run_table1
+
+    s = load_table1()
+    s = replace(s, controllers=["ehgo-rls-di", "ehgo-fl"], t_end=3.0, sweep_t_end=3.0,
+                window=(0.0, 3.0), extra_windows=[], sweep=[0.0],
+                solver=replace(s.solver, wall_budget_s=3000.0))
+    res, _ = run_table1(s, placements=QUICK_PLACEMENTS, placement_sweep=[0.5])
+    return res
+
+
+def _ideal_translational_rmse(k1: float, k2: float, t_end: float) -> float:
+    """Sum of x, y, z rms errors over [0, t_end] of e'' + k2 e' + k1 e = 0 from the Section 5
+    initial errors (x1, y1, z1 = 1 against x_r(0) = (0, 5, 0); velocities (0.2, -0.1, 0.1)
+    against x_r'(0) = (5, 0, 5)): the translational loop with perfect inner loops and exact
+    disturbance cancellation, an independent basis for the whole-window RMSe."""
+    from scipy.integrate import solve_ivp
+
+    t = np.linspace(0.0, t_end, 6001)
+    total = 0.0
+    for e0, de0 in ((1.0, 0.2 - 5.0), (1.0 - 5.0, -0.1), (1.0, 0.1 - 5.0)):
+        sol = solve_ivp(lambda _t, x: [x[1], -k2 * x[1] - k1 * x[0]], (0.0, t_end), [e0, de0],
+                        t_eval=t, rtol=1e-10, atol=1e-12)
+        total += float(np.sqrt(np.mean(sol.y[0] ** 2)))
+    return total
+
+
+@pytest.mark.timeout(900)  # the fixture's 3 stiff runs on a loaded host
 def test_table1_every_controller_tracks_the_section5_reference(table1_json):
     res = table1_json
     assert res["window_s"] == [0.0, 6.0] and res["perturbation"]["relative"] == 0.5
-    for name in ("ehgo-rls-di", "ehgo-fl", "dob-csmc"):
+    assert res["headline_placement"] == "plant"
+    # Bound: the ideal translational response of each controller's own gains (EHGO (12):
+    # kx1 = 7, kx2 = 3; DOB-CSMC: s = e' + 2 e, s' = -2 s, i.e. e'' + 4 e' + 4 e) is 1.42 and
+    # 1.61 over 0-6 s; the observers start from wrong estimates (Section 5's X_hat(0) = 0,
+    # sigma(0) = 0) and add their own transient, so the margin is 1.6x (EHGO) and 2x
+    # (DOB-CSMC, whose ESO converges at 15 rad/s). A vehicle that stays put scores ~11.
+    bounds = {"ehgo-rls-di": 1.6 * _ideal_translational_rmse(7.0, 3.0, 6.0),
+              "ehgo-fl": 1.6 * _ideal_translational_rmse(7.0, 3.0, 6.0),
+              "dob-csmc": 2.0 * _ideal_translational_rmse(4.0, 4.0, 6.0)}
+    for name, bound in bounds.items():
         c = res["controllers"][name]
         assert c["status"] == "ok" and c["diverged"] is False, (name, c["reason"])
-        # bounded over the whole window (includes the 4 m initial y error of Section 5)...
-        assert c["rmse"] < 3.5, name
+        assert c["rmse"] < bound, (name, c["rmse"], bound)
         # ...and converged to the reference after the transient
         # (DOB-CSMC's observer, 15 rad/s translational, converges more slowly)
         assert c["windows"]["3-6"] < (0.15 if name.startswith("ehgo") else 1.5), name
 
 
-def test_table1_rls_di_versus_fl_under_the_perturbation(table1_json):
-    """The paper: EHGO-RLS-DI 15.78 % better than EHGO-FL. The equations, integrated
-    accurately, give the two the same RMSe: the EHGO absorbs the Jacobian mismatch D tau into
-    sigma_Theta_hat within ~1e-4 s, and the DI loop (gain P B_d / eps2 ~ 1e5 1/s) settles
-    U_R on the FL solution of (5), so RLS-DI reduces to FL. EHGO-RLS-DI must not be worse
-    (it is the proposed controller); the tie is asserted so a change to either is noticed
-    (see /work/notes/readme_repro.md)."""
+@pytest.mark.timeout(900)  # the fixture's 3 stiff runs on a loaded host
+def test_table1_rls_di_versus_fl_under_the_plant_perturbation(table1_json):
+    """The paper: EHGO-RLS-DI 15.78 % better than EHGO-FL. With D in the plant's B_d (the
+    headline reading) both EHGOs book the mismatch D tau into sigma_Theta_hat, and the DI's
+    root U* = -B_d^-1 a of (8) is FL's torque: offboard/repro/perturbed.py predicts the same
+    angular-acceleration gain (1) for both, so they tie to the solver's accuracy (rtol = atol
+    = 1e-3 changes an RMSe by < 1e-4 relative, config/reproduce/table1.yaml)."""
     c = table1_json["controllers"]
     rls, fl = c["ehgo-rls-di"]["rmse"], c["ehgo-fl"]["rmse"]
-    assert rls <= fl * 1.01
-    assert abs(table1_json["improvement_pct"]) < 1.0
+    assert c["ehgo-rls-di"]["predicted_rotational_gain"] == 1.0
+    assert c["ehgo-fl"]["predicted_rotational_gain"] == 1.0
+    assert abs(table1_json["improvement_pct"]) < 0.05
+    assert table1_json["improvement_pct"] == pytest.approx(100 * (fl - rls) / fl)
     # Table 1's other claim holds: DOB-CSMC is the worst of the three
     assert c["dob-csmc"]["rmse"] > 1.1 * max(rls, fl)
     assert table1_json["paper"]["improvement_pct"] == 15.78
+
+
+def _placement(res, name):
+    b = res["placements"][name]
+    return {c: d["rmse"] for c, d in b["controllers"].items()}
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(900)  # 10 stiff runs: ~30 s idle, 5 min on a loaded 2-core host
+def test_table1_controller_placement_rls_di_washes_out_fl_keeps_the_gain_error(placements_res):
+    """D in the controllers' own Jacobian terms, plant and observer nominal: RLS-DI's residual
+    (8) uses the nominal model, so its root does not depend on the perturbed P0 and P' = -P^T P
+    washes P0 out; FL inverts B_d + D for ever (predicted gain 1 / (1 + p))."""
+    res = placements_res
+    nominal = {c: v["rmse"] for c, v in res["sweep"][0].items() if isinstance(v, dict)}
+    assert res["sweep"][0]["relative"] == 0.0
+    ctl = _placement(res, "controller")
+    b = res["placements"]["controller"]
+    for c in ("ehgo-rls-di", "ehgo-fl"):
+        assert b["controllers"][c]["status"] == "ok", b["controllers"][c]["reason"]
+    assert b["controllers"]["ehgo-fl"]["predicted_rotational_gain"] == pytest.approx(1 / 1.5)
+    d_rls = abs(ctl["ehgo-rls-di"] - nominal["ehgo-rls-di"])
+    d_fl = abs(ctl["ehgo-fl"] - nominal["ehgo-fl"])
+    assert d_rls < 1e-3 * nominal["ehgo-rls-di"]  # the nominal run, to solver accuracy
+    assert d_fl > 5 * d_rls  # FL's gain error shows, whichever way it moves the RMSe
+    # P(t): diagonal P0 follows P0 / (1 + P0 t); the perturbed P0 = 1 / (1 + p) ("inverse"
+    # rule) and the nominal P0 = 1 approach each other
+    pn = res["placements"]["plant"]["controllers"]["ehgo-rls-di"]["P_diag"]
+    pc = b["controllers"]["ehgo-rls-di"]["P_diag"]
+    T = pc["t_s"][1]
+    assert pc["start"] == pytest.approx([1 / 1.5] * 3)
+    assert pc["end"] == pytest.approx([(1 / 1.5) / (1 + T / 1.5)] * 3, rel=1e-3)
+    gap0 = abs(pc["start"][0] - pn["start"][0]) / pn["start"][0]
+    gap1 = abs(pc["end"][0] - pn["end"][0]) / pn["end"][0]
+    assert gap1 < 0.5 * gap0
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(900)  # 10 stiff runs: ~30 s idle, 5 min on a loaded 2-core host
+def test_table1_both_and_observer_placements_follow_the_predicted_gains(placements_res):
+    """"both": plant and controllers perturbed, observer nominal. The EHGO books the plant's
+    D tau, RLS-DI's root is then exact (gain 1) and equal to the plant reading's, FL's gain is
+    (1 + p) / (1 + 2 p). "controller_obs": the observer also models B_d + D, so it books
+    -D tau: FL's gain is restored (1), RLS-DI's root over-drives (1 / (1 - p)): the observer
+    model moves RLS-DI where the nominal observer left it at the nominal run."""
+    res = placements_res
+    plant, both = _placement(res, "plant"), _placement(res, "both")
+    g = res["placements"]["both"]["controllers"]
+    assert g["ehgo-fl"]["predicted_rotational_gain"] == pytest.approx(1.5 / 2.0)
+    assert g["ehgo-rls-di"]["predicted_rotational_gain"] == 1.0
+    d_rls = abs(both["ehgo-rls-di"] - plant["ehgo-rls-di"])
+    d_fl = abs(both["ehgo-fl"] - plant["ehgo-fl"])
+    assert d_rls < 1e-3 * plant["ehgo-rls-di"] and d_fl > 5 * d_rls
+    nominal = res["sweep"][0]["ehgo-rls-di"]["rmse"]
+    obs = res["placements"]["controller_obs"]["controllers"]
+    assert obs["ehgo-rls-di"]["predicted_rotational_gain"] == pytest.approx(2.0)
+    assert obs["ehgo-fl"]["predicted_rotational_gain"] == 1.0
+    assert obs["ehgo-rls-di"]["status"] == "ok"
+    ctl = _placement(res, "controller")["ehgo-rls-di"]
+    assert abs(obs["ehgo-rls-di"]["rmse"] - nominal) > 5 * abs(ctl - nominal)
+    # every placement is in the text output beside the paper's numbers
+    from offboard.repro.table1 import format_table1
+
+    text = format_table1(res)
+    for name in QUICK_PLACEMENTS:
+        assert f"\n{name} " in text
+    assert "3.1233" in text and "3.7084" in text and "15.78%" in text
+    assert "sweep, placement controller" in text
 
 
 def _hover(name: str):
@@ -245,16 +368,28 @@ def test_every_controller_holds_hover_offline(name):
 
 def test_pid_flies_the_section5_reference_bounded():
     """The PX4-style cascade (offboard.control.pid) cannot follow z_r = 5 sin t (5 m/s
-    vertical) with PX4's MPC_Z_VEL_MAX_UP/DN = 3 / 1.5 m/s and 45 deg tilt limit; it must stay
-    bounded and on the reference's side (documented bound, total RMSe < 8 over 0-10 s)."""
+    vertical) with PX4's MPC_Z_VEL_MAX_UP/DN = 3 / 1.5 m/s. Bases: z against the best a
+    vehicle with those speed limits can do (a kinematic follower that moves towards the
+    reference at up to 3 m/s up / 1.5 m/s down: 2.75 over 0-10 s), within 15 %; x and y
+    (not speed-limited) below 60 % of what a vehicle staying at its start would score."""
     from offboard.control import build_controller
     from offboard.simulate import simulate
 
     r = simulate(build_controller("pid", "paper_sim"), "paper_sim", "paper_sim", "paper_sim",
                  t_end=10.0)
     assert not r.diverged, r.reason
-    assert r.rmse["total"] < 8.0
-    assert r.rmse["y"] < 2.0  # y is not velocity-limited: it tracks
+    a = r.arrays
+    h = float(a["t"][1] - a["t"][0])
+    zr = a["zr"]
+    z = np.empty_like(zr)
+    z[0] = a["z"][0]
+    for k in range(zr.size - 1):  # NED: up is -z
+        z[k + 1] = z[k] + np.clip(zr[k + 1] - z[k], -3.0 * h, 1.5 * h)
+    z_best = float(np.sqrt(np.mean((z - zr) ** 2)))
+    assert r.rmse["z"] == pytest.approx(z_best, rel=0.15)
+    for ax in ("x", "y"):
+        stay = float(np.sqrt(np.mean((a[ax][0] - a[ax + "r"]) ** 2)))
+        assert r.rmse[ax] < 0.6 * stay, (ax, r.rmse[ax], stay)
 
 
 def test_discrete_controller_flies_hold_circle_hold_in_wind():
@@ -297,6 +432,10 @@ def test_discrete_reproduction_times_and_literal_divergence():
     (["table1", "--sweep", "0,-1"], "--sweep: expected numbers > -1"),
     (["table1", "--gains", "no_such_gains"], "no_such_gains: file not found"),
     (["table1", "--jobs", "0"], "--jobs: expected an integer >= 1"),
+    (["table1", "--placements", "plant,nowhere"], "--placements: expected names from plant,"),
+    (["table1", "--placement-sweep", "-1"], "--placement-sweep: expected numbers > -1"),
+    (["hardware", "--settings", "no_such_settings"], "no_such_settings: file not found"),
+    (["hardware", "--jobs", "0"], "--jobs: expected an integer >= 1"),
     (["table1", "--settings", "no_such_settings"], "no_such_settings: file not found"),
     (["discrete", "--settings", "no_such_settings"], "no_such_settings: file not found"),
 ])
@@ -322,3 +461,84 @@ def test_plots_write_png_files(tmp_path):
     for p in paths:
         data = p.read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
+
+
+# ---------------------------------------------------------------- hardware comparison
+
+
+HW_TINY = """
+airframe: paper_hw
+sim: windy
+seed: 7
+output: rotors
+missions: [hold_circle_hold]
+t_end: 3.0
+pairs:
+  ekf: {rls: paper_hw_ekf, fl: paper_hw_ekf}
+  ekf_dynamic_di: {rls: paper_hw_ekf_scaled, fl: paper_hw_ekf}
+differences:
+  baseline: {}
+  jac_ctrl_+50: {jacobian_error: 0.5, jacobian_placement: controller}
+paper:
+  ehgo-rls-di: {x: 0.1664, y: 0.1497, z: 0.1399, psi: 0.0215, total: 0.4776}
+  ehgo-fl: {x: 0.2999, y: 0.2130, z: 0.2198, psi: 0.0387, total: 0.7714}
+"""
+
+
+def test_reproduce_hardware_tiny_study_table_has_what_it_claims(tmp_path):
+    """`offboard reproduce hardware --json` on a 3 s version: one row per (mission, pair,
+    difference) with both controllers' per-axis RMSe and (FL - RLS-DI) / FL per axis computed
+    from them; the FL flight shared by the two pairs is flown once; the text shows the same."""
+    import json
+    import subprocess
+    import sys
+
+    p = tmp_path / "hw.yaml"
+    p.write_text(HW_TINY)
+    out = subprocess.run([sys.executable, "-m", "offboard", "reproduce", "hardware", "--json",
+                          "--settings", str(p), "--jobs", "1"], capture_output=True, text=True,
+                         timeout=600)
+    assert out.returncode == 0, out.stderr
+    res = json.loads(out.stdout)
+    assert res["flights"] == 6  # 2 RLS-DI gains x 2 differences + 1 FL gains x 2 differences
+    rows = res["rows"]
+    assert [(r["pair"], r["difference"]) for r in rows] == [
+        ("ekf", "baseline"), ("ekf", "jac_ctrl_+50"),
+        ("ekf_dynamic_di", "baseline"), ("ekf_dynamic_di", "jac_ctrl_+50")]
+    for r in rows:
+        a, b = r["ehgo-rls-di"], r["ehgo-fl"]
+        assert a["status"] == "ok" and b["status"] == "ok", (a["reason"], b["reason"])
+        # a flight held at the start of the mission, 3 s: tracking within 0.1 m per axis
+        assert all(0.0 <= a["rmse"][k] < 0.1 for k in ("x", "y", "z", "psi"))
+        assert a["rmse"]["total"] == pytest.approx(sum(a["rmse"][k] for k in
+                                                       ("x", "y", "z", "psi")))
+        for k in ("x", "y", "z", "psi", "total"):
+            assert r["improvement_pct"][k] == pytest.approx(
+                100 * (b["rmse"][k] - a["rmse"][k]) / b["rmse"][k])
+    # the FL flight is the same in both pairs (flown once); RLS-DI differs between the pairs
+    # only by its DI (substep vs the scaled-P0 literal (27))
+    assert rows[0]["ehgo-fl"] == rows[2]["ehgo-fl"]
+    # the controller-side Jacobian error changes FL's torque (it inverts (1 + e) B_d)
+    assert rows[1]["ehgo-fl"]["rmse"] != rows[0]["ehgo-fl"]["rmse"]
+    assert res["paper"]["improvement_pct"]["total"] == pytest.approx(38.1, abs=0.05)
+    from offboard.repro.hardware import format_hardware
+
+    text = format_hardware(res)
+    assert "paper (hardware)" in text and "0.4776" in text and "0.7714" in text
+    assert text.count("jac_ctrl_+50") == 2 and "pair ekf_dynamic_di" in text
+
+
+def test_hardware_settings_bad_difference_is_one_line(tmp_path):
+    from offboard.repro.hardware import load_hardware
+
+    p = tmp_path / "hw.yaml"
+    p.write_text(HW_TINY.replace("{jacobian_error: 0.5,", "{jacobian_eror: 0.5,"))
+    with pytest.raises(ConfigError) as e:
+        load_hardware(p)
+    msg = str(e.value)
+    assert "differences.jac_ctrl_+50: unknown Scenario keyword(s) jacobian_eror" in msg
+    assert str(p) in msg and "\n" not in msg
+    p.write_text(HW_TINY.replace("delay_periods", "x").replace("{}", "{delay_periods: -1}"))
+    with pytest.raises(ConfigError, match="differences.baseline: delay_periods"):
+        load_hardware(p)
+    load_hardware("hardware")  # the bundled study loads

@@ -18,6 +18,31 @@ controllers: [ehgo-rls-di, ehgo-fl, dob-csmc]
 perturbation: 0.5
 sweep: [-0.9, -0.75, -0.65, -0.6, -0.5, 0.0, 0.5, 1.0, 2.0, 3.0, 4.0]  # 0.5: headline runs
 
+# ASSUMED: where D sits. The sentence above is one reading ("plant"). Section 5 also speaks of
+# "the perturbed input Jacobian of the FL method" and credits RLS-DI's P of (7), which reads as
+# D in each controller's own Jacobian term ("controller": the B_d EHGO-FL inverts, RLS-DI's P0,
+# DOB-CSMC's nominal B; plant nominal). The observers' input model (EHGO (3), DOB-CSMC's ESO)
+# is a separate choice: nominal, or perturbed like the controller's. p0_rule: how a diagonal
+# of units 1/(kg m^2) perturbs P0 (units kg m^2): "inverse" P0 / (1 + p), the same relative
+# change FL's inverse Jacobian gets (default); "additive" P(0) + D, the numbers literally
+# (offboard/repro/perturbed.py has the reasons and the predicted gains). The first entry is
+# the headline (top-level JSON keys); `reproduce table1 --placements a,b` picks others.
+placements:
+  plant:               {jacobian: plant, observer_model: nominal}
+  plant_obs:           {jacobian: plant, observer_model: perturbed}
+  controller:          {jacobian: controller, observer_model: nominal}
+  controller_obs:      {jacobian: controller, observer_model: perturbed}
+  both:                {jacobian: both, observer_model: nominal}
+  both_obs:            {jacobian: both, observer_model: perturbed}
+  controller_additive: {jacobian: controller, observer_model: nominal, p0_rule: additive}
+# controller_additive runs with --placements all (it gives the controller reading's numbers:
+# RLS-DI's root does not depend on P0).
+default_placements: [plant, plant_obs, controller, controller_obs, both, both_obs]
+# Every placement but the first sweeps these (fewer points than `sweep` to keep the default
+# run at a few minutes on 2 cores; p = 0 is the same nominal run for every placement and is in
+# the first one's sweep; --placement-sweep overrides).
+placement_sweep: [-0.5, 0.5, 1.0, 2.0]
+
 # ASSUMED: the RMSe window. The paper says "over the experiment time duration" without giving
 # it. We integrate t_end = 10 s and report RMSe over [0, 10] s (about 1.6 periods of the 2 pi s
 # reference, including the initial transient from the printed initial conditions, which
@@ -53,7 +78,9 @@ solver:
                            # reported as unfinished (normal 10 s runs need 10-35k, the long
                            # oscillatory transients at p = 6..9 up to 165k; a sustained ~kHz
                            # torque oscillation collapses the step size and uses them up)
-  wall_budget_s: 60.0      # wall-clock backstop for the same
+  wall_budget_s: 300.0     # wall-clock backstop for the same (max_evals is the load-independent
+                           # limit: on a loaded 2-core machine a normal 14k-evaluation run took
+                           # 60 s, so a 60 s backstop stopped healthy runs)
   divergence_m: 50.0       # position error that counts as diverged (also: tilt > 90 deg)
 
 paper:                     # Table 1 (RMSe, sum of four rms terms)

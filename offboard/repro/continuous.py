@@ -6,7 +6,7 @@ the trajectory evolves on a 1 s scale. An explicit method would need a step of a
 microseconds; we integrate z = [plant state, controller state] with an implicit stiff method
 (scipy.integrate.solve_ivp, Radau by default: L-stable, order 5, copes with the non-smooth
 saturations (11) better than BDF in our checks) and verify accuracy by halving the tolerances
-(see offboard/repro/table1.py and /work/notes/readme_repro.md).
+(see offboard/repro/table1.py and the tolerance study in config/reproduce/table1.yaml).
 
 The plant is sim.plant (written independently of offboard/model.py), reached through the
 small `ContinuousPlant` adapter so this module does not depend on its internals.

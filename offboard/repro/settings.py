@@ -10,6 +10,13 @@ import numpy as np
 
 from offboard.config import CONFIG_DIR, Section, resolve
 from offboard.repro.continuous import SolverSettings
+from offboard.repro.perturbed import (
+    JACOBIAN_PLACEMENTS,
+    OBSERVER_MODELS,
+    P0_RULES,
+    PLANT,
+    Placement,
+)
 
 REPRO_DIR = CONFIG_DIR / "reproduce"
 CONTROLLERS = ("ehgo-rls-di", "ehgo-fl", "dob-csmc", "pid")
@@ -45,6 +52,12 @@ class Table1Settings:
     euler_rates: np.ndarray
     solver: SolverSettings
     paper: dict[str, float | str] = field(default_factory=dict)
+    #: readings of where the perturbation sits (offboard/repro/perturbed.py), by name; the
+    #: first is the headline ("plant" in the bundled file)
+    placements: dict[str, Placement] = field(default_factory=lambda: {"plant": PLANT})
+    default_placements: list[str] = field(default_factory=lambda: ["plant"])
+    #: sweep of every placement but the first (which uses `sweep`), fewer points for runtime
+    placement_sweep: list[float] = field(default_factory=list)
 
 
 def load_table1(path: str | Path = "table1") -> Table1Settings:
@@ -89,14 +102,46 @@ def load_table1(path: str | Path = "table1") -> Table1Settings:
     so.done()
     paper_s = s.section("paper", {})
     paper = {k: paper_s.raw(k) for k in list(paper_s.data)}
+    placements, default_pl, pl_sweep = _placements(s)
     out = Table1Settings(
         file=str(p), airframe=s.string("airframe"), gains=s.string("gains"), sim=s.string("sim"),
         mission=s.string("mission"), controllers=list(ctrls), perturbation=pert,
         sweep=[float(v) for v in sweep], t_end=t_end, window=window, extra_windows=extra_w,
         sweep_t_end=sweep_t_end, position=pos, velocity=vel, euler=eul, euler_rates=eul_r,
-        solver=solver, paper=paper)
+        solver=solver, paper=paper, placements=placements, default_placements=default_pl,
+        placement_sweep=pl_sweep)
     s.done()
     return out
+
+
+def _numbers(s: Section, key: str, default) -> list[float]:
+    v = s.raw(key, default)
+    s.check(key, isinstance(v, list) and all(
+        isinstance(x, (int, float)) and not isinstance(x, bool) and x > -1 for x in v),
+        "expected a list of numbers > -1")
+    return [float(x) for x in v]
+
+
+def _placements(s: Section) -> tuple[dict[str, Placement], list[str], list[float]]:
+    """placements: {name: {jacobian, observer_model, p0_rule}}, default_placements: [names],
+    placement_sweep: [p, ...] (all optional: the plant reading alone)."""
+    if not s.has("placements"):
+        return {"plant": PLANT}, ["plant"], []
+    sec = s.section("placements")
+    out: dict[str, Placement] = {}
+    for name in list(sec.data):
+        e = sec.section(name)
+        out[name] = Placement(
+            name=str(name), jacobian=e.string("jacobian", choices=JACOBIAN_PLACEMENTS),
+            observer_model=e.string("observer_model", "nominal", choices=OBSERVER_MODELS),
+            p0_rule=e.string("p0_rule", "inverse", choices=P0_RULES))
+        e.done()
+    sec.done()
+    s.check("placements", bool(out), "expected at least one placement")
+    dflt = s.raw("default_placements", list(out))
+    s.check("default_placements", isinstance(dflt, list) and dflt and all(
+        d in out for d in dflt), f"expected a non-empty list from {', '.join(out)}")
+    return out, [str(d) for d in dflt], _numbers(s, "placement_sweep", [])
 
 
 @dataclass
