@@ -114,6 +114,16 @@ def run(args) -> int:
         if interrupted:
             Console(stderr=True).print(f"interrupted: {kept} finished flights kept in {table}; "
                                        "rerun with the same --out to fly the rest")
+    # runs: every run that flew something, oldest first (a resume with nothing left to fly
+    # keeps the throughput of the runs that did)
+    runs = []
+    try:
+        runs = json.loads((out / "summary.json").read_text()).get("runs", [])
+    except (OSError, ValueError, AttributeError):
+        pass
+    if run_info["this_run"].get("flights"):
+        runs.append(run_info["this_run"])
+    run_info["runs"] = runs
     rows = spec_rows(read_table(table), spec)
     summary = summarize(rows, spec, run_info)
     pngs = heatmaps(rows, spec, out)

@@ -87,8 +87,8 @@ def heatmaps(rows: list[dict], spec: SweepSpec, out_dir: Path) -> list[Path]:
     norm = Normalize(vmin=0.0, vmax=max(float(finite.max()), 1e-3))
     paths = []
     for c in spec.controllers:
-        fig, axs = plt.subplots(1, len(facets), figsize=(1.2 + 4.2 * len(facets), 4.2),
-                                squeeze=False)
+        fig, axs = plt.subplots(1, len(facets), figsize=(1.2 + 4.2 * len(facets), 4.4),
+                                squeeze=False, constrained_layout=True)
         im = None
         for ax, fv in zip(axs[0], facets, strict=True):
             med, frac, count = data[c, fv]
@@ -112,7 +112,8 @@ def heatmaps(rows: list[dict], spec: SweepSpec, out_dir: Path) -> list[Path]:
             ax.set_xticks(range(len(xs)), [_label(v) for v in xs])
             ax.set_yticks(range(len(ys)), [_label(v) for v in ys])
             ax.set_xlabel(x)
-            ax.set_ylabel(y)
+            if ax is axs[0][0]:
+                ax.set_ylabel(y)
             if facet:
                 ax.set_title(f"{facet} = {fv}", fontsize=9)
         fig.suptitle(f"{c}: median total RMSe, {spec.mission}"

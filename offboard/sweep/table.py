@@ -104,7 +104,8 @@ def divergence_rows(summary: dict) -> list[list[str]]:
     for c, d in summary["controllers"].items():
         fd = d["first_divergence"]
         point = "none" if fd is None else ", ".join(
-            f"{k} {_fmt(v)}" for k, v in fd.items() if k != "reason")
+            f"{k} {v:g}" if isinstance(v, float) else f"{k} {v}"
+            for k, v in fd.items() if k != "reason")
         out.append([c, f"{d['diverged']} / {d['done']}", _fmt(d["median_rmse"]),
                     _fmt(d["p90_rmse"]), _fmt(d["max_rmse"]), point,
                     "" if fd is None else fd["reason"]])
