@@ -80,9 +80,10 @@ class FaultCase:
 # simulator_mavlink (Gazebo's bridge) acts on it, SIH and its sensor_gps_sim do not, and
 # nobody ACKs it: GPS "off" (unit 4) is accepted silently and changes nothing. Motors (unit
 # 101) go through commander's FailureInjector -> control_allocator's motor_stop_mask, which
-# SIH honours. GPS loss on SIH: sensor_gps_sim reports no fix when SIM_GPS_USED < 4 (read on
-# every parameter update): EKF2 stops fusing GNSS and dead-reckons for EKF2_NOAID_TOUT (5 s),
-# then declares local position invalid.
+# the allocator applies only when CA_FAILURE_MODE > 0 (default 0: ACKed, logged "motor 1
+# off", no effect), so the motor case sets it first. GPS loss on SIH: sensor_gps_sim reports
+# no fix when SIM_GPS_USED < 4 (read on every parameter update): EKF2 stops fusing GNSS,
+# dead-reckons for EKF2_NOAID_TOUT (5 s), then declares local position invalid.
 CASES: tuple[FaultCase, ...] = (
     FaultCase("clean", "clean", "-"),
     FaultCase("loss10", "loss + delay", "10 % each way, 20 +- 10 ms",
@@ -105,8 +106,9 @@ CASES: tuple[FaultCase, ...] = (
               param=("SIM_GPS_USED", 0), px4_only=True, estimate=True),
     FaultCase("gps-inject", "PX4 failure injection", "GPS off (INJECT_FAILURE unit 4, type 1)",
               failure=(4, 1, 0), px4_only=True, estimate=True),
-    FaultCase("motor", "PX4 failure injection", "motor 1 off (INJECT_FAILURE unit 101)",
-              failure=(101, 1, 1), px4_only=True),
+    FaultCase("motor", "PX4 failure injection",
+              "motor 1 off (INJECT_FAILURE unit 101; CA_FAILURE_MODE 1)",
+              failure=(101, 1, 1), param=("CA_FAILURE_MODE", 1), px4_only=True),
 )
 
 
@@ -384,23 +386,25 @@ def _wire_at(proxy, rewriter: WireRewriter, after: float, mode: str, sysid: int)
 
 
 def px4_fault_messages(case: FaultCase, sysid: int) -> list[bytes]:
-    """The datagram(s) that start `case`'s PX4 fault: COMMAND_LONG MAV_CMD_INJECT_FAILURE
-    (420: unit, type, instance) or PARAM_SET (an INT32; PX4 encodes parameters bytewise, and
-    the small values used here are exact in both encodings only for 0, so only 0 is allowed)."""
+    """The datagram(s) that start `case`'s PX4 fault, in order: PARAM_SET (an INT32, encoded
+    bytewise as PX4 does: the float field carries the integer's bytes), then COMMAND_LONG
+    MAV_CMD_INJECT_FAILURE (420: unit, type, instance)."""
+    import struct
+
     from pymavlink.dialects.v20 import common as mavlink
 
     mav = mavlink.MAVLink(None, srcSystem=245, srcComponent=190)
-    if case.failure is not None:
-        unit, ftype, inst = case.failure
-        return [mav.command_long_encode(sysid, 1, 420, 0, unit, ftype, inst, 0, 0, 0, 0)
-                .pack(mav)]
+    out = []
     if case.param is not None:
         name, value = case.param
-        if value != 0:
-            raise ConfigError(f"campaign case {case.name}: PARAM_SET of {name} supports 0 only")
-        return [mav.param_set_encode(sysid, 1, name.encode(), 0.0,
-                                     mavlink.MAV_PARAM_TYPE_INT32).pack(mav)]
-    return []
+        as_float = struct.unpack("<f", struct.pack("<i", int(value)))[0]
+        out.append(mav.param_set_encode(sysid, 1, name.encode(), as_float,
+                                        mavlink.MAV_PARAM_TYPE_INT32).pack(mav))
+    if case.failure is not None:
+        unit, ftype, inst = case.failure
+        out.append(mav.command_long_encode(sysid, 1, 420, 0, unit, ftype, inst, 0, 0, 0, 0)
+                   .pack(mav))
+    return out
 
 
 def _px4_inject_at(proxy, start: float, case: FaultCase, sysid: int) -> None:
