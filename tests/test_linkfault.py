@@ -57,11 +57,12 @@ class Pair:
             seq, t = PKT.unpack(data[:PKT.size])
             out.append((seq, t, self.proxy.now()))
 
-    def receive_while(self, sock: socket.socket, send) -> list[tuple[int, float, float]]:
+    def receive_while(self, sock: socket.socket, send,
+                      quiet: float = 0.5) -> list[tuple[int, float, float]]:
         """receive() on a thread while `send()` runs here, so arrivals are stamped on arrival
         (not after the sender is done)."""
         out: list = []
-        th = threading.Thread(target=lambda: out.extend(self.receive(sock, 0.5)))
+        th = threading.Thread(target=lambda: out.extend(self.receive(sock, quiet)))
         th.start()
         send()
         th.join(30.0)
@@ -135,11 +136,12 @@ def test_delay_and_jitter_are_measured_at_the_receiver(pair_factory):
     assert len(got) == 400
     lat = sorted((r - t) * 1e3 for _, t, r in got)
     mean = sum(lat) / len(lat)
-    # never earlier than delay - jitter; later only by scheduling slop, which on a loaded
-    # 2-core host (others' tests) reaches several ms: the bounds above the mean are loose
-    assert 28.5 < mean < 38.0, mean
-    assert lat[0] > 24.0
-    assert lat[len(lat) // 2] < 40.0 and lat[-1] < 100.0
+    # never earlier than delay - jitter (without the delay the loopback takes ~0.1 ms): that
+    # bound is exact. Later only by scheduling slop, which a loaded 2-core host makes tens of
+    # ms (measured mean 62 ms with four engineers' runs beside it), so above the mean the
+    # check is the proxy's own schedule (below), not the receiver's clock
+    assert lat[0] > 24.0 and mean > 28.5, (lat[0], mean)
+    assert lat[len(lat) // 2] < 30.0 + 5.0 + 100.0, lat[len(lat) // 2]
     s = pr.proxy.stats()["down"]
     assert 29.0 < s["delay_mean_ms"] < 31.0 and s["delay_max_ms"] <= 35.0
     # 2.5 ms between datagrams and +-5 ms jitter: some overtake, and the count matches
@@ -155,11 +157,14 @@ def test_outage_drops_exactly_its_window_both_ways(pair_factory):
     pr = pair_factory(seed=0)
     start = pr.proxy.now() + 0.4
     pr.proxy.add_outage(start, 0.5)
-    pr.send_down(1200, rate=1000.0)  # 1.2 s
-    got = pr.receive(pr.app)
-    sent_times = {seq: t for seq, t, _ in got}
+    # 1.2 s; the receiver waits out the 0.5 s of silence the cut makes
+    got = pr.receive_while(pr.app, lambda: pr.send_down(1200, rate=1000.0), quiet=1.5)
     margin = 0.003  # s: the stamp is taken just before the send
-    assert not any(start + margin < t < start + 0.5 - margin for t in sent_times.values())
+    # the proxy cuts by its own read time: a datagram sent inside the window may get through
+    # only if the proxy read it after the window (a starved proxy thread on a loaded host
+    # drains a backlog late), and then it reaches the app after the window too
+    inside = [(t, r) for _, t, r in got if start + margin < t < start + 0.5 - margin]
+    assert all(r >= start + 0.5 - margin for _, r in inside), inside[:5]
     s = pr.proxy.stats()["down"]
     assert s["rx"] == 1200 and s["dropped_outage"] == 1200 - len(got)
     assert 480 <= s["dropped_outage"] <= 520  # 0.5 s at 1 kHz

@@ -160,7 +160,8 @@ def test_jitter_floor_reports_the_app_target_figures(capsys):
     p = jitter.paced(0.1)
     # paced, never ahead: 25 deadlines 4 ms apart take at least 0.1 s of wall time
     assert p["cycles"] == 25 and time.perf_counter() - t0 >= 0.1
-    assert p["period_err_p50_ms"] <= p["period_err_p99_ms"] <= p["period_err_max_ms"]
+    # (p50 and p99 are rounded to 0.001 ms, the max to 0.01 ms)
+    assert p["period_err_p50_ms"] <= p["period_err_p99_ms"] <= p["period_err_max_ms"] + 0.005
     for k in ("periods_over_8ms", "late_over_1ms", "period_err_over_0_5ms"):
         assert 0 <= p[k] <= p["cycles"], (k, p)
     s = jitter.stalls(0.05)
