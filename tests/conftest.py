@@ -4,6 +4,25 @@ from __future__ import annotations
 
 import pytest
 
+#: modules every test of which flies a vehicle in real time or starts one (the bundled vehicle
+#: through MAVSDK, PX4 SITL): seconds to a minute each. Marked `slow` here, in one place, so
+#: `pytest -m "not slow"` is the quick edit loop; `make test` runs everything. Modules with
+#: both kinds mark their slow tests themselves.
+SLOW_MODULES = frozenset({
+    "test_app_compare", "test_app_demo", "test_app_failsafe", "test_app_flight_actuator",
+    "test_app_flight_rates", "test_app_link_lost", "test_app_not_following",
+    "test_app_output_refusal", "test_app_px4_native", "test_app_sigterm", "test_app_timing",
+    "test_conformance", "test_examples", "test_px4_flight", "test_vehicle_lockstep",
+    "test_vehicle_mavsdk", "test_vehicle_robustness",
+})
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if item.module is not None and item.module.__name__.rsplit(".", 1)[-1] in SLOW_MODULES:
+            item.add_marker(pytest.mark.slow)
+
+
 #: instance numbers the tests may use (other engineers' manual runs use 0-4)
 TEST_INSTANCES = range(5, 8)
 
