@@ -43,6 +43,7 @@ def test_rmse_uses_the_tracking_window_only(tmp_path):
     assert r["total"] == pytest.approx(0.3)
 
 
+@pytest.mark.slow
 def test_report_cli_json_and_plot(tmp_path):
     p = tmp_path / "flight.csv"
     _write_log(p)

@@ -110,6 +110,7 @@ def section5_ref(t):
     return Reference([5 * s, 5 * c, 5 * s], [5 * c, -5 * s, 5 * c], [-5 * s, -5 * c, -5 * s])
 
 
+@pytest.mark.slow
 def test_tracks_section5_reference_with_paper_disturbances():
     ts, xs, _ = fly(SIM, section5_ref, 12.0, np.r_[1, 1, 1, 0.2, -0.1, 0.1, np.zeros(6)],
                     sx=lambda t: -3 * np.sin(2 * t) * np.ones(3),
@@ -257,6 +258,7 @@ def test_sim_plant_section5_at_250hz():
     assert rms.sum() < 1.2, rms
 
 
+@pytest.mark.slow
 def test_sim_plant_hold_circle_hold_in_wind():
     """paper_hw, mean wind 3.2 m/s + Dryden gusts, rotor lag, sensor noise (config/sim/windy):
     the hold and the first 10 s of the circle (the paper's jump at t = 15 s included)."""

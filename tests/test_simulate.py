@@ -46,6 +46,7 @@ def test_every_controller_holds_hover(name):
     assert r.arrays["z_true"][-1] == pytest.approx(-5.0, abs=0.05)
 
 
+@pytest.mark.slow
 def test_hold_circle_hold_in_wind_through_the_rotors():
     env = load_environment("windy")
     r = simulate("ehgo-rls-di", "hold_circle_hold_smooth", HW, env, output="rotors", seed=1)

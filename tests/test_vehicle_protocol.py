@@ -195,6 +195,7 @@ def _cli(*args: str) -> subprocess.CompletedProcess:
                           timeout=60)
 
 
+@pytest.mark.slow
 def test_cli_bad_flags_and_config_are_one_line_errors(tmp_path):
     r = _cli("--speed", "-2")
     assert r.returncode != 0 and "Traceback" not in r.stderr and "--speed" in r.stderr
@@ -213,6 +214,7 @@ def test_cli_bad_flags_and_config_are_one_line_errors(tmp_path):
     assert r.returncode == 2 and "--port-offboard" in r.stderr
 
 
+@pytest.mark.slow
 def test_cli_port_in_use_names_the_port():
     import socket
 
