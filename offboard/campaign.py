@@ -88,6 +88,11 @@ CASES: tuple[FaultCase, ...] = (
     FaultCase("clean", "clean", "-"),
     FaultCase("loss10", "loss + delay", "10 % each way, 20 +- 10 ms",
               {"loss": 0.10, "delay_ms": 20.0, "jitter_ms": 10.0}),
+    # loss10 taken apart: which part costs the tracking
+    FaultCase("loss10only", "loss", "10 % each way", {"loss": 0.10}),
+    FaultCase("delay20", "delay", "20 ms each way", {"delay_ms": 20.0}),
+    FaultCase("jitter20", "delay + jitter", "20 +- 10 ms each way",
+              {"delay_ms": 20.0, "jitter_ms": 10.0}),
     FaultCase("loss30", "loss", "30 % each way", {"loss": 0.30}),
     FaultCase("burst", "burst loss", "GE p_enter 0.02, p_leave 0.1 (mean 10)",
               {"burst_enter": 0.02, "burst_leave": 0.1}),
