@@ -136,7 +136,7 @@ def _set(d: dict, path: str, v) -> None:
 def _scaled(v, f: float):
     if isinstance(v, list):
         return [_scaled(x, f) for x in v]
-    return float(v) * f
+    return float(f"{float(v) * f:.6g}")  # 6 significant digits: a readable gains file
 
 
 def candidates(spec: TuneSpec) -> list[dict[str, float]]:
