@@ -18,7 +18,7 @@ Columns (CSV, JSON and the printed table):
   vehicle (what the vehicle's own downlink said at the end, seen by the proxy before any
   fault: final mode, armed or not, altitude above where it armed); logs (flight.csv,
   events.txt and flight.tlog read back: csv via offboard.log.read_log, the tlog via pymavlink,
-  and the tlog reaches within 1 s of the app's last datagram as the proxy saw it);
+  and the tlog reaches within 1 s of the app's last non-HEARTBEAT datagram as the proxy saw it);
   vehicle_gap_ms (the longest silence of the vehicle itself, seen by the proxy before any
   fault: a starved vehicle process looks like an outage to the app); load (the
   host's 1-min load average at the flight's end: real-time flights on a shared 2-core machine
@@ -291,7 +291,9 @@ def fly_case(case: FaultCase, vehicle: str, mission: str, out_dir: Path, seed: i
                 if hang:
                     proc.kill()
                     proc.wait(10)
-        up_last_rx = proxy.up.stats.last_rx or None
+        # the app's last datagram other than a HEARTBEAT: the tlog closes before MAVSDK is
+        # destroyed, and MAVSDK keeps its 1 Hz HEARTBEAT until then (3.3 s once on PX4)
+        up_last_rx = proxy.up.stats.last_rx_not_heartbeat or None
         # the vehicle's own end state: wait (on its raw downlink) until it has disarmed
         t_end = time.monotonic() + 45.0
         while time.monotonic() < t_end and proxy.watch.snapshot()["armed"]:

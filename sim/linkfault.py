@@ -128,6 +128,7 @@ class DirectionStats:
     delay_max_ms: float = 0.0
     last_rx: float = 0.0        # time.time() of the last arrival / departure (0: none)
     last_tx: float = 0.0
+    last_rx_not_heartbeat: float = 0.0  # last arrival whose first frame is not a HEARTBEAT
     # silences of the sender itself (arrivals, before any fault): tells a vehicle or app that
     # stopped sending (a starved process) from what the faults did
     rx_gap_max_ms: float = 0.0
@@ -451,6 +452,8 @@ class LinkFaultProxy:
             st.rx_gap_max_ms = max(st.rx_gap_max_ms, gap)
             st.rx_gaps_over_100ms += gap > 100.0
         st.last_rx = wall
+        if first_msgid(data) != 0:  # MAVSDK sends 1 Hz HEARTBEATs until it is destroyed
+            st.last_rx_not_heartbeat = wall
         seq = d.seq_in
         d.seq_in += 1
         if d is self.down:
