@@ -58,6 +58,7 @@ def rows(out: Path) -> list[dict]:
         return list(r)
 
 
+@pytest.mark.slow  # starts Dask workers or an `offboard` subprocess
 def test_local_cluster_end_to_end_then_resume(tmp_path, capsys):
     spec = write_spec(tmp_path / "s.yaml")
     out = tmp_path / "out"
@@ -98,6 +99,7 @@ def test_local_cluster_end_to_end_then_resume(tmp_path, capsys):
     assert s3["done"] == 12
 
 
+@pytest.mark.slow  # starts Dask workers or an `offboard` subprocess
 @pytest.mark.parametrize("body, key", [
     ("grid:\n  wind: [0, fast]\n", "grid.wind[1]"),
     ("grid:\n  wnd: [0]\n", "grid.wnd"),
@@ -163,6 +165,7 @@ def dask_cluster():
                 p.wait()
 
 
+@pytest.mark.slow  # starts Dask workers or an `offboard` subprocess
 def test_against_a_separately_started_scheduler_and_worker(tmp_path, capsys, dask_cluster):
     """Ctrl-C keeps the finished flights (exit 130), and a rerun on the external cluster flies
     exactly the rest, every flight in the external worker's process."""

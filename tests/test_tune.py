@@ -52,6 +52,7 @@ def tune(capsys, *args) -> tuple[int, dict]:
     return rc, json.loads(capsys.readouterr().out.strip().splitlines()[-1])
 
 
+@pytest.mark.slow  # starts Dask workers or an `offboard` subprocess
 def test_tune_writes_the_best_feasible_candidate_and_resumes(tmp_path, capsys):
     spec = specs(tmp_path)
     out, gdir = tmp_path / "out", tmp_path / "gains"
@@ -85,6 +86,7 @@ def test_tune_writes_the_best_feasible_candidate_and_resumes(tmp_path, capsys):
     assert rc == 0 and r2["flown_this_run"] == 0 and r2["best"] == r["best"]
 
 
+@pytest.mark.slow  # starts Dask workers or an `offboard` subprocess
 def test_tune_never_overwrites_a_gains_file_it_did_not_write(tmp_path):
     spec = specs(tmp_path, name="paper_hw")  # the paper's set in config/gains
     before = (REPO / "config/gains/paper_hw.yaml").read_text()
