@@ -81,7 +81,6 @@ def _fly_hostile(tmp_path: Path, mode: str):
 @pytest.mark.slow
 @pytest.mark.timeout(150)
 @pytest.mark.parametrize("mode, expect, react_max", [
-    ("nan_position", "nan: non-finite position", 0.45),
     ("no_position", "stale position", 1.0),  # the 0.5 s stale hold first
     ("reboot", "vehicle clock went back", 0.45),
     ("second", "second autopilot", 0.45),
@@ -113,6 +112,20 @@ def test_replayed_old_attitude_is_ignored_and_logged(tmp_path):
     assert any(m.startswith("telemetry: ignored") for _, m in items)
     assert res.rmse is not None and math.isfinite(res.rmse["total"]) and res.rmse["total"] < 0.6
     assert_log_intact(res.log)
+
+
+def test_nan_position_names_the_message():
+    # the wire case flies in `offboard campaign` (nanpos); here the reason's wording and the
+    # Land choice (a NaN position leaves no position for Hold)
+    from offboard.safety import position_lost
+
+    mon = SafetyMonitor(SafetyLimits(), np.zeros(3))
+    r = mon.check_measurement(Measurement(0.0, np.array([math.nan, 0.0, -3.0]), np.zeros(3)))
+    assert r is not None and r.startswith("nan: non-finite position (LOCAL_POSITION_NED)"), r
+    assert position_lost(r)
+    r = mon.check_measurement(Measurement(0.0, np.array([0.0, 0.0, -3.0]),
+                                          np.array([math.nan, 0.0, 0.0])))
+    assert r is not None and "attitude (ATTITUDE)" in r and not position_lost(r), r
 
 
 def test_out_of_range_attitude_is_invalid_telemetry_not_tilt():
