@@ -318,7 +318,7 @@ def fly_case(case: FaultCase, vehicle: str, mission: str, out_dir: Path, seed: i
             try:
                 tl = px4_estimate_timeline(ulogs[-1])
                 if tl["left_after_s"] is not None:
-                    note += f"; PX4 itself left OFFBOARD {tl['left_after_s']:.2f} s after (ULog)"
+                    note += f"; PX4 left OFFBOARD {tl['left_after_s']:.2f} s after (ULog)"
             except Exception as e:  # noqa: BLE001 - a note, not the row
                 note += f"; ULog unreadable ({type(e).__name__})"
     if t_from is not None:
@@ -446,8 +446,9 @@ def estimate_invalid_at(est_transitions: list[tuple[float, int]], after: float) 
 
 def px4_estimate_timeline(ulog_path: Path) -> dict:
     """From PX4's ULog (its own clock, s): when local position became invalid in the air
-    (vehicle_local_position.xy_valid falling) and when PX4 left OFFBOARD after that
-    (vehicle_status.nav_state no longer 14); None where it did not happen."""
+    (vehicle_local_position.xy_valid falling) and when the vehicle first left OFFBOARD
+    (vehicle_status.nav_state no longer 14; left_after_s < 0: before the estimate went
+    invalid); None where it did not happen."""
     from offboard.ulog import load, topic
 
     u = load(ulog_path, ["vehicle_local_position", "vehicle_status"])
@@ -458,18 +459,16 @@ def px4_estimate_timeline(ulog_path: Path) -> dict:
         if valid[i - 1] and not valid[i]:
             t_invalid = float(lp["t"][i])
             break
+    # the first exit from OFFBOARD (the flight has one offboard period; PX4 shows OFFBOARD
+    # again once disarmed, its pre-failsafe mode): before t_invalid when the app left first
     t_left = None
-    if t_invalid is not None:
-        nav = vs["nav_state"].astype(int)
-        was_off = False
-        for t, n in zip(vs["t"], nav, strict=True):
-            if t < t_invalid - 5.0:
-                continue
-            if n == 14:
-                was_off = True
-            elif was_off and t >= t_invalid - 0.5:
-                t_left = float(t)
-                break
+    was_off = False
+    for t, n in zip(vs["t"], vs["nav_state"].astype(int), strict=True):
+        if n == 14:
+            was_off = True
+        elif was_off:
+            t_left = float(t)
+            break
     return {"t_invalid": t_invalid, "t_left_offboard": t_left,
             "left_after_s": None if (t_invalid is None or t_left is None)
             else round(t_left - t_invalid, 3)}
