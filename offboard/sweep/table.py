@@ -4,7 +4,8 @@ summary.json, per controller: flights (in this spec), done, ok (flown to the end
 errors, median / p90 / max of the total RMSe over the flights flown to the end, the median
 per axis, and first_divergence: the diverged flight closest to nominal, ordered by the grid's
 fields in the file's order (for each field the distance from its nominal value: |v - default|
-for numbers, the position in the grid list for text and booleans), with its reason.
+for numbers, the position in the grid list for text and booleans; random-sample fields after
+the grid's), with its reason.
 A diverged flight's RMSe is NaN (simulate() does not report the part it flew).
 """
 
@@ -44,9 +45,14 @@ def spec_rows(rows: list[dict], spec: SweepSpec) -> list[dict]:
     return [typed(r) for r in rows if r["key"] in keys]
 
 
+def _fields(spec: SweepSpec) -> dict[str, list]:
+    """The swept fields with their values (grid lists, then random ranges / choices)."""
+    return {**spec.grid, **{k: v for k, v in spec.random_ranges.items() if k not in spec.grid}}
+
+
 def _distance(spec: SweepSpec, row: dict) -> tuple:
     d = []
-    for k, vals in spec.grid.items():
+    for k, vals in _fields(spec).items():
         v = row.get(k)
         if SCENARIO_FIELDS[k] in (float, int):
             nominal = SCENARIO_DEFAULTS[k]
@@ -58,8 +64,8 @@ def _distance(spec: SweepSpec, row: dict) -> tuple:
 
 
 def grid_point(spec: SweepSpec, row: dict) -> dict:
-    """The row's values of the grid's fields (and the seed)."""
-    return {**{k: row.get(k) for k in spec.grid}, "seed": row.get("seed")}
+    """The row's values of the swept fields (and the seed)."""
+    return {**{k: row.get(k) for k in _fields(spec)}, "seed": row.get("seed")}
 
 
 def summarize(rows: list[dict], spec: SweepSpec, extra: dict | None = None) -> dict:
