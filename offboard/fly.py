@@ -263,6 +263,7 @@ async def fly(opts: FlyOptions, on_state=None, events: Events | None = None) -> 
        f"{mission.name} ({mission.duration:.0f} s) -> {run_dir}")
     tlog = None
     loop_result = None
+    home_z: float | None = None
     end, failsafe = "error", None
     signals = SignalFlag().install(asyncio.get_running_loop())
     waits = _Waits(signals)
@@ -276,6 +277,7 @@ async def fly(opts: FlyOptions, on_state=None, events: Events | None = None) -> 
         controller = await _fit_rate_lookahead(opts, link, airframe, controller, ev)
         await waits(link.position_ok, 20.0, "a healthy local position estimate")
         home = np.array(link.posvel.sample.value.position)
+        home_z = float(home[2])
         ev(f"position estimate healthy: home NED {np.round(home, 2).tolist()}")
 
         if link.value("in_air", False):
@@ -320,7 +322,7 @@ async def fly(opts: FlyOptions, on_state=None, events: Events | None = None) -> 
         if end == "link_lost":
             ev("link lost: exiting; the autopilot's failsafe (COM_OBL_RC_ACT) is in charge")
         elif end == "complete" or end == "interrupted" or limits.land_on_failsafe:
-            await _land_and_disarm(link, limits, ev)
+            await _land_and_disarm(link, limits, ev, home_z)
         else:
             ev("failsafe: vehicle left in Hold (land_on_failsafe: false)")
     except Interrupted as e:
@@ -328,20 +330,20 @@ async def fly(opts: FlyOptions, on_state=None, events: Events | None = None) -> 
         end, failsafe = "interrupted", f"interrupted ({e})"
         ev(f"{failsafe} before offboard")
         if link.value("armed", False):
-            await _land_and_disarm(link, limits, ev)
+            await _land_and_disarm(link, limits, ev, home_z)
     except LinkError as e:
         if loop_result is None and not link.value("armed", False):
             raise  # nothing flying yet: a one-line error
         ev(f"error: {e}")
         end, failsafe = "failsafe", failsafe or f"error: {e}"
         if link.value("armed", False):
-            await _land_and_disarm(link, limits, ev)
+            await _land_and_disarm(link, limits, ev, home_z)
     except Exception as e:  # a bug: still try to get the vehicle down, then show it
         ev(f"internal error: {e!r}; leaving offboard and landing")
         with contextlib.suppress(Exception):
             await link.stop_offboard()
         with contextlib.suppress(Exception):
-            await _land_and_disarm(link, limits, ev)
+            await _land_and_disarm(link, limits, ev, home_z)
         raise
     finally:
         signals.remove()
@@ -399,14 +401,64 @@ async def _fit_rate_lookahead(opts: FlyOptions, link, airframe, controller, ev):
     return build_controller(opts.controller, airframe, gains, dt=controller.dt)
 
 
-async def _land_and_disarm(link, limits, ev) -> None:
+#: A vehicle the autopilot does not see as landed counts as crashed once it has spent
+#: CRASH_TIME s (in all) tilted past the tilt limit within CRASH_HEIGHT m of home. Measured on
+#: PX4 SIH after a motor failure: it flips and tumbles on the ground for good, its attitude
+#: passing level on every roll-over, 0.1-0.6 m/s, motors armed, and PX4's land detector
+#: never fires, so the land step would time out and leave it armed.
+CRASH_TIME = 2.0  # s
+CRASH_HEIGHT = 1.0  # m above home
+
+
+class _CrashCheck:
+    """Called while waiting for the landing: True once the vehicle has been tilted past
+    limits.tilt_limit near the ground for CRASH_TIME s in all (reset when it is higher)."""
+
+    def __init__(self, link, limits, home_z: float | None) -> None:
+        self.link, self.limits = link, limits
+        self.home_z = 0.0 if home_z is None else float(home_z)
+        self.tilted_s = 0.0
+        self.tilt = 0.0
+        self._t: float | None = None
+
+    def __call__(self) -> bool:
+        m = self.link.measurement(with_rates=False)
+        now = time.perf_counter()
+        dt = 0.0 if self._t is None else min(now - self._t, 0.1)
+        self._t = now
+        if m is None:
+            return False
+        self.tilt = float(max(abs(m.euler[0]), abs(m.euler[1])))
+        if self.home_z - float(m.position[2]) > CRASH_HEIGHT:
+            self.tilted_s = 0.0
+        elif self.tilt > self.limits.tilt_limit:
+            self.tilted_s += dt
+        return self.tilted_s >= CRASH_TIME
+
+
+async def _land_and_disarm(link, limits, ev, home_z: float | None = None) -> None:
+    """Land, wait for the autopilot to see the landing, disarm; force-disarm a vehicle that
+    crashed instead (see _CrashCheck). home_z: NED z of home, m."""
     from offboard.link.mavsdk_link import LinkError
 
     try:
         await link.land()
         ev("landing")
+        crashed = _CrashCheck(link, limits, home_z)
         await _wait_for(lambda: link.value("landed_state") == "ON_GROUND"
-                        or not link.value("armed", True), limits.land_timeout, "landing")
+                        or not link.value("armed", True) or crashed(),
+                        limits.land_timeout, "landing")
+        if link.value("armed", False) and link.value("landed_state") != "ON_GROUND":
+            # down but not landed: a vehicle on its side or back with the motors armed, which
+            # the autopilot will not disarm (no landing detected) and a plain disarm is
+            # refused in "flight"
+            ev(f"crashed: on the ground tilted past {math.degrees(limits.tilt_limit):.0f} deg "
+               f"for {crashed.tilted_s:.1f} s (now {math.degrees(crashed.tilt):.0f} deg), the "
+               "autopilot sees no landing: force disarm")
+            await link.kill()
+            await _wait_for(lambda: not link.value("armed", True), 3.0, "force disarm")
+            ev("disarmed")
+            return
         ev("landed")
         if link.value("armed", False):
             try:

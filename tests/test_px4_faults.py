@@ -67,3 +67,31 @@ def test_gps_loss_on_px4_leaves_offboard_within_a_second(tmp_path):
     assert tl["left_after_s"] is not None and tl["left_after_s"] < 1.0, tl
     assert row.logs_ok, row.logs
     assert "disarmed" in row.vehicle, row.vehicle
+
+
+def test_motor_failure_on_px4_fails_safe_and_disarms_the_crashed_vehicle(tmp_path):
+    """Motor 1 stops 5 s into the mission (INJECT_FAILURE unit 101 with CA_FAILURE_MODE 1):
+    the vehicle flips, the tilt failsafe fires, and the vehicle tumbles on the ground where
+    PX4's land detector never fires. The app force-disarms it (before: land timed out after
+    60 s and the app exited with the crashed vehicle armed)."""
+    from offboard.px4_sitl import find_px4_sitl
+
+    if find_px4_sitl() is None:
+        pytest.skip("no PX4 SITL: set PX4_SITL or provide ../shared/px4-sitl/run")
+    case = next(c for c in CASES if c.name == "motor")
+    row = fly_case(case, "px4", "linkfault", tmp_path, seed=1, timeout=150.0,
+                   echo=lambda s: None, px4_instances=TEST_INSTANCES)
+    items, ok = read_events(tmp_path / "motor" / "events.txt")
+    assert ok
+    msgs = [m for _, m in items]
+    assert not any(m.startswith("mission complete") for m in msgs), msgs
+    assert row.end.startswith("failsafe: "), row.end
+    t_fs = next(t for t, m in items if m.startswith("FAILSAFE"))
+    assert row.fault_start_event_s is not None and t_fs >= row.fault_start_event_s, row.end
+    t_crash = next((t for t, m in items if m.startswith("crashed")), None)
+    assert t_crash is not None, msgs[-6:]
+    # down and disarmed within seconds, not after the 60 s land timeout
+    assert t_crash - t_fs < 15.0, (t_fs, t_crash)
+    assert msgs[-1] == "disarmed" or "disarmed" in msgs[msgs.index(
+        next(m for m in msgs if m.startswith("crashed"))):], msgs[-6:]
+    assert "disarmed" in row.vehicle, row.vehicle  # PX4's own heartbeat says so

@@ -476,6 +476,11 @@ class MavsdkLink:
     async def disarm(self) -> None:
         await self._act("disarm", self.action.disarm())
 
+    async def kill(self) -> None:
+        """Force disarm (MAV_CMD_COMPONENT_ARM_DISARM, param2 21196): the motors stop at once,
+        in the air too. Only for a vehicle that is already down (offboard.fly)."""
+        await self._act("kill (force disarm)", self.action.kill())
+
     async def takeoff(self, altitude: float) -> None:
         await self._act("set takeoff altitude", self.action.set_takeoff_altitude(float(altitude)))
         await self._act("takeoff", self.action.takeoff())
