@@ -1,4 +1,10 @@
-"""Shared fixtures. `px4`: a real PX4 SITL (SIH quadrotor) for the tests that need one."""
+"""Shared fixtures: the vehicles. `bundled` / `bundled_realtime`: the bundled PX4-like vehicle
+in this process (lockstep / real time); `vehicle_client`: a fresh bundled vehicle with a raw
+pymavlink client on its offboard port; `px4`: a real PX4 SITL (SIH quadrotor).
+
+Layout: tests/unit (pure code, in process), tests/sim (offline simulation, the bundled
+vehicle's protocol and physics, the sweep/reproduction tools), tests/e2e (the MAVSDK app
+flying a vehicle, CLI subprocesses, PX4 SITL)."""
 
 from __future__ import annotations
 
@@ -22,6 +28,36 @@ def pytest_collection_modifyitems(config, items):
     for item in items:
         if item.module is not None and item.module.__name__.rsplit(".", 1)[-1] in SLOW_MODULES:
             item.add_marker(pytest.mark.slow)
+
+
+@pytest.fixture
+def bundled():
+    """The bundled vehicle in lockstep (tests/app_support.LOCKSTEP): its endpoint (ep.offboard_url,
+    ep.vehicle), stopped afterwards."""
+    from app_support import vehicle
+
+    with vehicle() as ep:
+        yield ep
+
+
+@pytest.fixture
+def bundled_realtime():
+    """The bundled vehicle in real time (the default real-time safety limits apply to it)."""
+    from app_support import vehicle
+
+    with vehicle(lockstep=False) as ep:
+        yield ep
+
+
+@pytest.fixture
+def vehicle_client():
+    """(endpoint, RawClient) of a fresh bundled vehicle, its first HEARTBEAT already heard."""
+    from sim.mavlink_io import RawClient
+    from sim.vehicle import VehicleOptions, start_vehicle
+
+    with start_vehicle(VehicleOptions.ephemeral()) as ep, RawClient(ep.offboard_port) as c:
+        assert c.wait_for("HEARTBEAT", 5.0) is not None
+        yield ep, c
 
 
 #: instance numbers the tests may use (other engineers' manual runs use 0-4)

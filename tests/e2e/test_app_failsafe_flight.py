@@ -61,17 +61,17 @@ HOLD = ("name: hold6\nframe: relative\nstart_altitude: 2.5\nsegments:\n"
         "  - {type: hold, duration: 6.0}\n")
 
 
-def test_tilt_failsafe_in_flight_exits_1_through_the_cli(tmp_path):
+def test_tilt_failsafe_in_flight_exits_1_through_the_cli(tmp_path, bundled):
     """The dash needs ~17 deg of tilt; a 10 deg limit stops it during the acceleration."""
     safety = _safety(tmp_path, tilt_limit=10.0)
-    with vehicle() as ep:
-        p = subprocess.run(
-            [sys.executable, "-m", "offboard", "fly", "--connect", ep.offboard_url,
-             "--mission", _mission(tmp_path, DASH), "--safety", safety, "--no-dashboard",
-             "--json", "--log", str(tmp_path / "run")],
-            capture_output=True, text=True, timeout=120, env=dict(os.environ))
-        assert vehicle_safe(ep)
-        assert wait_until(lambda: not ep.vehicle.autopilot.armed, 40.0)  # landed, disarmed
+    ep = bundled
+    p = subprocess.run(
+        [sys.executable, "-m", "offboard", "fly", "--connect", ep.offboard_url,
+         "--mission", _mission(tmp_path, DASH), "--safety", safety, "--no-dashboard",
+         "--json", "--log", str(tmp_path / "run")],
+        capture_output=True, text=True, timeout=120, env=dict(os.environ))
+    assert vehicle_safe(ep)
+    assert wait_until(lambda: not ep.vehicle.autopilot.armed, 40.0)  # landed, disarmed
     assert p.returncode == 1, (p.returncode, p.stderr[-2000:])
     res = json.loads(p.stdout.strip().splitlines()[-1])
     assert res["failsafe"].startswith("tilt"), res["failsafe"]
@@ -83,15 +83,15 @@ def test_tilt_failsafe_in_flight_exits_1_through_the_cli(tmp_path):
     assert "Traceback" not in p.stderr
 
 
-def test_altitude_band_with_land_on_failsafe_false_stays_in_hold_in_the_air(tmp_path):
+def test_altitude_band_with_land_on_failsafe_false_stays_in_hold_in_the_air(tmp_path, bundled):
     safety = _safety(tmp_path, **{"geofence.altitude_max": 4.5, "land_on_failsafe": False})
-    with vehicle() as ep:
-        res = fly_against(ep, tmp_path, mission=_mission(tmp_path, CLIMB), safety=safety)
-        ap = ep.vehicle.autopilot
-        # Hold, still armed and flying: the pilot decides what happens next
-        assert ap.mode == "AUTO.LOITER" and ap.armed, (ap.mode, ap.armed)
-        alt = -float(ep.vehicle.plant.position[2])
-        assert 3.5 < alt < 5.5, alt
+    ep = bundled
+    res = fly_against(ep, tmp_path, mission=_mission(tmp_path, CLIMB), safety=safety)
+    ap = ep.vehicle.autopilot
+    # Hold, still armed and flying: the pilot decides what happens next
+    assert ap.mode == "AUTO.LOITER" and ap.armed, (ap.mode, ap.armed)
+    alt = -float(ep.vehicle.plant.position[2])
+    assert 3.5 < alt < 5.5, alt
     assert res.end == "failsafe" and "altitude" in res.failsafe, res.failsafe
     d = assert_log_intact(res.log)
     assert not any("landed" in m for _, m in res.events)

@@ -14,7 +14,7 @@ import pytest
 from offboard.cli import main
 from offboard.control.gains import load_gains
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parents[2]
 GRID = """\
 name: tgrid
 mission: hold_circle_hold_smooth

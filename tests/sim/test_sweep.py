@@ -22,7 +22,7 @@ import pytest
 from offboard.cli import main
 from offboard.sweep.runner import COLUMNS
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parents[2]
 SPEC = """\
 name: test
 mission: hold_circle_hold_smooth

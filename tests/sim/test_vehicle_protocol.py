@@ -11,18 +11,9 @@ import sys
 import pytest
 from pymavlink.dialects.v20 import common as M
 
-from sim.mavlink_io import RawClient
 from sim.params import load_params
 from sim.streams import mode_from_px4, px4_custom_mode
-from sim.vehicle import VehicleOptions, pack_int_param, start_vehicle, unpack_int_param
-
-
-@pytest.fixture
-def vehicle_client():
-    opts = VehicleOptions.ephemeral()
-    with start_vehicle(opts) as ep, RawClient(ep.offboard_port) as c:
-        assert c.wait_for("HEARTBEAT", 5.0) is not None
-        yield ep, c
+from sim.vehicle import pack_int_param, unpack_int_param
 
 
 def test_px4_custom_mode_encoding_matches_px4_custom_mode_h():
