@@ -19,7 +19,7 @@ Decisions (see also config/gains/*.yaml):
   numbers (T = 0.004, eps2 = 0.03, P0 = I3, I ~ 0.01 kg m^2) its eigenvalues are about
   1 - 14, with the hardware numbers (eps2 = 0.0013, P0 = 0.18 I3, I ~ 0.0134) about 1 - 41;
   it does not contract until P has decayed. Evidence (python -m offboard.control.rls_di and
-  tests/test_control_rls_di.py): the scalar check of DESIGN.md peaks at |u| = 3.6e19 (step 45,
+  tests/unit/test_control_rls_di.py): the scalar check of DESIGN.md peaks at |u| = 3.6e19 (step 45,
   Section 6.1) and 8.6e15 (step 32, hardware). In the full loop against sim/plant.py (start
   0.5 m off, 0.05 rad tilt) the literal form commands |U_R| = 2.4e5 N m (Section 6.1 gains,
   step 3) and 1.6e5 N m (hardware gains, step 4) and the plant state is non-finite at once.

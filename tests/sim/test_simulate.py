@@ -144,7 +144,7 @@ def test_cli_table_and_plot(tmp_path, capsys):
 
 def test_offline_loop_speed(monkeypatch):
     """The plant side must leave room for >= 10,000 control steps/s (issue 2): that number is
-    reported by `offboard bench` (tests/test_bench.py checks it is there). Here: the compiled
+    reported by `offboard bench` (tests/sim/test_bench.py checks it is there). Here: the compiled
     kernel is in use, i.e. the loop (zero-cost controller: only loop, plant, mission and
     recording count) is much faster than the same loop on the kernel's pure-Python source,
     both measured in this run."""
