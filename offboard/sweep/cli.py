@@ -152,15 +152,9 @@ def _term_is_interrupt() -> None:
 
 
 def _json_safe(v):
-    import math
+    from offboard.simulate import _json_safe as strict
 
-    if isinstance(v, dict):
-        return {k: _json_safe(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [_json_safe(x) for x in v]
-    if isinstance(v, float) and not math.isfinite(v):
-        return None
-    return v
+    return strict(v)
 
 
 def _print(summary: dict, out: Path) -> None:
