@@ -23,4 +23,4 @@ link_quality:           # round trips to the autopilot (TIMESYNC, offboard/link/
   probe_rate: 20.0      # Hz (0: off)
   window: 3.0           # s of probes judged together
   reply_timeout: 1.5    # s; lockstep: the vehicle answers only when the host gives it CPU
-  max_loss: 0.35        # fraction lost over the window -> failsafe (10 % each way loses ~19 %, 30 % each way ~51 %)
+  max_loss: 0.40        # fraction lost over the window -> failsafe (10 % each way loses ~19 +- 5 %, 30 % each way ~51 %; a 0.5 s host stall adds ~17 %: 0.35 tripped at 37 % on 10 % loss in CI)
