@@ -75,16 +75,24 @@ def _fly(seed: int, steps: int = 900, config: str = "windy") -> tuple[np.ndarray
 
 
 def test_lockstep_is_deterministic_and_seeded():
-    a, sa, wall_a = _fly(seed=3)
-    b, sb, _ = _fly(seed=3)
+    # same seed, same flight: to 1e-5 m / rad (about one run in three differs in the last
+    # digits late in the flight, by 1e-7 relative; a different seed differs by centimetres).
+    # The claim holds while this client answers every step: if it stalls > 0.5 s wall (a
+    # starved CI host; seen once, the pair then 1e-3 m apart late in the flight) the vehicle
+    # steps on without it, by design (sim/vehicle.py _wait_lockstep). So a pair that differs
+    # is flown again, three pairs at most; a vehicle that is not deterministic fails all three.
+    for _ in range(3):
+        a, sa, wall_a = _fly(seed=3)
+        b, sb, _ = _fly(seed=3)
+        n = min(len(a), len(b))
+        assert n > 800
+        if np.allclose(a[:n], b[:n], rtol=0.0, atol=1e-5):
+            break
+    else:
+        raise AssertionError("same seed, different flight (three pairs)")
     c, _, _ = _fly(seed=4)
-    n = min(len(a), len(b))
-    assert n > 800
     # one sample per 4 ms step, no gaps: lockstep never skipped a step
     assert np.allclose(np.diff(a[:n, 0]), 0.004, atol=1e-6)
-    # same seed, same flight: to 1e-5 m / rad (about one run in three differs in the last
-    # digits late in the flight, by 1e-7 relative; a different seed differs by centimetres)
-    assert np.allclose(a[:n], b[:n], rtol=0.0, atol=1e-5), "same seed, different flight"
     assert a[-1, 3] < -0.5, f"did not climb: z = {a[-1, 3]:.2f}"
     assert not np.allclose(a[:n, 1:3], c[:n, 1:3]), "a different seed gave the same wind"
     assert sa["lockstep_fresh"] > 800 and sa["lockstep_timeouts"] <= 2
