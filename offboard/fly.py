@@ -356,8 +356,8 @@ async def fly(opts: FlyOptions, on_state=None, events: Events | None = None) -> 
     if timing:  # reordered / duplicated ATTITUDE datagrams the link dropped (vehicle time)
         timing = {**timing, "attitude_out_of_order": link.out_of_order}
     if timing:
-        ev(f"timing: loop rate {1e3 / max(timing['period_mean_ms'], 1e-9):.0f} Hz (the "
-           "autopilot's ATTITUDE stream; asked 250 Hz), "
+        ev(f"timing: loop rate {timing['rate_hz']:.0f} Hz (usable ATTITUDE samples from the "
+           f"autopilot; asked 250 Hz; {timing['stale_cycles']} stale-hold re-sends), "
            "period error p50/p99/max {period_err_p50_ms}/{period_err_p99_ms}/"
            "{period_err_max_ms} ms, overruns {overruns}, latency p50/p99 {latency_p50_ms}/"
            "{latency_p99_ms} ms, compute p99 {compute_p99_ms} ms, {cycles} cycles".format(**timing))
@@ -374,30 +374,43 @@ async def fly(opts: FlyOptions, on_state=None, events: Events | None = None) -> 
 
 async def _fit_rate_lookahead(opts: FlyOptions, link, airframe, controller, ev):
     """Rates output: the t_r of the body-rate setpoint must match the rate loop that tracks it
-    (offboard.output.rate_lookahead_from_params). Read the autopilot's MC_*RATE_* and rebuild
-    the controller (EHGO or DOB-CSMC: those that turn a torque into a rate setpoint) with them;
-    keep the gains file's t_r if they cannot be read."""
+    (offboard.lookahead). Read the autopilot's MC_*RATE_* and MC_YAW_TQ_CUTOFF and rebuild the
+    controller (EHGO or DOB-CSMC: those that turn a torque into a rate setpoint) with the t_r
+    they give, shortened on an EHGO axis whose loop would lack margin through the autopilot's
+    lags; keep the gains file's t_r if they cannot be read."""
     import dataclasses
 
     from offboard.control import build_controller
     from offboard.control.factory import EHGO_CONTROLLERS
-    from offboard.output import RATE_PARAMS, rate_lookahead_from_params
+    from offboard.lookahead import (
+        RATE_PARAMS,
+        YAW_CUTOFF_PARAM,
+        fit_lookahead,
+        rate_lookahead_from_params,
+    )
 
     if opts.output != "rates" or opts.controller not in (*EHGO_CONTROLLERS, "dob-csmc"):
         return controller  # the PID cascade outputs rates of its own; px4-native none
-    file_tr = tuple(round(v, 3) for v in controller.gains.rate_lookahead)
+    g = controller.gains
+    file_tr = tuple(round(v, 3) for v in g.rate_lookahead)
     if opts.rate_lookahead != "autopilot":
         ev(f"rate lookahead from the gains file: {file_tr} s")
         return controller
-    params = await link.get_params(RATE_PARAMS)
+    params = await link.get_params((*RATE_PARAMS, YAW_CUTOFF_PARAM))
     try:
-        tr = rate_lookahead_from_params(params, airframe)
+        if opts.controller == "dob-csmc":  # its law is not (10)'s: the rate loop's t_r as is
+            tr = rate_lookahead_from_params(params, airframe)
+            ev("rate lookahead from the autopilot's MC_*RATE_P/D/K: "
+               f"{tuple(round(float(v), 3) for v in tr)} s (gains file: {file_tr} s)")
+        else:
+            att = ((g.k_theta1, g.k_theta2), (g.k_theta1, g.k_theta2), g.k_psi)
+            fit = fit_lookahead(params, airframe, att, g.fit_latency, g.fit_margin_db)
+            tr = fit.t_r
+            ev(f"rate lookahead: {fit.describe()} (gains file: {file_tr} s)")
     except (KeyError, ValueError) as e:
         ev(f"rate lookahead: autopilot's rate gains not usable ({e}); gains file's {file_tr} s")
         return controller
-    ev("rate lookahead from the autopilot's MC_*RATE_P/D/K: "
-       f"{tuple(round(float(v), 3) for v in tr)} s (gains file: {file_tr} s)")
-    gains = dataclasses.replace(controller.gains, rate_lookahead=tuple(tr))
+    gains = dataclasses.replace(g, rate_lookahead=tuple(tr))
     return build_controller(opts.controller, airframe, gains, dt=controller.dt)
 
 

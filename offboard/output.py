@@ -22,31 +22,6 @@ from offboard.allocation import Normalizer
 from offboard.types import Command
 
 OUTPUTS = ("actuator", "rates", "position")
-#: the autopilot parameters rate_lookahead_from_params reads (PX4 names)
-RATE_PARAMS = tuple(f"MC_{ax}RATE_{k}" for ax in ("ROLL", "PITCH", "YAW") for k in "PDK")
-
-
-def rate_lookahead_from_params(params: dict[str, float], airframe: Airframe
-                               ) -> tuple[float, float, float]:
-    """t_r (s) per axis of omega_sp = omega + t_r I^-1 tau for an autopilot whose rate loop is
-    PX4's: u = K (P (omega_sp - omega) + I_int - D omega') and torque = S u, S from
-    offboard.allocation.px4_torque_scale. With omega' = tau / I the commanded torque is produced
-    when K P S t_r / I = 1 + K D S / I, i.e. t_r = (I + K D S) / (K P S). The rate integrator
-    is left out (it closes slowly; the EHGO books what it adds as disturbance)."""
-    from offboard.allocation import px4_torque_scale
-
-    S = px4_torque_scale(airframe)
-    out = []
-    for i, ax in enumerate(("ROLL", "PITCH", "YAW")):
-        P, D, K = (float(params[f"MC_{ax}RATE_{k}"]) for k in "PDK")
-        if not (P > 0 and K > 0 and D >= 0):
-            raise ValueError(f"MC_{ax}RATE_P/D/K: expected P > 0, K > 0, D >= 0, got "
-                             f"{P}, {D}, {K}")
-        inertia = float(airframe.inertia[i])
-        out.append((inertia + K * D * S[i]) / (K * P * S[i]))
-    return out[0], out[1], out[2]
-
-
 class Output(Protocol):
     name: str
     columns: tuple[str, str, str, str]

@@ -158,6 +158,10 @@ class Gains:
     notes: dict = field(default_factory=dict)
     yaw_k1: float | None = None  # psi's own k1, k2 of (10) (None: k1, k2)
     yaw_k2: float | None = None
+    #: offboard.lookahead.fit_lookahead: the latency (s) and the gain margin (dB) the rates
+    #: output's t_r keeps through the autopilot's lags (section rate_lookahead_fit)
+    fit_latency: float = 0.02
+    fit_margin_db: float = 6.0
 
     @property
     def k_theta1(self) -> float:
@@ -269,6 +273,11 @@ def load_gains(path: str | Path | None = "paper_hw") -> Gains:
     s.check("rate_lookahead", all(v >= 0 for v in look),
             f"expected a number >= 0 s or [roll, pitch, yaw] s, got {s.raw('rate_lookahead')}")
 
+    fit = s.section("rate_lookahead_fit", {})
+    fit_latency = fit.number("latency", Gains.fit_latency, min=0.0, max=0.5)
+    fit_margin = fit.number("gain_margin", Gains.fit_margin_db, min=0.0, max=40.0)
+    fit.done()
+
     initial = None
     if s.has("initial"):
         ic = s.section("initial")
@@ -279,7 +288,8 @@ def load_gains(path: str | Path | None = "paper_hw") -> Gains:
     notes = s.raw("notes", {}) or {}
     s.done()
     return Gains(name, str(p), source, time, period, kx1, kx2, max_tilt, min_lift, k1, k2,  # type: ignore[arg-type]
-                 eps1, eps2, eps3, observer, sat, rls, look, initial, notes, yaw_k1, yaw_k2)
+                 eps1, eps2, eps3, observer, sat, rls, look, initial, notes, yaw_k1, yaw_k2,
+                 fit_latency, fit_margin)
 
 
 def _per_group(o: Section, k: str, group: str) -> tuple[Section, str]:

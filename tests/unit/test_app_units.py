@@ -126,7 +126,7 @@ def test_rate_lookahead_formula_makes_pxs_rate_loop_deliver_the_torque():
     add (first 40 ms). Without the D term's share (t_r = I / (K P S)) it falls ~25 % short."""
     from offboard.allocation import px4_torque_scale
     from offboard.control.cascade import RateController, RateGains
-    from offboard.output import rate_lookahead_from_params
+    from offboard.lookahead import rate_lookahead_from_params
 
     af = load_airframe("px4_sih")
     params = {f"MC_{ax}RATE_{k}": v for ax, (p, d) in
