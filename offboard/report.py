@@ -81,9 +81,11 @@ def print_rmse_table(rmse: dict | None, title: str = "RMSe", paper_key: str | No
 
 
 def _rate(timing: dict) -> str:
-    """The achieved loop rate: the loop runs once per ATTITUDE sample, so this is the rate the
-    autopilot really streams (PX4 SITL: ~190-220 Hz when asked for 250)."""
-    m = timing.get("period_mean_ms") or 0.0
+    """The achieved loop rate: the loop runs once per usable ATTITUDE sample, so this is the
+    rate the autopilot really streams (PX4 SITL: ~190-220 Hz when asked for 250)."""
+    if timing.get("rate_hz"):
+        return f"{timing['rate_hz']:.0f} Hz"
+    m = timing.get("period_mean_ms") or 0.0  # a timing dict written before rate_hz existed
     return f"{1e3 / m:.0f} Hz" if m > 0 else "? Hz"
 
 

@@ -61,12 +61,24 @@ class TimingStats:
     compute: list[float] = field(default_factory=list)
     latency: list[float] = field(default_factory=list)
     stale_cycles: int = 0
+    first: float = math.nan  # perf_counter of the first and the last fresh cycle's send
+    last: float = math.nan
 
-    def add(self, period: float, compute: float, latency: float) -> None:
+    def add(self, period: float, compute: float, latency: float,
+            t_sent: float = math.nan) -> None:
         if math.isfinite(period):
             self.period.append(period)
         self.compute.append(compute)
         self.latency.append(latency)
+        if not math.isfinite(self.first):
+            self.first = t_sent
+        self.last = t_sent
+
+    def rate(self) -> float:
+        """Fresh cycles per second over the loop's life, Hz: the rate of usable ATTITUDE
+        samples. (1 / mean period is not: stale-hold re-sends shorten the next period.)"""
+        span = self.last - self.first
+        return (len(self.compute) - 1) / span if span > 0 else 0.0
 
     def summary(self, nominal: float = PERIOD) -> dict[str, float | int]:
         """p50 / p99 / max |period - nominal|, overruns (period > 2 nominal), latency, ms."""
@@ -90,6 +102,7 @@ class TimingStats:
             "latency_max_ms": r(lat.max()),
             "compute_p99_ms": r(np.percentile(comp, 99)),
             "stale_cycles": self.stale_cycles,
+            "rate_hz": round(self.rate(), 1),
         }
 
 
@@ -389,7 +402,7 @@ class ControlLoop:
             t_sent = time.perf_counter()
             period = t_sent - last_send
             last_send = t_sent
-            self.timing.add(period, t_sent - t_wake, t_sent - att.t_arrival)
+            self.timing.add(period, t_sent - t_wake, t_sent - att.t_arrival, t_sent)
 
             # 6. log + dashboard
             self._record(meas, ref, cmd, last_sp, phase, t_mission, failsafe, period,

@@ -45,6 +45,8 @@ def test_real_time_loop_timing(tmp_path, capsys):
     assert t["cycles"] >= 0.5 * 70 * sent, (t["cycles"], sent)
     # bound: one cycle per sample, never faster than the 250 Hz telemetry (2.5 % for rounding)
     assert t["period_mean_ms"] >= 3.9
+    # the reported rate is usable samples per second: never above what the vehicle sent
+    assert 0.5 * sent <= t["rate_hz"] <= 1.03 * sent, (t["rate_hz"], sent)
     # bound: the loop answers the sample that woke it, not a sample late (latency >= one
     # period); ratio to this run's period, measured 0.5 on a loaded machine
     assert t["latency_p50_ms"] < t["period_mean_ms"], t
