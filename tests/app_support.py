@@ -77,3 +77,14 @@ def vehicle_safe(ep, timeout: float = 30.0) -> bool:
     ap = ep.vehicle.autopilot
     return wait_until(lambda: (not ap.armed) or ap.mode in ("AUTO.LOITER", "AUTO.LAND"),
                       timeout)
+
+
+def short_line_mission(directory: Path, final_hold: float = 2.0) -> Path:
+    """A ~10 s mission for fault flights (2 s hold, 2 m north at 1 m/s, final_hold s), written
+    to directory/short_line.yaml; returns its path."""
+    path = Path(directory) / "short_line.yaml"
+    path.write_text("name: short_line\nframe: relative\nstart_altitude: 2.5\nsegments:\n"
+                    "  - {type: hold, duration: 2.0}\n"
+                    "  - {type: line, by: [2.0, 0.0, 0.0], speed: 1.0, accel: 0.8}\n"
+                    f"  - {{type: hold, duration: {final_hold}}}\n")
+    return path

@@ -14,19 +14,10 @@ import pytest
 from offboard.fly import Events, FlyOptions, fly
 from sim.linkfault import DirectionFaults, LinkFaultProxy
 from sim.vehicle import free_udp_port, spawn_vehicle
-from tests.app_support import assert_log_intact, wait_until
+from tests.app_support import assert_log_intact, short_line_mission, wait_until
 
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(150)]
 
-MISSION = """\
-name: short_line
-frame: relative
-start_altitude: 2.5
-segments:
-  - {type: hold, duration: 2.0}
-  - {type: line, by: [2.0, 0.0, 0.0], speed: 1.0, accel: 0.8}
-  - {type: hold, duration: 3.0}
-"""
 
 
 def _fly_through(tmp_path: Path, faults: DirectionFaults | None = None,
@@ -35,8 +26,7 @@ def _fly_through(tmp_path: Path, faults: DirectionFaults | None = None,
     """One flight through a fresh proxy and vehicle. outage_after_offboard: (s after the app's
     "OFFBOARD active" event, duration s); faults_from_offboard: both directions' faults from
     that event on (before it: `faults`). Returns (FlightResult, proxy stats, events)."""
-    mission = tmp_path / "short_line.yaml"
-    mission.write_text(MISSION)
+    mission = short_line_mission(tmp_path, final_hold=3.0)
     app_port = free_udp_port()
     faults = faults or DirectionFaults()
     with LinkFaultProxy(0, app_port, up=faults, down=DirectionFaults(**vars(faults)),

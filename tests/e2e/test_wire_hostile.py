@@ -21,25 +21,15 @@ from offboard.types import Measurement
 from sim.linkfault import LinkFaultProxy
 from sim.vehicle import free_udp_port, spawn_vehicle
 from sim.wire_hostile import SecondAutopilot, WireRewriter
-from tests.app_support import assert_log_intact, wait_until
+from tests.app_support import assert_log_intact, short_line_mission, wait_until
 
-MISSION = """\
-name: short_line
-frame: relative
-start_altitude: 2.5
-segments:
-  - {type: hold, duration: 2.0}
-  - {type: line, by: [2.0, 0.0, 0.0], speed: 1.0, accel: 0.8}
-  - {type: hold, duration: 2.0}
-"""
 START_AFTER = 2.0  # s after "OFFBOARD active"
 
 
 def _fly_hostile(tmp_path: Path, mode: str):
     """One flight; mode: a WireRewriter mode or "second" (a second autopilot for 3 s).
     Returns (FlightResult, events [(t, msg)], marks {start, failsafe_at}, rewriter)."""
-    mission = tmp_path / "short_line.yaml"
-    mission.write_text(MISSION)
+    mission = short_line_mission(tmp_path, final_hold=2.0)
     app_port = free_udp_port()
     rw = WireRewriter()
     with LinkFaultProxy(0, app_port, seed=4, down_transform=rw) as proxy, \
