@@ -39,7 +39,9 @@ def test_demo_flies_px4_sitl_with_rates_and_reports_ground_truth(tmp_path):
     assert res["vehicle"] == "px4" and res["failsafe"] is None
     events = (tmp_path / "run" / "events.txt").read_text()
     # rates output (the one PX4 >= 1.14 follows), t_r from PX4's own MC_*RATE_* gains
-    assert "rates output" in events and "rate lookahead from the autopilot's" in events
+    assert "rates output" in events and "s from MC_*RATE_P/D/K" in events
+    # PX4 SIH's gains keep their margin through its lags: the full t_r, nothing shortened
+    assert "all >= 6 dB, kept: t_r (0.0789, 0.0789, 0.375) s" in events, events
     assert "mission complete" in events
     # Bound: on this SITL the same controller holds and tracks to 0.03-0.07 m per axis (full
     # hold/circle/hold: total 0.16), PX4's own position controller to 0.27-0.52 m (total 0.89);

@@ -45,7 +45,7 @@ def _set(path, value):
     def edit(d):
         keys = path.split(".")
         for k in keys[:-1]:
-            d = d[k]
+            d = d.setdefault(k, {})
         if value is _DEL:
             del d[keys[-1]]
         else:
@@ -74,6 +74,8 @@ BAD = [
     ("rls_di.form", "exact", r"rls_di.form: expected one of substep, literal"),
     ("rls_di.substeps", 0, r"rls_di.substeps: expected an integer >= 1"),
     ("rate_lookahead", -0.1, r"rate_lookahead: expected a number >= 0"),
+    ("rate_lookahead_fit.latency", -0.01, r"rate_lookahead_fit.latency: expected a number >= 0"),
+    ("rate_lookahead_fit.margin", 6, r"rate_lookahead_fit.margin: unknown key"),
     ("time", "sometimes", r"time: expected one of continuous, discrete"),
 ]
 
