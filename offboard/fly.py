@@ -319,6 +319,8 @@ async def fly(opts: FlyOptions, on_state=None, events: Events | None = None) -> 
             end, failsafe = loop_result.end, loop_result.failsafe
             if signals.name:
                 end = "interrupted"
+        if end != "link_lost":
+            await _report_mode_after_offboard(link, ev)
         if end == "link_lost":
             ev("link lost: exiting; the autopilot's failsafe (COM_OBL_RC_ACT) is in charge")
         elif end == "complete" or end == "interrupted" or limits.land_on_failsafe:
@@ -412,6 +414,19 @@ async def _fit_rate_lookahead(opts: FlyOptions, link, airframe, controller, ev):
         return controller
     gains = dataclasses.replace(g, rate_lookahead=tuple(tr))
     return build_controller(opts.controller, airframe, gains, dt=controller.dt)
+
+
+async def _report_mode_after_offboard(link, ev, timeout: float = 1.5) -> None:
+    """Say which mode the autopilot reports once it has left OFFBOARD: the mode arrives with
+    its HEARTBEAT (1 Hz on PX4), so it lags the accepted request by up to a second."""
+    t0 = time.monotonic()
+    while link.value("flight_mode") in ("OFFBOARD", None) and time.monotonic() - t0 < timeout:
+        await asyncio.sleep(0.05)
+    mode = link.value("flight_mode", "?")
+    if mode not in ("OFFBOARD", None):
+        ev(f"autopilot reports {mode} ({time.monotonic() - t0:.1f} s after the loop ended)")
+    else:
+        ev(f"autopilot still reports {mode} {timeout:g} s after leaving offboard was accepted")
 
 
 #: A vehicle the autopilot does not see as landed counts as crashed once it has spent

@@ -412,9 +412,9 @@ class ControlLoop:
                     self.on_event(f"offboard stop failed: {stop_task.exception()}")
                 else:
                     # accepted is not obeyed: PX4 in its own failsafe (e.g. Descend after
-                    # losing position) ACKs the Hold request and stays where it is
-                    self.on_event(f"offboard stopped: the autopilot accepted {stop_what} "
-                                  f"(mode now reported: {link.value('flight_mode', '?')})")
+                    # losing position) ACKs the Hold request and stays where it is; the mode
+                    # it then reports comes with its 1 Hz HEARTBEAT (fly waits for it)
+                    self.on_event(f"offboard stopped: the autopilot accepted {stop_what}")
                 break
         end = "failsafe" if failsafe else "complete"
         return self._result(end, failsafe, t_track, t_mission, meas)

@@ -95,6 +95,8 @@ def test_altitude_band_with_land_on_failsafe_false_stays_in_hold_in_the_air(tmp_
     assert res.end == "failsafe" and "altitude" in res.failsafe, res.failsafe
     d = assert_log_intact(res.log)
     assert not any("landed" in m for _, m in res.events)
+    # the app says the mode the autopilot reports after leaving offboard, not the lagging one
+    assert any(m.startswith("autopilot reports AUTO.LOITER") for _, m in res.events), res.events
     # the failsafe fired on the cycle the band was crossed (that row is already "stopping")
     above = -d["z"] > 4.5
     fired = d["failsafe"] != ""
