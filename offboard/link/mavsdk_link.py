@@ -335,13 +335,20 @@ class MavsdkLink:
             getattr(self, name).listen(loop, cb)
 
     async def set_rates(self, hz: float) -> None:
-        """Ask for attitude, angular velocity and local position at hz (SET_MESSAGE_INTERVAL)."""
+        """Ask for attitude, angular velocity and local position at hz (SET_MESSAGE_INTERVAL).
+        Each request is tried `attempts` times: on a lossy radio MAVSDK's own retries of one
+        command can all be lost (burst loss in the fault campaign made the app give up here)."""
+        attempts = 3
         for f in (self.telemetry.set_rate_attitude_euler,
                   self.telemetry.set_rate_position_velocity_ned):
-            try:
-                await f(hz)
-            except Exception as e:  # noqa: BLE001 - reported, not fatal
-                raise LinkError(f"cannot set telemetry rate to {hz:g} Hz: {e}") from None
+            for n in range(1, attempts + 1):
+                try:
+                    await f(hz)
+                    break
+                except Exception as e:  # noqa: BLE001 - reported, not fatal
+                    if n == attempts:
+                        raise LinkError(f"cannot set telemetry rate to {hz:g} Hz ({attempts} "
+                                        f"attempts): {e}") from None
         self.request_message_rate(ESTIMATOR_STATUS_ID, ESTIMATOR_STATUS_HZ)
 
     def request_message_rate(self, msg_id: int, hz: float, copies: int = 3) -> None:
@@ -462,41 +469,51 @@ class MavsdkLink:
             AccelerationNed(a[0], a[1], a[2]))
 
     # ------------------------------------------------------------------ actions
-    async def _act(self, what: str, coro) -> None:
-        try:
-            await coro
-        except Exception as e:  # ActionError / OffboardError carry the MAVSDK result
-            res = getattr(e, "result", None)
-            reason = res.name if res is not None else str(e)
-            raise LinkError(f"{what} failed: {reason}") from None
+    async def _act(self, what: str, call, repeat: bool = True, attempts: int = 3) -> None:
+        """Send a MAVSDK command (call: a function returning its coroutine). With repeat, one
+        left unanswered (TIMEOUT: MAVSDK's own retries all lost, as on a bursty radio) is sent
+        again, up to `attempts` in all: only for commands harmless to repeat."""
+        for n in range(1, attempts + 1):
+            try:
+                await call()
+                return
+            except Exception as e:  # ActionError / OffboardError carry the MAVSDK result
+                res = getattr(e, "result", None)
+                reason = res.name if res is not None else str(e)
+                if not repeat or reason != "TIMEOUT" or n == attempts:
+                    tries = f" ({n} attempts)" if n > 1 else ""
+                    raise LinkError(f"{what} failed{tries}: {reason}") from None
 
     async def arm(self) -> None:
-        await self._act("arm", self.action.arm())
+        await self._act("arm", self.action.arm)
 
     async def disarm(self) -> None:
-        await self._act("disarm", self.action.disarm())
+        await self._act("disarm", self.action.disarm)
 
     async def kill(self) -> None:
         """Force disarm (MAV_CMD_COMPONENT_ARM_DISARM, param2 21196): the motors stop at once,
         in the air too. Only for a vehicle that is already down (offboard.fly)."""
-        await self._act("kill (force disarm)", self.action.kill())
+        await self._act("kill (force disarm)", self.action.kill)
 
     async def takeoff(self, altitude: float) -> None:
-        await self._act("set takeoff altitude", self.action.set_takeoff_altitude(float(altitude)))
-        await self._act("takeoff", self.action.takeoff())
+        alt = float(altitude)
+        await self._act("set takeoff altitude", lambda: self.action.set_takeoff_altitude(alt))
+        await self._act("takeoff", self.action.takeoff)
 
     async def land(self) -> None:
-        await self._act("land", self.action.land())
+        await self._act("land", self.action.land)
 
     async def hold(self) -> None:
-        await self._act("hold", self.action.hold())
+        await self._act("hold", self.action.hold)
 
+    # offboard start / stop are not repeated here: the control loop owns their failure (a
+    # rejected start is a failsafe; a stop lost in a dead link ends at link_lost_time)
     async def start_offboard(self) -> None:
-        await self._act("offboard start", self.offboard.start())
+        await self._act("offboard start", self.offboard.start, repeat=False)
 
     async def stop_offboard(self) -> None:
         """Leave offboard; MAVSDK commands AUTO.LOITER (PX4 Hold)."""
-        await self._act("offboard stop", self.offboard.stop())
+        await self._act("offboard stop", self.offboard.stop, repeat=False)
 
     # ------------------------------------------------------------------ teardown
     def close(self) -> None:

@@ -146,3 +146,48 @@ def test_rate_lookahead_formula_makes_pxs_rate_loop_deliver_the_torque():
     assert np.allclose(achieved(tr), 1.0, atol=0.12)
     naive = tuple(inertia[i] / (0.15 * S[i]) for i in range(3))
     assert np.all(achieved(naive) < 0.85)
+
+
+def test_link_command_unanswered_is_sent_again_and_a_refusal_is_not():
+    """MavsdkLink._act: a TIMEOUT (MAVSDK's own retries all lost, as on a bursty radio: the
+    campaign's burst-loss flight gave up at start-up) is sent again, up to 3 in all; a refusal
+    (DENIED) is final at once; the error is one line saying how many attempts were made."""
+    import asyncio
+    import enum
+
+    from offboard.link.mavsdk_link import LinkError, MavsdkLink
+
+    class Result(enum.Enum):
+        TIMEOUT = 1
+        DENIED = 2
+
+    class Err(Exception):
+        def __init__(self, result):
+            super().__init__(result.name)
+            self.result = result
+
+    def command(answers):
+        calls = []
+
+        async def call():
+            calls.append(1)
+            a = answers[len(calls) - 1]
+            if a is not None:
+                raise Err(a)
+        return call, calls
+
+    link = MavsdkLink.__new__(MavsdkLink)
+    call, calls = command([Result.TIMEOUT, Result.TIMEOUT, None])
+    asyncio.run(link._act("arm", call))
+    assert len(calls) == 3
+    call, calls = command([Result.TIMEOUT] * 3)
+    with pytest.raises(LinkError, match=r"^arm failed \(3 attempts\): TIMEOUT$"):
+        asyncio.run(link._act("arm", call))
+    call, calls = command([Result.DENIED])
+    with pytest.raises(LinkError, match=r"^arm failed: DENIED$"):
+        asyncio.run(link._act("arm", call))
+    assert len(calls) == 1
+    call, calls = command([Result.TIMEOUT, None])
+    with pytest.raises(LinkError, match=r"^offboard stop failed: TIMEOUT$"):
+        asyncio.run(link._act("offboard stop", call, repeat=False))
+    assert len(calls) == 1
