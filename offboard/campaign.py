@@ -152,10 +152,7 @@ def read_events(path: Path) -> tuple[list[tuple[float, str]], bool]:
     return items, ok
 
 
-def check_logs(run_dir: Path, app_last_datagram: float | None) -> dict:
-    """Read flight.csv, events.txt and flight.tlog back; each: ok + a few facts."""
-    out: dict = {}
-    csv = run_dir / "flight.csv"
+def _check_csv(csv: Path) -> dict:
     try:
         import numpy as np
 
@@ -166,12 +163,23 @@ def check_logs(run_dir: Path, app_last_datagram: float | None) -> dict:
         # the last row parses and has its time; its values are what arrived (NaN when the
         # vehicle sent NaN: that is the log being faithful, not broken)
         last_ok = rows > 0 and math.isfinite(float(d["t"][-1]))
-        out["csv"] = {"ok": bool(last_ok), "rows": rows,
-                      "tracking_rows": int(np.sum(d["phase"] == "tracking")),
-                      "last_failsafe": str(d["failsafe"][-1]) if rows else ""}
+        return {"ok": bool(last_ok), "rows": rows,
+                "tracking_rows": int(np.sum(d["phase"] == "tracking")),
+                "last_failsafe": str(d["failsafe"][-1]) if rows else ""}
     except Exception as e:  # noqa: BLE001 - the point is to report an unreadable log
-        out["csv"] = {"ok": False, "error": f"{type(e).__name__}: {e}"}
+        return {"ok": False, "error": f"{type(e).__name__}: {e}"}
+
+
+def check_logs(run_dir: Path, app_last_datagram: float | None) -> dict:
+    """Read flight.csv, events.txt and flight.tlog back; each: ok + a few facts. An app that
+    stopped before arming (a one-line error at start-up) has no flight.csv, and owes none."""
+    out: dict = {}
+    csv = run_dir / "flight.csv"
     items, ev_ok = read_events(run_dir / "events.txt")
+    if not csv.exists() and ev_ok and items and not any(m == "armed" for _, m in items):
+        out["csv"] = {"ok": True, "rows": 0, "no_flight": True}
+    else:
+        out["csv"] = _check_csv(csv)
     out["events"] = {"ok": ev_ok and bool(items), "lines": len(items),
                      "last": items[-1][1] if items else None}
     tlog = run_dir / "flight.tlog"
@@ -504,7 +512,9 @@ def table_rows(rows: list[CaseResult]) -> list[dict]:
                     "rmse": "-" if r.rmse is None else f"{r.rmse:.4f}",
                     "react_s": "-" if r.react_s is None else f"{r.react_s:.2f}",
                     "vehicle": r.vehicle,
-                    "logs": "intact" if not bad else "BAD: " + ", ".join(bad),
+                    "logs": ("BAD: " + ", ".join(bad) if bad else
+                             "no flight (stopped before arming)"
+                             if r.logs.get("csv", {}).get("no_flight") else "intact"),
                     "vehicle_gap_ms": str(round((r.proxy.get("down") or {}).get(
                         "rx_gap_max_ms", 0.0))),
                     "load": "-" if r.load is None else f"{r.load:.1f}", "note": r.note})

@@ -18,9 +18,9 @@ SLOW_MODULES = frozenset({
     "test_app_compare", "test_app_demo", "test_app_failsafe", "test_app_flight_actuator",
     "test_app_flight_rates", "test_app_link_lost", "test_app_not_following",
     "test_app_output_refusal", "test_app_px4_native", "test_app_sigterm", "test_app_timing",
-    "test_app_cli_errors", "test_app_failsafe_flight", "test_bench", "test_conformance",
-    "test_examples", "test_px4_flight", "test_px4_sitl", "test_vehicle_lockstep",
-    "test_vehicle_mavsdk", "test_vehicle_robustness",
+    "test_app_cli_errors", "test_app_failsafe_flight", "test_bench", "test_campaign",
+    "test_conformance", "test_examples", "test_px4_flight", "test_px4_sitl",
+    "test_vehicle_lockstep", "test_vehicle_mavsdk", "test_vehicle_robustness",
 })
 
 

@@ -191,3 +191,15 @@ def test_link_command_unanswered_is_sent_again_and_a_refusal_is_not():
     with pytest.raises(LinkError, match=r"^offboard stop failed: TIMEOUT$"):
         asyncio.run(link._act("offboard stop", call, repeat=False))
     assert len(calls) == 1
+
+
+def test_check_logs_owes_no_flight_log_for_an_app_that_stopped_before_arming(tmp_path):
+    """offboard.campaign.check_logs: no flight.csv is fine before arming, lost after it."""
+    from offboard.campaign import check_logs
+
+    (tmp_path / "events.txt").write_text(
+        "[   0.010 s] connected to udpin://0.0.0.0:1: autopilot found in 1.72 s\n")
+    assert check_logs(tmp_path, None)["csv"] == {"ok": True, "rows": 0, "no_flight": True}
+    # armed, then no flight.csv: that is a lost log
+    (tmp_path / "events.txt").write_text("[   0.010 s] connected\n[   1.000 s] armed\n")
+    assert check_logs(tmp_path, None)["csv"]["ok"] is False

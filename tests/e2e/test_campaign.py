@@ -1,0 +1,30 @@
+"""`offboard campaign` end to end (bundled vehicle, real time): two cases that must fail safe,
+through the real CLI, proxy and vehicle, and the table they write."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+
+@pytest.mark.timeout(400)
+def test_campaign_loss30_and_outage2_fail_safe_with_logs_intact(tmp_path):
+    out = tmp_path / "c"
+    run = subprocess.run([sys.executable, "-m", "offboard.cli", "campaign", "--faults",
+                          "loss30,outage2", "--out", str(out)],
+                         capture_output=True, text=True, timeout=380)
+    assert run.returncode == 0, run.stderr[-2000:]
+    rows = {r["name"]: r for r in json.loads((out / "campaign.json").read_text())["rows"]}
+    assert set(rows) == {"loss30", "outage2"}
+    assert rows["loss30"]["end"].startswith("failsafe: link quality"), rows["loss30"]["end"]
+    assert rows["outage2"]["end"].startswith("failsafe: stale telemetry"), rows["outage2"]["end"]
+    # the stale hold (0.5 s) then the failsafe, timed from the cut
+    assert 0.4 < rows["outage2"]["react_s"] < 1.0, rows["outage2"]["react_s"]
+    for r in rows.values():
+        assert all(v["ok"] for v in r["logs"].values()), r["logs"]
+        assert "disarmed" in r["vehicle"], r["vehicle"]
+    md = (out / "campaign.md").read_text()
+    assert md.count("| intact |") == 2, md
