@@ -63,12 +63,22 @@ def _fly_through(tmp_path: Path, faults: DirectionFaults | None = None,
     return res, stats, marks, wall
 
 
-def test_ten_percent_loss_and_delay_completes(tmp_path):
+@pytest.mark.timeout(300)
+def test_ten_percent_loss_and_delay_completes_within_20_percent_of_clean(tmp_path):
+    """Issue 9's goal: 10 % loss each way and 20 +- 10 ms delay complete with total RMSe within
+    20 % of the clean flight (same vehicle seed, through the same proxy). Measured in the
+    campaign (windy, linkfault mission): clean 0.0565, faulted 0.0552. The 5 mm on top is
+    real-time run-to-run variation at this level; before the rate lookahead kept its margin
+    the faulted flight was 5-7x clean (a 2 Hz yaw limit cycle, psi 0.25-0.37 rad)."""
+    (tmp_path / "clean").mkdir()
+    clean, _, _, _ = _fly_through(tmp_path / "clean")
+    assert clean.end == "complete", clean.failsafe
     res, stats, _, _ = _fly_through(tmp_path, DirectionFaults(loss=0.1, delay_ms=20.0,
                                                               jitter_ms=10.0))
     assert res.end == "complete", res.failsafe
-    assert res.rmse is not None and math.isfinite(res.rmse["total"]) and \
-        res.rmse["total"] < 0.6, res.rmse
+    assert res.rmse is not None and math.isfinite(res.rmse["total"])
+    assert res.rmse["total"] <= 1.2 * clean.rmse["total"] + 0.005, (res.rmse, clean.rmse)
+    assert res.rmse["psi"] < 0.02, res.rmse  # no yaw limit cycle
     for d in ("up", "down"):
         s = stats[d]
         assert s["rx"] > 1000 and 0.07 < s["loss_rate"] < 0.13, (d, s)
