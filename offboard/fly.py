@@ -546,7 +546,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--timeout", type=float, default=10.0, help="connect timeout, s")
     p.add_argument("--rate-lookahead", choices=("autopilot", "gains"), default="autopilot",
                    help="rates output: body-rate lookahead t_r from the autopilot's MC_*RATE_* "
-                        "parameters (default) or from the gains file")
+                        "and MC_YAW_TQ_CUTOFF, shortened where an axis lacks gain margin "
+                        "(default), or the gains file's as is")
     add_common(p)
 
 
