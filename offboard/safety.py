@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from offboard.config import CONFIG_DIR, Section, resolve
+from offboard.model import wrap_angle
 from offboard.types import Command, Measurement
 
 APP_DIR = CONFIG_DIR / "app"
@@ -40,7 +41,7 @@ class SafetyLimits:
     follow_*: the not-following check (FollowCheck): follow_error rad (filtered roll/pitch
     error limit), follow_filter s (its low-pass time constant), follow_time s (how long the
     limit must be exceeded), follow_mode_time s (tracking while the autopilot reports a mode
-    other than OFFBOARD).
+    other than OFFBOARD), follow_yaw_error rad (filtered heading error limit).
     link_*: the link-quality check (offboard/link/probe.py): link_probe_rate Hz of TIMESYNC
     round trips (0: off), link_window s, link_reply_timeout s, link_max_loss (0..1) of
     round trips lost over the window."""
@@ -60,6 +61,7 @@ class SafetyLimits:
     follow_filter: float = 0.3
     follow_time: float = 1.0
     follow_mode_time: float = 2.0
+    follow_yaw_error: float = math.radians(30.0)
     link_probe_rate: float = 20.0
     link_window: float = 3.0
     link_reply_timeout: float = 0.5
@@ -87,6 +89,7 @@ def load_safety(path: str | Path = "default") -> SafetyLimits:
     f_filter = fo.number("filter_time", 0.3, min=0.0, max=5.0)
     f_time = fo.number("hold_time", 1.0, positive=True, max=10.0)
     f_mode = fo.number("mode_time", 2.0, min=1.05, max=10.0)  # > PX4's 1 Hz HEARTBEAT period
+    f_yaw = fo.number("yaw_error", 30.0, positive=True, max=180.0)
     fo.done()
     lq = s.section("link_quality", {})
     lq_rate = lq.number("probe_rate", 20.0, min=0.0, max=100.0)
@@ -103,7 +106,7 @@ def load_safety(path: str | Path = "default") -> SafetyLimits:
         land_timeout=s.number("land_timeout", 60.0, positive=True),
         prestream_time=s.number("prestream_time", 1.5, min=1.05),
         follow_error=math.radians(f_err), follow_filter=f_filter, follow_time=f_time,
-        follow_mode_time=f_mode,
+        follow_mode_time=f_mode, follow_yaw_error=math.radians(f_yaw),
         link_probe_rate=lq_rate, link_window=lq_window, link_reply_timeout=lq_timeout,
         link_max_loss=lq_loss,
         source=str(p),
@@ -132,8 +135,12 @@ class FollowCheck:
        hold the commanded attitude (e.g. hovering on a hold reference) is not flagged: it is
        not unsafe yet, and the position error then grows the command until it trips.
 
+    3. heading: wrap(psi_r - psi) through the same filter, limit limits.follow_yaw_error for
+       limits.follow_time s: a vehicle that does not follow our yaw (rates ignored on one axis,
+       a reversed yaw motor) turns away while roll and pitch look fine.
+
     update() returns None or a pilot-readable reason; `stat` holds the last filtered error
-    (rad, roll and pitch), for logs and margins.
+    (rad, roll, pitch and heading), for logs and margins.
 
     Measured margins (largest filtered error held for 1 s in the tracking window, replayed
     from flight.csv): PX4 SITL v1.17dev, rates output, hold_circle_hold 3.3 deg; bundled
@@ -146,9 +153,10 @@ class FollowCheck:
         self.reset()
 
     def reset(self) -> None:
-        self.stat = [0.0, 0.0]
+        self.stat = [0.0, 0.0, 0.0]
         self._t: float | None = None
         self._over_since: float | None = None
+        self._yaw_since: float | None = None
         self._mode_since: float | None = None
 
     def update(self, t: float, attitude_cmd, euler, mode: str | None,
@@ -178,6 +186,9 @@ class FollowCheck:
         f = self.stat
         f[0] += a * (e_roll - f[0])
         f[1] += a * (e_pitch - f[1])
+        reason = self._heading(t, a, attitude_cmd, euler)
+        if reason is not None:
+            return reason
         worst = max(abs(f[0]), abs(f[1]))
         if worst <= lim.follow_error:
             self._over_since = None
@@ -192,6 +203,29 @@ class FollowCheck:
                 f"{math.degrees(float(euler[i])):.1f} deg (filtered error "
                 f"{math.degrees(abs(f[i])):.1f} deg > {math.degrees(lim.follow_error):g} deg "
                 f"for {t - self._over_since:.1f} s)")
+
+
+    def _heading(self, t: float, a: float, attitude_cmd, euler) -> str | None:
+        """Check 3 (class docstring); skipped when no heading is given."""
+        if len(attitude_cmd) < 3 or len(euler) < 3:
+            return None
+        e = wrap_angle(float(attitude_cmd[2]) - float(euler[2]))
+        if not math.isfinite(e):
+            return None
+        f = self.stat
+        f[2] += a * (e - f[2])
+        if abs(f[2]) <= self.limits.follow_yaw_error:
+            self._yaw_since = None
+            return None
+        self._yaw_since = t if self._yaw_since is None else self._yaw_since
+        if t - self._yaw_since < self.limits.follow_time:
+            return None
+        lim = math.degrees(self.limits.follow_yaw_error)
+        return (f"vehicle not following setpoints: commanded heading "
+                f"{math.degrees(float(attitude_cmd[2])):.1f} deg, measured "
+                f"{math.degrees(float(euler[2])):.1f} deg (filtered error "
+                f"{math.degrees(abs(f[2])):.1f} deg > {lim:g} deg for "
+                f"{t - self._yaw_since:.1f} s)")
 
 
 #: ESTIMATOR_STATUS_FLAGS (MAVLink common.xml) the position-tracking controller needs; PX4's EKF2

@@ -17,6 +17,7 @@ following:              # the vehicle follows our setpoints (offboard/safety.py 
   filter_time: 0.3      # s, time constant of that low-pass
   hold_time: 1.0        # s above attitude_error -> failsafe "vehicle not following setpoints"
   mode_time: 2.0        # s tracking while the autopilot reports a mode other than OFFBOARD (PX4 heartbeat 1 Hz)
+  yaw_error: 30.0       # deg, low-pass filtered |commanded - measured| heading, same filter and hold_time (normal: <= 2.6 held 1 s, PX4 SITL literal mission)
 link_quality:           # round trips to the autopilot (TIMESYNC, offboard/link/probe.py), any phase of the loop
   probe_rate: 20.0      # Hz (0: off)
   window: 3.0           # s of probes judged together

@@ -25,21 +25,26 @@ pytestmark = pytest.mark.timeout(150)
 NOT_FOLLOWING = "vehicle not following setpoints: "
 
 
-def sustained_error(log_path: str, limits: SafetyLimits) -> float:
-    """The largest filtered roll/pitch error (rad) that FollowCheck saw held for
-    limits.follow_time s in the log's tracking window (replayed from the logged commanded and
-    measured attitude): the level a threshold must exceed not to trip on this flight."""
+def sustained_error(log_path: str, limits: SafetyLimits) -> tuple[float, float]:
+    """The largest filtered roll/pitch error and heading error (rad) that FollowCheck saw held
+    for limits.follow_time s in the log's tracking window (replayed from the logged commanded
+    and measured attitude): the levels a threshold must exceed not to trip on this flight."""
     d = read_log(log_path)
     fc = FollowCheck(limits)
     sel = np.flatnonzero(d["phase"] == "tracking")
-    v = []
+    v, h = [], []
     for i in sel:
-        fc.update(d["t_vehicle"][i], (d["phi_v"][i], d["theta_v"][i]),
-                  (d["phi"][i], d["theta"][i]), "OFFBOARD")
+        fc.update(d["t_vehicle"][i], (d["phi_v"][i], d["theta_v"][i], d["psir"][i]),
+                  (d["phi"][i], d["theta"][i], d["psi"][i]), "OFFBOARD")
         v.append(max(abs(fc.stat[0]), abs(fc.stat[1])))
-    t, v = d["t_vehicle"][sel], np.array(v)
+        h.append(abs(fc.stat[2]))
+    t = d["t_vehicle"][sel]
     end = np.searchsorted(t, t + limits.follow_time)
-    return max(float(v[i:end[i]].min()) for i in range(len(t)) if end[i] < len(t))
+
+    def held(x):
+        x = np.asarray(x)
+        return max(float(x[i:end[i]].min()) for i in range(len(t)) if end[i] < len(t))
+    return held(v), held(h)
 
 
 # ------------------------------------------------------------------ unit
@@ -66,6 +71,27 @@ def test_short_transients_and_other_phases_do_not_trip():
     assert fc.update(10.0, (1.0, 1.0), (0.0, 0.0, 0.0), "AUTO.LOITER", tracking=False) is None
 
 
+def test_heading_error_trips_after_hold_time_and_roll_pitch_alone_skip_it():
+    lim = SafetyLimits(follow_yaw_error=math.radians(30.0), follow_filter=0.3, follow_time=1.0)
+    fc = FollowCheck(lim)
+    reason, t = None, 0.0
+    while reason is None and t < 5.0:  # commanded heading 60 deg, the vehicle stays at 0
+        reason = fc.update(t, (0.0, 0.0, math.radians(60.0)), (0.0, 0.0, 0.0), "OFFBOARD")
+        t += 0.004
+    assert reason is not None and reason.startswith(
+        NOT_FOLLOWING + "commanded heading 60.0 deg, measured 0.0 deg"), reason
+    # filter reaches 30 deg after 0.3 ln 2 = 0.21 s, then 1.0 s of hold
+    assert 1.15 < t < 1.3, t
+    # +179 deg against -179 deg is 2 deg of heading error, not 358
+    fc = FollowCheck(lim)
+    for k in range(1000):
+        assert fc.update(k * 0.004, (0.0, 0.0, math.radians(179.0)),
+                         (0.0, 0.0, math.radians(-179.0)), "OFFBOARD") is None
+    fc = FollowCheck(lim)  # no heading given: nothing to check
+    assert all(fc.update(k * 0.004, (0.0, 0.0), (0.0, 0.0), "OFFBOARD") is None
+               for k in range(1000))
+
+
 def test_mode_other_than_offboard_trips_after_mode_time():
     fc = FollowCheck(SafetyLimits(follow_mode_time=2.0))
     assert fc.update(0.0, (0.0, 0.0), (0.0, 0.0, 0.0), None) is None  # mode not known yet
@@ -80,6 +106,7 @@ def test_mode_other_than_offboard_trips_after_mode_time():
     ("following: {hold_time: 0}", "following.hold_time: expected a number > 0"),
     ("following: {mode_time: 0.5}", "following.mode_time: expected a number >= 1.05"),
     ("following: {attitude_eror: 10}", "following.attitude_eror: unknown key"),
+    ("following: {yaw_error: 0}", "following.yaw_error: expected a number > 0"),
 ])
 def test_following_config_errors_are_one_line(tmp_path, text, msg):
     p = tmp_path / "bad.yaml"
@@ -134,5 +161,6 @@ def test_normal_windy_flight_does_not_trip(tmp_path):
         res = fly_against(ep, tmp_path, mission="hold_circle_hold")
     assert res.end == "complete", res.failsafe
     lim = load_safety("lockstep")
-    level = sustained_error(res.log, lim)  # measured 1.5 deg (threshold 12)
+    level, heading = sustained_error(res.log, lim)  # measured 1.5 deg (threshold 12)
     assert level < 0.5 * lim.follow_error, math.degrees(level)  # margin >= 2x
+    assert heading < 0.5 * lim.follow_yaw_error, math.degrees(heading)
