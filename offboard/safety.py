@@ -135,7 +135,7 @@ class FollowCheck:
        hold the commanded attitude (e.g. hovering on a hold reference) is not flagged: it is
        not unsafe yet, and the position error then grows the command until it trips.
 
-    3. heading: wrap(psi_r - psi) through the same filter, limit limits.follow_yaw_error for
+    3. heading: |wrap(psi_r - psi)| through the same filter, limit limits.follow_yaw_error for
        limits.follow_time s: a vehicle that does not follow our yaw (rates ignored on one axis,
        a reversed yaw motor) turns away while roll and pitch look fine.
 
@@ -209,7 +209,9 @@ class FollowCheck:
         """Check 3 (class docstring); skipped when no heading is given."""
         if len(attitude_cmd) < 3 or len(euler) < 3:
             return None
-        e = wrap_angle(float(attitude_cmd[2]) - float(euler[2]))
+        # |error|, not the signed one: a vehicle spinning away wraps through +-180 deg, and a
+        # signed filter would average that to nothing (seen with a reversed yaw)
+        e = abs(wrap_angle(float(attitude_cmd[2]) - float(euler[2])))
         if not math.isfinite(e):
             return None
         f = self.stat

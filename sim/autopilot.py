@@ -187,6 +187,10 @@ class Autopilot:
         #: AUTO.LOITER does, holding where offboard started: a vehicle that silently does
         #: not follow the app (what the app's not-following check must catch)
         self.ignore_offboard_setpoints = False
+        #: test hook: in OFFBOARD, fly body-rate setpoints with the yaw rate's sign flipped (a
+        #: reversed yaw: props on the wrong motors, a yaw-direction misconfiguration): the
+        #: heading runs away while roll and pitch follow (the app's heading check must catch it)
+        self.invert_yaw = False
         self.stats: dict[str, int] = {"setpoints": 0, "rejected": 0, "rejected_nonfinite": 0,
                                       "rejected_range": 0, "clamped": 0}
         self._texts: list[tuple[int, str]] = []
@@ -501,7 +505,8 @@ class Autopilot:
                                                       float(sp.controls[3]))
                 return thrust, torque
             if isinstance(sp, RatesSetpoint):
-                return self._rates(dt, st, q, sp.rates, sp.thrust)
+                rates = sp.rates * np.array([1.0, 1.0, -1.0]) if self.invert_yaw else sp.rates
+                return self._rates(dt, st, q, rates, sp.thrust)
             if isinstance(sp, AttitudeSetpoint):
                 rates = self.att_ctl.update(q, sp.q)
                 if sp.body_rates is not None:

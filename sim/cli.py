@@ -77,6 +77,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--ignore-setpoints", action="store_true",
                    help="test: in OFFBOARD, accept setpoints but hold position instead of "
                         "flying them (a vehicle that silently does not follow)")
+    p.add_argument("--invert-yaw", action="store_true",
+                   help="test: in OFFBOARD, fly body-rate setpoints with the yaw rate reversed "
+                        "(a vehicle whose heading runs away)")
     p.add_argument("--ready-json", action="store_true", help=argparse.SUPPRESS)
     p.add_argument("--json", action="store_true", help="print the exit statistics as JSON")
 
@@ -91,7 +94,7 @@ def options_from_args(args: argparse.Namespace):
         port_offboard=args.port_offboard, port_gcs=args.port_gcs,
         local_port_offboard=args.local_port_offboard, local_port_gcs=args.local_port_gcs,
         gcs=not args.no_gcs, params_file=args.params,
-        ignore_setpoints=args.ignore_setpoints,
+        ignore_setpoints=args.ignore_setpoints, invert_yaw=args.invert_yaw,
         **({} if args.px4_version is None else {"px4_version": args.px4_version}))
 
 

@@ -106,6 +106,7 @@ class VehicleOptions:
     quiet: bool = True
     px4_version: str = DEFAULT_PX4_VERSION
     ignore_setpoints: bool = False
+    invert_yaw: bool = False
 
     @property
     def px4_version_tuple(self) -> tuple[int, int, int]:
@@ -244,6 +245,7 @@ class Vehicle:
         self.params.values["MAV_SYS_ID"] = float(opts.system_id)
         self.autopilot = ap_mod.Autopilot(self.airframe, self.params.values)
         self.autopilot.ignore_offboard_setpoints = bool(opts.ignore_setpoints)
+        self.autopilot.invert_yaw = bool(opts.invert_yaw)
         self.px4_version = opts.px4_version_tuple
         # PX4 >= 1.14 has no SET_ACTUATOR_CONTROL_TARGET handler (see PX4_NO_ACTUATOR_OFFBOARD)
         self.follows_actuator = self.px4_version[:2] < PX4_NO_ACTUATOR_OFFBOARD

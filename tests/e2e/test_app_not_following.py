@@ -137,6 +137,26 @@ def test_vehicle_holding_instead_of_following_fails_safe(tmp_path):
     assert_log_intact(res.log)
 
 
+def test_vehicle_whose_heading_runs_away_fails_safe(tmp_path):
+    """A reversed yaw (the vehicle flies our yaw rate with the sign flipped): roll and pitch
+    follow, the heading diverges; the heading check must end it."""
+    with vehicle(invert_yaw=True) as ep:
+        res = fly_against(ep, tmp_path, mission="square", output="rates")
+        assert vehicle_safe(ep)
+    assert res.end == "failsafe", res.failsafe
+    assert res.failsafe.startswith(NOT_FOLLOWING + "commanded heading "), res.failsafe
+    # calm air leaves the unstable heading at rest until the square's first corner disturbs
+    # it; then it diverges in ~3 s. The check fires 1-2 s after the error passed 30 deg (the
+    # filter, then the 1 s hold), before the spinning vehicle tips over (tilt failsafe: 1 s
+    # later without the heading check)
+    d = assert_log_intact(res.log)
+    trk = d["phase"] == "tracking"
+    err = np.abs((d["psir"][trk] - d["psi"][trk] + np.pi) % (2 * np.pi) - np.pi)
+    t30 = float(d["t"][trk][np.argmax(err > math.radians(30.0))])
+    assert 0.9 < res.track_time - t30 < 2.0, (t30, res.track_time)
+    assert any("landed" in m for _, m in res.events)
+
+
 def test_px4_1_17_ignoring_actuator_fails_safe(tmp_path, monkeypatch):
     import offboard.fly
 
