@@ -48,7 +48,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
 
-from offboard.config import REPO_ROOT, ConfigError
+from offboard.config import CONFIG_DIR, REPO_ROOT, ConfigError, Section
 
 ENV_VAR = "PX4_SITL"
 DEFAULT_LAUNCHER = REPO_ROOT.parent / "shared" / "px4-sitl" / "run"
@@ -63,6 +63,29 @@ _ANSI = re.compile(r"\x1b\[[0-9;]*m")
 
 class Px4SitlError(RuntimeError):
     """PX4 SITL did not start or stop as expected; str() is one line for the user."""
+
+
+#: PX4 parameters set on every SITL start (config/sim/px4_sitl.yaml: SIH's sensor noise for EKF2)
+SITL_PARAMS_FILE = CONFIG_DIR / "sim" / "px4_sitl.yaml"
+
+
+def load_sitl_params(path: str | Path = SITL_PARAMS_FILE) -> dict[str, float]:
+    """{PX4 name: value} from a px4_sitl.yaml (one-line ConfigError on a bad file)."""
+    s = Section.from_file(Path(path))
+    sec = s.section("params")
+    out = {}
+    for name in list(sec.data):
+        sec.check(name, re.fullmatch(r"[A-Z][A-Z0-9_]{0,15}", str(name)) is not None,
+                  "expected a PX4 parameter name (A-Z, 0-9, _; at most 16 characters)")
+        out[str(name)] = sec.number(name)
+    sec.done()
+    s.done()
+    return out
+
+
+def param_environment(params: dict[str, float]) -> dict[str, str]:
+    """PX4_PARAM_<NAME>=value: PX4's rcS sets each after the airframe, before EKF2 starts."""
+    return {f"PX4_PARAM_{k}": f"{float(v):g}" for k, v in params.items()}
 
 
 # --------------------------------------------------------------------------------- discovery
@@ -321,7 +344,8 @@ def px4_sitl(instance: int | None = None, workdir: str | Path | None = None, spe
              ready_timeout: float = 60.0, launcher: Px4Launcher | None = None,
              ulog_dest: str | Path | None = None, keep_workdir: bool = True,
              instances: Iterable[int] = DEFAULT_INSTANCES,
-             check_ulog: bool = True, sigint_timeout: float = 15.0) -> Iterator[Px4Sitl]:
+             check_ulog: bool = True, sigint_timeout: float = 15.0,
+             params: dict[str, float] | None = None) -> Iterator[Px4Sitl]:
     """Start PX4 SITL, wait until it can arm, yield a Px4Sitl, stop it on exit.
 
     instance: PX4 instance N (None: the first free one of `instances`). workdir: PX4's working
@@ -332,8 +356,9 @@ def px4_sitl(instance: int | None = None, workdir: str | Path | None = None, spe
     stopped. keep_workdir: False deletes a temporary workdir after that copy (a workdir the
     caller gave is never deleted). check_ulog: verify the newest ULog is complete after
     shutdown (result in .ulog_ok). sigint_timeout: s PX4 gets to shut down cleanly after
-    SIGINT before SIGTERM. Raises Px4SitlError (one line) if PX4 fails to start,
-    ConfigError if no PX4 SITL is configured.
+    SIGINT before SIGTERM. params: PX4 parameters set at boot (None: config/sim/px4_sitl.yaml,
+    SIH's sensor noise for EKF2; {}: PX4's defaults). Raises Px4SitlError (one line) if PX4
+    fails to start, ConfigError if no PX4 SITL is configured.
     """
     if launcher is None:
         launcher = find_px4_sitl()
@@ -350,6 +375,8 @@ def px4_sitl(instance: int | None = None, workdir: str | Path | None = None, spe
     wd = wd.resolve()
     wd.mkdir(parents=True, exist_ok=True)
     argv, extra_env = launcher.command(instance, wd, speed)
+    extra_env = {**extra_env, **param_environment(load_sitl_params() if params is None
+                                                  else params)}
     with open(wd / "px4.out", "wb") as out:
         t_start = time.monotonic()
         # own session/process group: a Ctrl-C in our terminal reaches only us (we then stop PX4

@@ -226,6 +226,10 @@ def test_px4_stops_cleanly_and_its_ulog_aligns_with_the_app_log(px4):
     assert max(abs(v) for v in e["mean"][:2]) < 0.5  # horizontal EKF error standing still
     params = ulog.ulog_params(path)
     assert params["MAV_SYS_ID"] == px4.system_id and params["SYS_AUTOSTART"] == 10040
+    # SIH's sensor noise told to EKF2 at boot (config/sim/px4_sitl.yaml, PX4_PARAM_*)
+    from offboard.px4_sitl import load_sitl_params
+    for name, value in load_sitl_params().items():
+        assert params[name] == pytest.approx(value, rel=1e-6), (name, params[name])
     print(f"\nPX4 ready after {px4.ready_after:.1f} s, stopped in {stop_s:.2f} s; "
           f"alignment {a}; origin offset {np.round(e['origin_offset'], 3)} m; "
           f"est-gt on ground mean raw {np.round(e['mean_raw'], 3)} / EKF frame "

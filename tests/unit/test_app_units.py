@@ -203,3 +203,22 @@ def test_check_logs_owes_no_flight_log_for_an_app_that_stopped_before_arming(tmp
     # armed, then no flight.csv: that is a lost log
     (tmp_path / "events.txt").write_text("[   0.010 s] connected\n[   1.000 s] armed\n")
     assert check_logs(tmp_path, None)["csv"]["ok"] is False
+
+
+@pytest.mark.parametrize("text, msg", [
+    ("params: {EKF2_GYR_NOISE: fast}", "params.EKF2_GYR_NOISE: expected a number"),
+    ("params: {ekf2_gyr_noise: 0.09}", "params.ekf2_gyr_noise: expected a PX4 parameter name"),
+    ("parms: {EKF2_GYR_NOISE: 0.09}", "params"),
+])
+def test_px4_sitl_params_file_errors_are_one_line(tmp_path, text, msg):
+    from offboard.config import ConfigError
+    from offboard.px4_sitl import load_sitl_params, param_environment
+
+    p = tmp_path / "px4_sitl.yaml"
+    p.write_text(text + "\n")
+    with pytest.raises(ConfigError) as e:
+        load_sitl_params(p)
+    assert msg in str(e.value) and "\n" not in str(e.value) and str(p) in str(e.value)
+    # the shipped file: SIH's noise, as PX4_PARAM_* for rcS
+    env = param_environment(load_sitl_params())
+    assert env["PX4_PARAM_EKF2_GYR_NOISE"] == "0.09" and env["PX4_PARAM_EKF2_ACC_NOISE"] == "1"
