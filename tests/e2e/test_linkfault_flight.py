@@ -136,3 +136,19 @@ def test_thirty_percent_loss_fails_safe_on_link_quality(tmp_path):
     assert wall < 60.0
     d = assert_log_intact(res.log)
     assert str(d["failsafe"][-1]).startswith("link quality")
+
+
+def test_duplicated_and_reordered_datagrams_fly_on_and_the_old_samples_are_dropped(tmp_path):
+    """5 % duplicated and 5 % held 8 ms (overtaken by later ones) each way: the flight completes
+    and tracks as a clean flight does, and the ATTITUDE samples older
+    than the newest (the duplicates and the overtaken) are ignored and said so in events.txt.
+    Bound: total < 0.1 (~2x a clean flight of the campaign's mission, 0.056), yaw < 0.02 rad."""
+    res, stats, _, _ = _fly_through(tmp_path, DirectionFaults(dup=0.05, reorder=0.05,
+                                                              reorder_ms=8.0))
+    assert res.end == "complete", res.failsafe
+    for d in ("up", "down"):
+        assert stats[d]["duplicated"] > 50 and stats[d]["reordered"] > 50, (d, stats[d])
+    assert res.timing["attitude_out_of_order"] > 50, res.timing
+    assert any(m.startswith("telemetry: ignored") for _, m in res.events)
+    assert res.rmse["total"] < 0.1 and res.rmse["psi"] < 0.02, res.rmse
+    assert_log_intact(res.log)
