@@ -335,20 +335,12 @@ class MavsdkLink:
             getattr(self, name).listen(loop, cb)
 
     async def set_rates(self, hz: float) -> None:
-        """Ask for attitude, angular velocity and local position at hz (SET_MESSAGE_INTERVAL).
-        Each request is tried `attempts` times: on a lossy radio MAVSDK's own retries of one
-        command can all be lost (burst loss in the fault campaign made the app give up here)."""
-        attempts = 3
+        """Ask for attitude, angular velocity and local position at hz (SET_MESSAGE_INTERVAL),
+        each request re-sent if unanswered (_act: burst loss in the fault campaign lost all of
+        MAVSDK's own retries of one and the app gave up here)."""
         for f in (self.telemetry.set_rate_attitude_euler,
                   self.telemetry.set_rate_position_velocity_ned):
-            for n in range(1, attempts + 1):
-                try:
-                    await f(hz)
-                    break
-                except Exception as e:  # noqa: BLE001 - reported, not fatal
-                    if n == attempts:
-                        raise LinkError(f"cannot set telemetry rate to {hz:g} Hz ({attempts} "
-                                        f"attempts): {e}") from None
+            await self._act(f"setting the telemetry rate to {hz:g} Hz", lambda f=f: f(hz))
         self.request_message_rate(ESTIMATOR_STATUS_ID, ESTIMATOR_STATUS_HZ)
 
     def request_message_rate(self, msg_id: int, hz: float, copies: int = 3) -> None:
