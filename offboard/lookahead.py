@@ -120,7 +120,8 @@ def fit_lookahead(params: dict[str, float], airframe: Airframe,
     cutoff = float(params.get(YAW_CUTOFF_PARAM, 0.0) or 0.0)
     motor = float(airframe.motor_time_constant)
     yaw_filter = 1.0 / (2.0 * math.pi * cutoff) if cutoff > 0 else 0.0
-    lags = ((motor,), (motor,), (motor, yaw_filter))
+    lags = tuple(tuple(t for t in lag if t > 0) for lag in
+                 ((motor,), (motor,), (motor, yaw_filter)))
     margins, scales = [], []
     for i in range(3):
         k1, k2 = gains[i]
@@ -128,6 +129,5 @@ def fit_lookahead(params: dict[str, float], airframe: Airframe,
         margins.append(m)
         scales.append(min(1.0, 10.0 ** ((m - min_margin_db) / 20.0)))
     t_r = tuple(f * s for f, s in zip(full, scales, strict=True))
-    clean = tuple(tuple(t for t in lag if t > 0) for lag in lags)
-    return LookaheadFit(full, tuple(margins), tuple(scales), t_r, clean,  # type: ignore[arg-type]
+    return LookaheadFit(full, tuple(margins), tuple(scales), t_r, lags,  # type: ignore[arg-type]
                         latency, min_margin_db)

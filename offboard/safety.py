@@ -204,7 +204,6 @@ class FollowCheck:
                 f"{math.degrees(abs(f[i])):.1f} deg > {math.degrees(lim.follow_error):g} deg "
                 f"for {t - self._over_since:.1f} s)")
 
-
     def _heading(self, t: float, a: float, attitude_cmd, euler) -> str | None:
         """Check 3 (class docstring); skipped when no heading is given."""
         if len(attitude_cmd) < 3 or len(euler) < 3:
