@@ -317,9 +317,30 @@ def _stop_group(proc: subprocess.Popen, sigint_timeout: float, sigterm_timeout: 
         t_end = time.monotonic() + timeout
         while not _exited(proc.pid) and time.monotonic() < t_end:
             time.sleep(0.05)
-    # the leader has exited (zombie) or was killed: sweep helpers it may have left in its group
+    # the leader has exited (zombie) or was killed: sweep helpers it may have left in its group,
+    # and wait until they are gone (SIGKILL is delivered when the victim next runs: on a busy
+    # host a swept helper was still listed as running right after killpg returned)
     _signal_group(pgid, signal.SIGKILL)
+    t_end = time.monotonic() + 2.0
+    while group_members(pgid) and time.monotonic() < t_end:
+        time.sleep(0.02)
     return proc.wait()
+
+
+def group_members(pgid: int) -> list[int]:
+    """Live (non-zombie) processes whose process group is pgid (read from /proc)."""
+    out = []
+    for d in Path("/proc").iterdir():
+        if not d.name.isdigit():
+            continue
+        try:
+            stat = (d / "stat").read_text()
+        except OSError:
+            continue
+        fields = stat[stat.rfind(")") + 2:].split()
+        if int(fields[2]) == pgid and fields[0] != "Z":
+            out.append(int(d.name))
+    return out
 
 
 def _wait_ready(px4: Px4Sitl, timeout: float, t_start: float) -> None:

@@ -23,6 +23,7 @@ from offboard.px4_sitl import (
     Px4Launcher,
     Px4SitlError,
     find_px4_sitl,
+    group_members,
     instance_free,
     px4_sitl,
 )
@@ -35,22 +36,6 @@ def _script(tmp_path: Path, body: str, name: str = "fake-px4") -> Px4Launcher:
     p.write_text("#!/bin/sh\n" + body + "\n")
     p.chmod(0o755)
     return Px4Launcher("script", p)
-
-
-def _group_members(pgid: int) -> list[int]:
-    """Live (non-zombie) processes whose process group is pgid."""
-    out = []
-    for d in Path("/proc").iterdir():
-        if not d.name.isdigit():
-            continue
-        try:
-            stat = (d / "stat").read_text()
-        except OSError:
-            continue
-        fields = stat[stat.rfind(")") + 2:].split()
-        if int(fields[2]) == pgid and fields[0] != "Z":
-            out.append(int(d.name))
-    return out
 
 
 # ------------------------------------------------------------------------------ discovery
@@ -130,7 +115,7 @@ def test_exit_before_ready_is_one_line_with_output_and_leaves_no_process(tmp_pat
     msg = str(e.value)
     assert "\n" not in msg and "status 3" in msg and "boom" in msg
     pid = int((tmp_path / "w" / "px4.pid").read_text())
-    assert _group_members(pid) == []
+    assert group_members(pid) == []
 
 
 def test_no_ready_within_timeout_escalates_to_sigterm(tmp_path, px4_instances):
@@ -143,7 +128,7 @@ def test_no_ready_within_timeout_escalates_to_sigterm(tmp_path, px4_instances):
         pass
     assert time.monotonic() - t0 < 5.0
     pid = int((tmp_path / "w" / "px4.pid").read_text())
-    assert _group_members(pid) == []
+    assert group_members(pid) == []
 
 
 # ---------------------------------------------------------------------- real PX4 SITL
@@ -202,7 +187,7 @@ def test_px4_stops_cleanly_and_its_ulog_aligns_with_the_app_log(px4):
     t0 = time.monotonic()
     assert px4.stop() == 0
     stop_s = time.monotonic() - t0
-    assert _group_members(px4.process.pid) == []
+    assert group_members(px4.process.pid) == []
     assert not any(str(px4.workdir) in _cmdline(p) for p in _all_pids())
     path = px4.newest_ulog()
     assert path is not None and path.stat().st_size > 100_000
