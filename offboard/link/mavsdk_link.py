@@ -461,10 +461,12 @@ class MavsdkLink:
             AccelerationNed(a[0], a[1], a[2]))
 
     # ------------------------------------------------------------------ actions
-    async def _act(self, what: str, call, repeat: bool = True, attempts: int = 3) -> None:
+    async def _act(self, what: str, call, repeat: bool = True, attempts: int = 3,
+                   lost: tuple[str, ...] = ("TIMEOUT",)) -> None:
         """Send a MAVSDK command (call: a function returning its coroutine). With repeat, one
-        left unanswered (TIMEOUT: MAVSDK's own retries all lost, as on a bursty radio) is sent
-        again, up to `attempts` in all: only for commands harmless to repeat."""
+        whose result says it was lost (`lost`: TIMEOUT, MAVSDK's own retries all lost, as on a
+        bursty radio) is sent again, up to `attempts` in all: only for commands harmless to
+        repeat."""
         for n in range(1, attempts + 1):
             try:
                 await call()
@@ -472,7 +474,7 @@ class MavsdkLink:
             except Exception as e:  # ActionError / OffboardError carry the MAVSDK result
                 res = getattr(e, "result", None)
                 reason = res.name if res is not None else str(e)
-                if not repeat or reason != "TIMEOUT" or n == attempts:
+                if not repeat or reason not in lost or n == attempts:
                     tries = f" ({n} attempts)" if n > 1 else ""
                     raise LinkError(f"{what} failed{tries}: {reason}") from None
 
@@ -489,7 +491,10 @@ class MavsdkLink:
 
     async def takeoff(self, altitude: float) -> None:
         alt = float(altitude)
-        await self._act("set takeoff altitude", lambda: self.action.set_takeoff_altitude(alt))
+        # a parameter set (MIS_TAKEOFF_ALT) whose PARAM_VALUE echo was lost is PARAMETER_ERROR
+        # (seen at 30 % loss each way); setting it again is harmless
+        await self._act("set takeoff altitude", lambda: self.action.set_takeoff_altitude(alt),
+                        lost=("TIMEOUT", "PARAMETER_ERROR"))
         await self._act("takeoff", self.action.takeoff)
 
     async def land(self) -> None:

@@ -160,6 +160,7 @@ def test_link_command_unanswered_is_sent_again_and_a_refusal_is_not():
     class Result(enum.Enum):
         TIMEOUT = 1
         DENIED = 2
+        PARAMETER_ERROR = 3
 
     class Err(Exception):
         def __init__(self, result):
@@ -187,6 +188,9 @@ def test_link_command_unanswered_is_sent_again_and_a_refusal_is_not():
     with pytest.raises(LinkError, match=r"^arm failed: DENIED$"):
         asyncio.run(link._act("arm", call))
     assert len(calls) == 1
+    call, calls = command([Result.PARAMETER_ERROR, None])  # a lost parameter echo, if said so
+    asyncio.run(link._act("set takeoff altitude", call, lost=("TIMEOUT", "PARAMETER_ERROR")))
+    assert len(calls) == 2
     call, calls = command([Result.TIMEOUT, None])
     with pytest.raises(LinkError, match=r"^offboard stop failed: TIMEOUT$"):
         asyncio.run(link._act("offboard stop", call, repeat=False))
