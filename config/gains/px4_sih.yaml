@@ -1,15 +1,16 @@
 # EHGO-RLS-DI / EHGO-FL gains for flying PX4 (v1.14+, rates output) on PX4's SIH quadrotor
-# (config/airframes/px4_sih.yaml). The paper's hardware set (paper_hw) with three changes, each
-# forced by what PX4 is, not tuned toward a number:
+# (config/airframes/px4_sih.yaml). The paper's hardware set (paper_hw) with these changes, each
+# forced by what PX4 and this vehicle are (1-3) or by what the paper's gains leave unused (4-5):
 #
-# 1. Observer. PX4's EKF velocity wanders 0.16-0.24 m/s (std) away from both the time derivative
-#    of its own position estimate and the ground truth (hover in SITL, ULog), while its position
-#    estimate is smooth (~1 cm high-frequency content) and its gyro rates are clean. Velocity
-#    feedback from the EKF (paper_hw_ekf) turns that wander into 0.3-0.5 m position wander, the
-#    same the PX4 position controller shows. So x, y, z use the paper's own output feedback: the
-#    third-order EHGO (3) from position alone (velocity and disturbance estimated), poles at
-#    -5 1/s (triple; (s + 5)^3 = s^3 + 15 s^2 + 75 s + 125 scaled by eps3: alpha_i = c_i eps3^i),
-#    slow enough that 1 cm of position noise gives ~0.25 m/s^2 in sigma_X. phi, theta, psi observe
+# 1. Observer. PX4's EKF velocity wanders away from both the time derivative of its own position
+#    estimate and the ground truth, while its position estimate is smooth and its gyro rates are
+#    clean. Velocity feedback from the EKF (paper_hw_ekf) turns that wander into position wander:
+#    even with SIH's IMU noise told to EKF2 (config/sim/px4_sitl.yaml) a velocity-output
+#    observer held 0.04-0.08 m in a hover where this one holds 0.02-0.04 (SITL, 2026-12-17). So
+#    x, y, z use the paper's own output feedback: the third-order EHGO (3) from position alone
+#    (velocity and disturbance estimated), poles at -8 1/s (triple; (s + 8)^3 = s^3 + 24 s^2 +
+#    192 s + 512 scaled by eps3: alpha_i = c_i eps3^i), twice the translational loop's fastest
+#    pole (4) so the output feedback keeps the state-feedback behaviour. phi, theta, psi observe
 #    (rate, sigma_Theta) from the gyro rates (velocity output), poles (s + 50)(s + 5): the rate
 #    estimate fast, sigma_Theta at 5 1/s. A disturbance observer faster than the lags it cannot
 #    model (50 ms motors; on yaw also PX4's 80 ms torque filter) closes a high-gain loop around
@@ -25,19 +26,46 @@
 #    those lags (loop L = (k2 s + k1) / (s^2 (1 + 0.08 s)(1 + 0.05 s)) with 10 ms latency: gain
 #    margin -2.9 dB): SITL flew a +-0.08 rad, 0.6 s yaw limit cycle with the torque saturated both
 #    ways. (s + 2.5)^2 (k_psi1 = 6.25, k_psi2 = 5; k1 = 6.25 eps1^2, k2 = 5 eps1) gives 39 deg phase
-#    margin and 12 dB gain margin. Roll and pitch keep the paper's gains (30 deg, 12 dB through
-#    the motor lag alone).
-# 4. Nothing else: translational (12) gains, eps1, eps2, P0 and the DI form are the paper's.
+#    margin and 12 dB gain margin.
+# 4. Roll and pitch (s + 8)^2 (k_i1 = 64, k_i2 = 16; k1 = 64 eps1^2 = 2.0736, k2 = 16 eps1 = 2.88)
+#    instead of the paper's s^2 + 22.2 s + 61.7 = (s + 3.3)(s + 18.9): the paper's slow pole at
+#    3.3 rad/s sits below its own translational poles, so the tilt the position loop asks for
+#    arrives late. (s + 8)^2 has a lower crossover (k_i2 16 against 22.2) and so more margin
+#    through the SIH motors: 8.1 dB against 6.1 at 20 ms latency (offboard.lookahead, events.txt).
+#    Faster, (s + 10)^2 .. (s + 12)^2, buys nothing: in a 2.5 m reference jump the rotors
+#    saturate (thrust near 4 f_max at 45 deg tilt leaves no torque) and the vehicle sags in z
+#    (offline, sweep below).
+# 5. Translational (12) (s + 2)(s + 4) on x, y and z (k1 = 8, k2 = 6) instead of the paper's
+#    (s + 1)(s + 4) (x, y) and (s + 0.74)(s + 6.76) (z): the paper's slow poles make every
+#    position error decay with a 1-1.35 s time constant; 2 rad/s keeps a factor 4 below the
+#    attitude loop (8) and the fast pole where the paper put it. max_tilt 0.785 rad = PX4's own
+#    MPC_TILTMAX_AIR default (45 deg; in offboard rates PX4 applies no tilt limit of its own).
+#    How it was chosen (offline, `offboard simulate --airframe px4_sih --output rotors`, calm
+#    air, total RMSe literal / smooth / figure_eight / square):
+#      paper's (this file before 4-5)           0.501 / 0.111 / 0.221 / 0.137
+#      (s + 8)^2 attitude only                   0.493 / 0.102 / 0.202 / 0.125
+#      + (s + 2)(s + 4) x, y, z, 45 deg, (s + 8)^3 observer   0.416 / 0.037 / 0.075 / 0.050
+#      + attitude (s + 12)^2                     0.514 / 0.033 / 0.068 / 0.044  (z sags in jumps)
+#      (s + 3)(s + 4) x, y, (s + 12)^2, (s + 10)^3 observer   2.025 (z 1.26: rotors saturate)
+#    The hold/circle/hold missions took part in that choice; figure_eight and square were
+#    flown on PX4 SITL only afterwards, as the check (README, "Flying PX4").
+# Nothing else: eps1, eps2, P0 and the DI form are the paper's.
 extends: paper_hw
 name: px4_sih
-source: "paper_hw (Lee et al., Section 6.4) with a position-output translational EHGO, a gyro-output rotational EHGO and PX4's rate-loop lookahead (derivation above)"
+source: "paper_hw (Lee et al., Section 6.4) with a position-output translational EHGO, a gyro-output rotational EHGO, PX4's rate-loop lookahead, (s + 8)^2 roll/pitch, (s + 2)(s + 4) x/y/z and PX4's 45 deg tilt limit (derivation above)"
 observer:
   order: {translational: 3, rotational: 2}
   output: {translational: position, rotational: velocity}
-  translational: [0.018, 1.08e-4, 2.16e-7]     # (s + 5)^3 with eps3 = 0.0012
+  translational: [0.0288, 2.7648e-4, 8.84736e-7]   # (s + 8)^3 with eps3 = 0.0012
   rotational: [0.066, 3.6e-4]                  # (s + 50)(s + 5) with eps3 = 0.0012
+translational:
+  k1: [8, 8, 8]               # (s + 2)(s + 4), 1/s^2
+  k2: [6, 6, 6]               # 1/s
+  max_tilt: 0.785             # rad, PX4's MPC_TILTMAX_AIR default (45 deg)
 rotational:
-  yaw: {k1: 0.2025, k2: 0.9}
+  k1: 2.0736                  # (s + 8)^2: k_i1 = 64 1/s^2 = k1 / eps1^2
+  k2: 2.88                    # k_i2 = 16 1/s = k2 / eps1
+  yaw: {k1: 0.2025, k2: 0.9}  # (s + 2.5)^2
 rate_lookahead: [0.079, 0.079, 0.375]
 saturation:
   # Not in the paper: the torque applied (and fed to the observer) is clamped to what the rotors
