@@ -237,10 +237,12 @@ def _vehicle_end(watch: dict, z_home: float | None) -> str:
 
 def fly_case(case: FaultCase, vehicle: str, mission: str, out_dir: Path, seed: int,
              timeout: float, sim: str = "windy", sim_seed: int = 7,
-             echo=print, px4_instances: Iterable[int] = (PX4_INSTANCE,)) -> CaseResult:
+             echo=print, px4_instances: Iterable[int] = (PX4_INSTANCE,),
+             gains: str | None = None) -> CaseResult:
     """Fly `mission` once under `case` (fresh vehicle, fresh proxy); never raises for a flight
     that goes wrong: that is what the row reports. px4_instances: PX4 SITL instances to pick a
-    free one from (the tests use their own range)."""
+    free one from (the tests use their own range). gains: `offboard fly --gains` (default: fly's
+    own on the bundled vehicle, px4_sih on PX4)."""
     import contextlib
 
     from sim.linkfault import DirectionFaults, LinkFaultProxy
@@ -264,7 +266,7 @@ def fly_case(case: FaultCase, vehicle: str, mission: str, out_dir: Path, seed: i
             stack.enter_context(spawn_vehicle(["--config", sim, "--seed", str(sim_seed),
                                                "--airframe", "paper_hw", "--port-offboard",
                                                str(proxy.vehicle_port)]))
-            fly_args = ["--airframe", "paper_hw"]
+            fly_args = ["--airframe", "paper_hw", *(["--gains", gains] if gains else [])]
         else:
             from offboard.px4_sitl import find_px4_sitl, instance_ports, px4_sitl
 
@@ -278,7 +280,7 @@ def fly_case(case: FaultCase, vehicle: str, mission: str, out_dir: Path, seed: i
             proxy = stack.enter_context(LinkFaultProxy(
                 instance_ports(px4.instance)[0], app_port, up=DirectionFaults(**case.faults),
                 down=faults, seed=seed, down_transform=rewriter))
-            fly_args = ["--airframe", "px4_sih", "--gains", "px4_sih"]
+            fly_args = ["--airframe", "px4_sih", "--gains", gains or "px4_sih"]
         # where the vehicle stands before it arms: the altitude reference of the vehicle column
         t_end = time.monotonic() + 30.0
         while proxy.watch.snapshot()["z"] is None and time.monotonic() < t_end:
@@ -566,6 +568,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--faults", default=None, metavar="CASES",
                    help="comma list of " + ", ".join(c.name for c in CASES) + " (default all "
                         "that apply to the vehicle)")
+    p.add_argument("--gains", default=None, metavar="G",
+                   help="gains file or name for every flight (default: fly's own on the bundled "
+                        "vehicle, px4_sih on PX4)")
     p.add_argument("--seed", default="1", metavar="N", help="fault injector seed (default 1)")
     p.add_argument("--timeout", default="150", metavar="S",
                    help="per flight; a flight still running then is a 'hang' (default 150)")
@@ -586,15 +591,21 @@ def run(args) -> int:
         raise ConfigError(f"--timeout: expected > 0 s, got {args.timeout}")
     cases = _parse_faults(args.faults, args.vehicle)
     load_mission(args.mission)  # a bad mission is one line before any vehicle starts
+    if args.gains is not None:
+        from offboard.control.gains import load_gains
+
+        load_gains(args.gains)  # likewise a bad gains file
     out_dir = new_run_dir(args.out, tag="campaign")
     rows = []
     for case in cases:
         print(f"campaign: {case.name} ({case.fault}, {case.level}) ...", file=sys.stderr,
               flush=True)
         rows.append(fly_case(case, args.vehicle, args.mission, out_dir, seed, timeout,
-                             echo=lambda s: print(s, file=sys.stderr, flush=True)))
+                             echo=lambda s: print(s, file=sys.stderr, flush=True),
+                             gains=args.gains))
     title = (f"offboard campaign --vehicle {args.vehicle} --mission {args.mission} --seed "
-             f"{seed} (fault at mission t = {FAULT_AT:g} s)")
+             f"{seed}{f' --gains {args.gains}' if args.gains else ''} (fault at mission t = "
+             f"{FAULT_AT:g} s)")
     write_table(rows, out_dir, title)
     (out_dir / "campaign.md").write_text(f"{title}\n\n{markdown_table(rows)}\n")
     print(f"table: {out_dir / 'campaign.csv'}, {out_dir / 'campaign.json'}")

@@ -47,6 +47,15 @@ def test_bad_gains(tmp_path):
     assert_one_line_error(rc, err, "gains.yaml")
 
 
+def test_campaign_bad_gains_before_any_vehicle(tmp_path):
+    bad = tmp_path / "gains.yaml"
+    bad.write_text("extends: paper_hw\ntranslational: {k1: [4, 4]}\n")
+    rc, _, err = _run("campaign", "--faults", "clean", "--gains", str(bad), "--out",
+                      str(tmp_path / "out"))
+    assert_one_line_error(rc, err, "gains.yaml", "k1")
+    assert not (tmp_path / "out" / "clean").exists()  # nothing flown
+
+
 def test_bad_safety_file(tmp_path):
     bad = tmp_path / "s.yaml"
     bad.write_text("geofence: {radius: -3, altitude_min: 0, altitude_max: 5}\n")
