@@ -1,6 +1,6 @@
 # EHGO-RLS-DI / EHGO-FL gains for flying PX4 (v1.14+, rates output) on PX4's SIH quadrotor
 # (config/airframes/px4_sih.yaml). The paper's hardware set (paper_hw) with these changes, each
-# forced by what PX4 and this vehicle are (1-3) or by what the paper's gains leave unused (4-5):
+# forced by what PX4 and this vehicle are (1-3) or by what the paper's gains leave unused (4):
 #
 # 1. Observer. PX4's EKF velocity wanders away from both the time derivative of its own position
 #    estimate and the ground truth, while its position estimate is smooth and its gyro rates are
@@ -27,32 +27,32 @@
 #    margin -2.9 dB): SITL flew a +-0.08 rad, 0.6 s yaw limit cycle with the torque saturated both
 #    ways. (s + 2.5)^2 (k_psi1 = 6.25, k_psi2 = 5; k1 = 6.25 eps1^2, k2 = 5 eps1) gives 39 deg phase
 #    margin and 12 dB gain margin.
-# 4. Roll and pitch (s + 8)^2 (k_i1 = 64, k_i2 = 16; k1 = 64 eps1^2 = 2.0736, k2 = 16 eps1 = 2.88)
-#    instead of the paper's s^2 + 22.2 s + 61.7 = (s + 3.3)(s + 18.9): the paper's slow pole at
-#    3.3 rad/s sits below its own translational poles, so the tilt the position loop asks for
-#    arrives late. (s + 8)^2 has a lower crossover (k_i2 16 against 22.2) and so more margin
-#    through the SIH motors: 8.1 dB against 6.1 at 20 ms latency (offboard.lookahead, events.txt).
-#    Faster, (s + 10)^2 .. (s + 12)^2, buys nothing: in a 2.5 m reference jump the rotors
-#    saturate (thrust near 4 f_max at 45 deg tilt leaves no torque) and the vehicle sags in z
-#    (offline, sweep below).
-# 5. Translational (12) (s + 2)(s + 4) on x, y and z (k1 = 8, k2 = 6) instead of the paper's
+# 4. Translational (12) (s + 2)(s + 4) on x, y and z (k1 = 8, k2 = 6) instead of the paper's
 #    (s + 1)(s + 4) (x, y) and (s + 0.74)(s + 6.76) (z): the paper's slow poles make every
-#    position error decay with a 1-1.35 s time constant; 2 rad/s keeps a factor 4 below the
-#    attitude loop (8) and the fast pole where the paper put it. max_tilt 0.785 rad = PX4's own
-#    MPC_TILTMAX_AIR default (45 deg; in offboard rates PX4 applies no tilt limit of its own).
+#    position error decay with a 1-1.35 s time constant, far slower than this vehicle (2:1
+#    thrust to weight, 50 ms motors) can move; the fast pole stays where the paper put it.
+#    max_tilt 0.785 rad = PX4's own MPC_TILTMAX_AIR default (45 deg; in offboard rates PX4
+#    applies no tilt limit of its own).
+# 5. Roll and pitch keep the paper's (10) s^2 + 22.2 s + 61.7. A faster-looking (s + 8)^2
+#    (k1 2.0736, k2 2.88) tracked a little better in calm air but lost delay tolerance: offline
+#    (`offboard.simulate`, Scenario(delay_periods=8), 32 ms) it diverged where the paper's
+#    gains fly 0.094, and on PX4 SITL 10 % loss + 20 +- 10 ms cost +111 % against +30 % with
+#    the paper's (`offboard campaign --vehicle px4 --faults clean,loss10 --gains G`); it also
+#    swung yaw 0.2 rad in the literal mission's jumps. Faster still, (s + 10)^2 .. (s + 12)^2,
+#    saturates the rotors in a 2.5 m jump (z sags).
 #    How it was chosen (offline, `offboard simulate --airframe px4_sih --output rotors`, calm
-#    air, total RMSe literal / smooth / figure_eight / square):
-#      paper's (this file before 4-5)           0.501 / 0.111 / 0.221 / 0.137
-#      (s + 8)^2 attitude only                   0.493 / 0.102 / 0.202 / 0.125
-#      + (s + 2)(s + 4) x, y, z, 45 deg, (s + 8)^3 observer   0.416 / 0.037 / 0.075 / 0.050
-#      + attitude (s + 12)^2                     0.514 / 0.033 / 0.068 / 0.044  (z sags in jumps)
-#      (s + 3)(s + 4) x, y, (s + 12)^2, (s + 10)^3 observer   2.025 (z 1.26: rotors saturate)
-#    The hold/circle/hold missions took part in that choice; figure_eight and square were
-#    flown on PX4 SITL only afterwards, as the check (README, "Flying PX4").
+#    air, total RMSe literal / smooth / figure_eight / square; then PX4 SITL):
+#      the paper's (px4_sih_paper)                          0.501 / 0.111 / 0.221 / 0.137
+#      this file: (s + 2)(s + 4), 45 deg, (s + 8)^3 observer 0.423 / 0.043 / 0.087 / 0.059
+#      with (s + 8)^2 roll/pitch                            0.416 / 0.037 / 0.075 / 0.050
+#      with (s + 12)^2 roll/pitch                           0.514 / 0.033 / 0.068 / 0.044
+#      (s + 3)(s + 4), (s + 12)^2, (s + 10)^3 observer      2.025 (z 1.26: rotors saturate)
+#    The hold/circle/hold missions and the link-fault mission took part in that choice;
+#    figure_eight and square were flown on PX4 SITL only afterwards, as the check (README).
 # Nothing else: eps1, eps2, P0 and the DI form are the paper's.
 extends: paper_hw
 name: px4_sih
-source: "paper_hw (Lee et al., Section 6.4) with a position-output translational EHGO, a gyro-output rotational EHGO, PX4's rate-loop lookahead, (s + 8)^2 roll/pitch, (s + 2)(s + 4) x/y/z and PX4's 45 deg tilt limit (derivation above)"
+source: "paper_hw (Lee et al., Section 6.4) with a position-output translational EHGO, a gyro-output rotational EHGO, PX4's rate-loop lookahead, (s + 2)(s + 4) x/y/z and PX4's 45 deg tilt limit (derivation above)"
 observer:
   order: {translational: 3, rotational: 2}
   output: {translational: position, rotational: velocity}
@@ -63,9 +63,7 @@ translational:
   k2: [6, 6, 6]               # 1/s
   max_tilt: 0.785             # rad, PX4's MPC_TILTMAX_AIR default (45 deg)
 rotational:
-  k1: 2.0736                  # (s + 8)^2: k_i1 = 64 1/s^2 = k1 / eps1^2
-  k2: 2.88                    # k_i2 = 16 1/s = k2 / eps1
-  yaw: {k1: 0.2025, k2: 0.9}  # (s + 2.5)^2
+  yaw: {k1: 0.2025, k2: 0.9}  # (s + 2.5)^2; roll and pitch: the paper's k1 = 2, k2 = 4
 rate_lookahead: [0.079, 0.079, 0.375]
 saturation:
   # Not in the paper: the torque applied (and fed to the observer) is clamped to what the rotors
