@@ -43,9 +43,9 @@ def test_demo_flies_px4_sitl_with_rates_and_reports_ground_truth(tmp_path):
     # PX4 SIH's gains keep their margin through its lags: the full t_r, nothing shortened
     assert "all >= 6 dB, kept: t_r (0.0789, 0.0789, 0.375) s" in events, events
     assert "mission complete" in events
-    # Bound: on this SITL the same controller holds and tracks to 0.03-0.07 m per axis (full
-    # hold/circle/hold: total 0.16), PX4's own position controller to 0.27-0.52 m (total 0.89);
-    # 0.35 m total is 2x our level and below what PX4's controller scores, so a lookahead or
+    # Bound: on this SITL the same controller holds and tracks to 0.02-0.04 m per axis (full
+    # hold/circle/hold_smooth: total 0.11), PX4's own position controller to 0.1-0.25 m (0.59);
+    # 0.35 m total is 3x our level and below what PX4's controller scores, so a lookahead or
     # observer regression (the first SITL flights: 0.82, or a yaw limit cycle) fails it.
     rm = res["rmse"]
     assert rm["total"] < 0.35, rm

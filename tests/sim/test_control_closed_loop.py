@@ -147,3 +147,21 @@ def test_the_two_section_6_4_readings_in_mean_wind():
     predicted = gain * sigma  # error = x - x_r is along the disturbance
     assert abs(predicted[1]) > 0.2
     assert e_pos[1] == pytest.approx(predicted[1], rel=0.2), (e_pos, predicted)
+
+
+def test_px4_sih_gains_beat_the_papers_and_keep_its_delay_tolerance():
+    """config/gains/px4_sih.yaml's claim, offline (rotors with the SIH's 50 ms lag, calm air,
+    the link-fault mission): its (s + 2)(s + 4) position gains track better than the paper's,
+    and with a 32 ms control delay it still flies (measured 0.094; an (s + 8)^2 attitude loop,
+    tried and rejected, diverges there)."""
+    from offboard.simulate import Scenario, simulate
+
+    def total(gains, delay=0):
+        r = simulate("ehgo-rls-di", "linkfault", airframe="px4_sih", env="default",
+                     gains=gains, output="rotors", scenario=Scenario(delay_periods=delay))
+        assert not r.diverged, (gains, delay, r.reason)
+        return r.rmse["total"]
+
+    ours, paper = total("px4_sih"), total("px4_sih_paper")
+    assert ours < 0.6 * paper, (ours, paper)  # measured 0.040 against 0.093
+    assert total("px4_sih", delay=8) < 0.2
