@@ -339,6 +339,7 @@ class ControlLoop:
                 # link), keep waiting: telemetry comes back, or link_lost_time ends the loop
                 if stop_task is not None and stop_task.done() and \
                         stop_task.exception() is None:
+                    self.on_event(f"offboard stopped: the autopilot accepted {stop_what}")
                     break
                 continue
             stale_since = None
