@@ -64,7 +64,7 @@ class SafetyLimits:
     follow_yaw_error: float = math.radians(30.0)
     link_probe_rate: float = 20.0
     link_window: float = 3.0
-    link_reply_timeout: float = 0.5
+    link_reply_timeout: float = 1.0
     link_max_loss: float = 0.40
     source: str = ""
 
@@ -94,7 +94,7 @@ def load_safety(path: str | Path = "default") -> SafetyLimits:
     lq = s.section("link_quality", {})
     lq_rate = lq.number("probe_rate", 20.0, min=0.0, max=100.0)
     lq_window = lq.number("window", 3.0, positive=True, max=30.0)
-    lq_timeout = lq.number("reply_timeout", 0.5, positive=True, max=5.0)
+    lq_timeout = lq.number("reply_timeout", 1.0, positive=True, max=5.0)
     lq_loss = lq.number("max_loss", 0.40, positive=True, max=1.0)
     lq.done()
     lim = SafetyLimits(

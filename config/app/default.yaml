@@ -21,5 +21,5 @@ following:              # the vehicle follows our setpoints (offboard/safety.py 
 link_quality:           # round trips to the autopilot (TIMESYNC, offboard/link/probe.py), any phase of the loop
   probe_rate: 20.0      # Hz (0: off)
   window: 3.0           # s of probes judged together
-  reply_timeout: 0.5    # s without an answer: that probe is lost
-  max_loss: 0.40        # fraction lost over the window -> failsafe (10 % each way loses ~19 +- 5 %, 30 % each way ~51 %; a 0.5 s host stall adds ~17 %: 0.35 tripped at 37 % on 10 % loss in CI)
+  reply_timeout: 1.0    # s without an answer: that probe is lost (a late answer is not a lost one: a CI host stall of 0.3-0.5 s put 10 % each way at 42 % with 0.5 s)
+  max_loss: 0.40        # fraction lost over the window -> failsafe (10 % each way loses ~19 +- 5 %, 30 % each way ~51 %; a host stall longer than reply_timeout adds its share: 0.35 tripped at 37 % on 10 % loss in CI)
