@@ -339,7 +339,6 @@ class ControlLoop:
                 # link), keep waiting: telemetry comes back, or link_lost_time ends the loop
                 if stop_task is not None and stop_task.done() and \
                         stop_task.exception() is None:
-                    self.on_event(f"offboard stopped: the autopilot accepted {stop_what}")
                     break
                 continue
             stale_since = None
@@ -411,12 +410,13 @@ class ControlLoop:
             if stop_task is not None and stop_task.done():
                 if stop_task.exception() is not None:
                     self.on_event(f"offboard stop failed: {stop_task.exception()}")
-                else:
-                    # accepted is not obeyed: PX4 in its own failsafe (e.g. Descend after
-                    # losing position) ACKs the Hold request and stays where it is; the mode
-                    # it then reports comes with its 1 Hz HEARTBEAT (fly waits for it)
-                    self.on_event(f"offboard stopped: the autopilot accepted {stop_what}")
                 break
+        if stop_task.exception() is None:
+            # both exits (fresh or stale telemetry) come here once the stop is done. Accepted is
+            # not obeyed: PX4 in its own failsafe (e.g. Descend after losing position) ACKs the
+            # Hold request and stays where it is; the mode it then reports comes with its 1 Hz
+            # HEARTBEAT (fly waits for it)
+            self.on_event(f"offboard stopped: the autopilot accepted {stop_what}")
         end = "failsafe" if failsafe else "complete"
         return self._result(end, failsafe, t_track, t_mission, meas)
 
