@@ -406,6 +406,7 @@ async def _fit_rate_lookahead(opts: FlyOptions, link, airframe, controller, ev):
                f"{tuple(round(float(v), 3) for v in tr)} s (gains file: {file_tr} s)")
         else:
             att = ((g.k_theta1, g.k_theta2), (g.k_theta1, g.k_theta2), g.k_psi)
+            await _report_round_trip(link, ev)
             fit = fit_lookahead(params, airframe, att, g.fit_latency, g.fit_margin_db)
             tr = fit.t_r
             ev(f"rate lookahead: {fit.describe()} (gains file: {file_tr} s)")
@@ -414,6 +415,18 @@ async def _fit_rate_lookahead(opts: FlyOptions, link, airframe, controller, ev):
         return controller
     gains = dataclasses.replace(g, rate_lookahead=tuple(tr))
     return build_controller(opts.controller, airframe, gains, dt=controller.dt)
+
+
+async def _report_round_trip(link, ev) -> None:
+    """Time the link before flight (TIMESYNC probes) and say it in events.txt, beside the fit.
+    Not fed into the fit: the margin model's latency is calibrated on flights, not a sum of
+    delays (0.02 s covers a link of 20 ms each way, see the README), and with the measured
+    round trip added it shortened roll and pitch to 40 % and tracked 5x worse."""
+    from offboard.link.probe import measure_round_trip
+
+    rt = await measure_round_trip(link)
+    ev(rt.describe() if rt is not None else
+       "link round trip: too few TIMESYNC answers to time it")
 
 
 async def _report_mode_after_offboard(link, ev, timeout: float = 1.5) -> None:

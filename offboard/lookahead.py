@@ -13,9 +13,15 @@ the torque it then under-asks as disturbance, as it does for the rate integrator
 
 The loop per axis, after the feedback linearisation: L(s) = g (k2 s + k1) e^(-s T) /
 (s^2 prod(1 + tau_i s)), with k1, k2 the attitude law's (10) gains (1/s^2, 1/s), g the ratio of
-the t_r used to the full one, T the latency (the cycle, the hold, telemetry age, the autopilot's
-own sample, a link) and tau_i the lags. Its phase does not depend on g, so the g that gives a
-gain margin M is closed form once the phase crossover is found.
+the t_r used to the full one, T the latency and tau_i the lags. Its phase does not depend on g,
+so the g that gives a gain margin M is closed form once the phase crossover is found. T is the
+gains file's rate_lookahead_fit latency (20 ms by default): a calibration, not a sum of delays.
+It covers the cycle, the hold, telemetry age, the autopilot's own sample and a link of 20 ms
+each way (the bundled vehicle's 2 Hz yaw limit cycle appeared with such a link and the full
+t_r; roll and pitch, with 6.7 dB at 20 ms, fly it well). Adding the link's measured round trip
+(40 ms there) to T predicts -1.8 dB on roll and pitch; the t_r shortened to keep 6 dB then
+tracked 5x worse than the full one, so the model is too pessimistic for that (the EHGO's
+disturbance estimate is not in it) and the app only reports the round trip it measures.
 """
 
 from __future__ import annotations
@@ -106,7 +112,7 @@ class LookaheadFit:
                 if scaled else f"; all >= {self.min_margin_db:g} dB, kept")
         return (f"{f3(self.full)} s from MC_*RATE_P/D/K; gain margin {f3(self.margin_db)} dB "
                 f"through lags roll/pitch {f3(self.lags[0])} s, yaw {f3(self.lags[2])} s and "
-                f"{self.latency:g} s latency{tail}: t_r {f3(self.t_r)} s")
+                f"{self.latency * 1e3:.1f} ms latency{tail}: t_r {f3(self.t_r)} s")
 
 
 def fit_lookahead(params: dict[str, float], airframe: Airframe,
