@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 from offboard.fly import Events, FlyOptions, fly
-from sim.linkfault import DirectionFaults, LinkFaultProxy
+from sim.linkfault import DirectionFaults, LinkFaultProxy, first_msgid
 from sim.vehicle import free_udp_port, spawn_vehicle
 from tests.app_support import assert_log_intact, short_line_mission, wait_until
 
@@ -23,10 +23,11 @@ pytestmark = [pytest.mark.slow, pytest.mark.timeout(150)]
 
 def _fly_through(tmp_path: Path, faults: DirectionFaults | None = None,
                  outage_after_offboard: tuple[float, float] | None = None,
-                 faults_from_offboard: DirectionFaults | None = None):
+                 faults_from_offboard: DirectionFaults | None = None, hook=None):
     """One flight through a fresh proxy and vehicle. outage_after_offboard: (s after the app's
     "OFFBOARD active" event, duration s); faults_from_offboard: both directions' faults from
-    that event on (before it: `faults`). Returns (FlightResult, proxy stats, events)."""
+    that event on (before it: `faults`); hook(proxy, t, msg, marks): called with each event.
+    Returns (FlightResult, proxy stats, marks, wall s)."""
     mission = short_line_mission(tmp_path, final_hold=3.0)
     app_port = free_udp_port()
     faults = faults or DirectionFaults()
@@ -49,6 +50,8 @@ def _fly_through(tmp_path: Path, faults: DirectionFaults | None = None,
             if (msg.startswith("FAILSAFE") or msg.startswith("LINK LOST")) and \
                     "failsafe_at" not in marks:
                 marks["failsafe_at"] = t
+            if hook is not None:
+                hook(proxy, t, msg, marks)
 
         ev.listeners.append(on_event)
         opts = FlyOptions(url=f"udpin://0.0.0.0:{app_port}", mission=str(mission),
@@ -167,4 +170,46 @@ def test_duplicated_and_reordered_datagrams_fly_on_and_the_old_samples_are_dropp
     assert res.timing["attitude_out_of_order"] > 50, res.timing
     assert any(m.startswith("telemetry: ignored") for _, m in res.events)
     assert res.rmse["total"] < 0.1 and res.rmse["psi"] < 0.02, res.rmse
+    assert_log_intact(res.log)
+
+
+def test_stop_confirmed_while_attitude_is_missing_is_still_reported(tmp_path):
+    """The race a CI run hit on PX4 (its Land accepted while ATTITUDE paused): the loop leaves
+    through its stale-telemetry branch, and must still say "offboard stopped" (the campaign
+    and test_px4_faults read that line as the app having left offboard). Forced here: from
+    "mission complete" on the downlink loses every ATTITUDE for 1.5 s and the first COMMAND_ACK
+    (0.3 s), so the stop is confirmed by MAVSDK's retry, long after telemetry went stale."""
+    ATTITUDE, COMMAND_ACK = 30, 77
+    dropped = {ATTITUDE: 0, COMMAND_ACK: 0}
+
+    def hook(proxy, t, msg, marks):
+        if not msg.startswith("mission complete"):
+            if msg.startswith("offboard stopped") and "stopped_at" not in marks:
+                marks["stopped_at"] = t
+            return
+        marks["drop_at"] = t
+        t0 = time.monotonic()
+        until = {ATTITUDE: t0 + 1.5, COMMAND_ACK: t0 + 0.3}
+
+        def drop(data: bytes) -> bytes | None:
+            mid = first_msgid(data)
+            if mid in until and time.monotonic() < until[mid]:
+                dropped[mid] += 1
+                return None
+            return data
+
+        proxy.down_transform = drop
+
+    res, _, marks, _ = _fly_through(tmp_path, hook=hook)
+    assert "drop_at" in marks, res.events
+    # the fault did what it says: attitude gone, the first answer to the stop eaten
+    assert dropped[ATTITUDE] > 50 and dropped[COMMAND_ACK] >= 1, dropped
+    # the stop was confirmed (by the retry) while attitude was still missing, and said so
+    assert "stopped_at" in marks, [m for _, m in res.events][-12:]
+    assert 0.3 < marks["stopped_at"] - marks["drop_at"] < 1.5, marks
+    assert res.timing["stale_cycles"] > 0, res.timing
+    assert res.end in ("complete", "failsafe"), (res.end, res.failsafe)
+    events = Path(tmp_path / "events.txt").read_text()
+    assert "offboard stopped: the autopilot accepted Hold" in events
+    assert "landed" in events and "disarmed" in events
     assert_log_intact(res.log)
