@@ -357,6 +357,9 @@ async def fly(opts: FlyOptions, on_state=None, events: Events | None = None) -> 
     timing = loop_result.timing if loop_result else {}
     if timing:  # reordered / duplicated ATTITUDE datagrams the link dropped (vehicle time)
         timing = {**timing, "attitude_out_of_order": link.out_of_order}
+    if timing and link.probe is not None:  # the link-quality probes' round trips
+        timing = {**timing, **link.probe.summary()}
+        ev(link.probe.describe())
     if timing:
         ev(f"timing: loop rate {timing['rate_hz']:.0f} Hz (usable ATTITUDE samples from the "
            f"autopilot; asked 250 Hz; {timing['stale_cycles']} stale-hold re-sends), "
@@ -406,7 +409,6 @@ async def _fit_rate_lookahead(opts: FlyOptions, link, airframe, controller, ev):
                f"{tuple(round(float(v), 3) for v in tr)} s (gains file: {file_tr} s)")
         else:
             att = ((g.k_theta1, g.k_theta2), (g.k_theta1, g.k_theta2), g.k_psi)
-            await _report_round_trip(link, ev)
             fit = fit_lookahead(params, airframe, att, g.fit_latency, g.fit_margin_db)
             tr = fit.t_r
             ev(f"rate lookahead: {fit.describe()} (gains file: {file_tr} s)")
@@ -415,18 +417,6 @@ async def _fit_rate_lookahead(opts: FlyOptions, link, airframe, controller, ev):
         return controller
     gains = dataclasses.replace(g, rate_lookahead=tuple(tr))
     return build_controller(opts.controller, airframe, gains, dt=controller.dt)
-
-
-async def _report_round_trip(link, ev) -> None:
-    """Time the link before flight (TIMESYNC probes) and say it in events.txt, beside the fit.
-    Not fed into the fit: the margin model's latency is calibrated on flights, not a sum of
-    delays (0.02 s covers a link of 20 ms each way, see the README), and with the measured
-    round trip added it shortened roll and pitch to 40 % and tracked 5x worse."""
-    from offboard.link.probe import measure_round_trip
-
-    rt = await measure_round_trip(link)
-    ev(rt.describe() if rt is not None else
-       "link round trip: too few TIMESYNC answers to time it")
 
 
 async def _report_mode_after_offboard(link, ev, timeout: float = 1.5) -> None:

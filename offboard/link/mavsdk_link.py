@@ -316,8 +316,8 @@ class MavsdkLink:
             return
 
     def start_probe(self, probe) -> None:
-        """Round-trip probes from now on (offboard.link.probe.LinkProbe; None: no more);
-        send_probe() sends the ones that are due."""
+        """Round-trip probes from now on (offboard.link.probe.LinkProbe); send_probe() sends
+        the ones that are due."""
         self.probe = probe
 
     def send_probe(self, now: float) -> None:

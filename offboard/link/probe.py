@@ -10,20 +10,18 @@ answerable probes is one number for both directions: with independent loss p_up 
 it is 1 - (1 - p_up)(1 - p_down), e.g. 19 % for 10 % each way, 51 % for 30 % each way.
 
 The same probes time the link: a probe's round trip is its answer's arrival minus its send
-(perf_counter s), which `measure_round_trip` uses before flight to tell the rate-lookahead fit
-how much latency the link adds (offboard.lookahead).
+(perf_counter s); `summary` reports them after the flight (events.txt, result.json).
 
 Thread use: `on_reply` runs on MAVSDK's receive thread (a set add, a dict pop and a deque
-append, each atomic under the GIL); `due`, `loss` and `round_trips` on the control loop.
+append, each atomic under the GIL); `due`, `loss` and `summary` on the control loop.
 """
 
 from __future__ import annotations
 
-import asyncio
-import statistics
 import time
 from collections import deque
-from dataclasses import dataclass
+
+import numpy as np
 
 #: probe numbers live in their own range of ts1 (int64 ns elsewhere: MAVSDK's and the
 #: autopilot's own TIMESYNC requests carry their clocks, far below this)
@@ -43,7 +41,7 @@ class LinkProbe:
         self._sent: deque[tuple[float, int]] = deque()
         self._answered: set[int] = set()
         self._sent_at: dict[int, float] = {}  # ts1 -> send time, until answered
-        self._rtt: deque[float] = deque(maxlen=256)  # s, the newest answered round trips
+        self._rtt: deque[float] = deque(maxlen=8192)  # s, answered round trips (newest kept)
         self._k = 0
         self._next = 0.0
         self.sent = 0
@@ -77,6 +75,22 @@ class LinkProbe:
         """Round trips (s) of the newest answered probes, oldest first."""
         return list(self._rtt)
 
+    def summary(self) -> dict[str, float | int]:
+        """Probes sent and timed, and their round trip p50 / p99 / max in ms (NaN: none)."""
+        rtt = np.asarray(self._rtt) * 1e3
+        p50, p99, top = (np.percentile(rtt, (50, 99, 100)) if rtt.size
+                         else (float("nan"),) * 3)
+        return {"link_probes_sent": self.sent, "link_probes_timed": int(rtt.size),
+                "link_rtt_p50_ms": round(float(p50), 2), "link_rtt_p99_ms": round(float(p99), 2),
+                "link_rtt_max_ms": round(float(top), 2)}
+
+    def describe(self) -> str:
+        """One line for events.txt."""
+        d = self.summary()
+        return ("link: {link_probes_timed} of {link_probes_sent} TIMESYNC probes answered, "
+                "round trip p50/p99/max {link_rtt_p50_ms}/{link_rtt_p99_ms}/{link_rtt_max_ms} ms"
+                ).format(**d)
+
     def loss(self, now: float) -> tuple[float, int] | None:
         """(lost fraction, probes counted) over probes sent in [now - reply_timeout - window,
         now - reply_timeout]; None until enough probes are old enough to judge."""
@@ -98,39 +112,3 @@ class LinkProbe:
             return None
         return lost / n, n
 
-
-@dataclass(frozen=True)
-class RoundTrip:
-    """A before-flight link timing: median and max round trip s of the answered probes."""
-
-    median: float
-    max: float
-    answered: int
-    sent: int
-
-    def describe(self) -> str:
-        return (f"link round trip {self.median * 1e3:.1f} ms (median of {self.answered} of "
-                f"{self.sent} TIMESYNC probes, max {self.max * 1e3:.1f} ms)")
-
-
-async def measure_round_trip(link, count: int = 20, rate: float = 40.0,
-                             reply_timeout: float = 1.0) -> RoundTrip | None:
-    """Send `count` probes at `rate` Hz through `link` (start_probe / send_probe, as the
-    control loop does), wait up to reply_timeout s for the last answer, and return their
-    round trip; None when fewer than half were answered (an autopilot that does not answer
-    TIMESYNC, or a link too bad to time). The link has no probe afterwards."""
-    probe = LinkProbe(rate, window=count / rate, reply_timeout=reply_timeout)
-    link.start_probe(probe)
-    try:
-        while probe.sent < count:
-            link.send_probe(time.perf_counter())
-            await asyncio.sleep(probe.period / 4)
-        t_end = time.perf_counter() + reply_timeout
-        while len(probe.round_trips()) < count and time.perf_counter() < t_end:
-            await asyncio.sleep(0.01)
-    finally:
-        link.start_probe(None)
-    rtt = probe.round_trips()
-    if len(rtt) < count / 2:
-        return None
-    return RoundTrip(statistics.median(rtt), max(rtt), len(rtt), probe.sent)

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import asyncio
 import math
-import re
 import time
 from pathlib import Path
 
@@ -67,15 +66,6 @@ def _fly_through(tmp_path: Path, faults: DirectionFaults | None = None,
     return res, stats, marks, wall
 
 
-def _timed_link(events: Path) -> tuple[float, float]:
-    """(round trip ms the app measured before flight, latency ms its lookahead fit used)."""
-    text = events.read_text()
-    rt = re.search(r"link round trip ([0-9.]+) ms", text)
-    fit = re.search(r"rate lookahead: .* and ([0-9.]+) ms latency", text)
-    assert rt and fit, text[:2000]
-    return float(rt.group(1)), float(fit.group(1))
-
-
 @pytest.mark.timeout(300)
 def test_ten_percent_loss_and_delay_completes_within_20_percent_of_clean(tmp_path):
     """Issue 9's goal: 10 % loss each way and 20 +- 10 ms delay complete with total RMSe within
@@ -97,12 +87,13 @@ def test_ten_percent_loss_and_delay_completes_within_20_percent_of_clean(tmp_pat
         assert s["rx"] > 1000 and 0.07 < s["loss_rate"] < 0.13, (d, s)
         assert 18.0 < s["delay_mean_ms"] < 22.0
     assert_log_intact(res.log)
-    # before flight the app timed the link (TIMESYNC probes): ~1 ms clean, 40 +- 10 ms
-    # through the proxy; the lookahead fit keeps the gains file's 20 ms on both (README)
-    rt_clean, lat_clean = _timed_link(tmp_path / "clean" / "events.txt")
-    rt, lat = _timed_link(tmp_path / "events.txt")
-    assert rt_clean < 10.0 and 30.0 < rt < 75.0, (rt_clean, rt)
-    assert lat_clean == lat == 20.0
+    # the link-quality probes timed the link in flight: ~1 ms clean, 40 +- 10 ms through the
+    # proxy (its own record says what it applied); about 19 % of round trips lost
+    rt_clean, rt = clean.timing["link_rtt_p50_ms"], res.timing["link_rtt_p50_ms"]
+    applied = stats["up"]["delay_mean_ms"] + stats["down"]["delay_mean_ms"]
+    assert rt_clean < 10.0 and abs(rt - applied) < 10.0, (rt_clean, rt, applied)
+    timed = res.timing["link_probes_timed"] / res.timing["link_probes_sent"]
+    assert 0.65 < timed < 0.95, res.timing
 
 
 def test_outage_longer_than_stale_limit_fails_safe_with_log_intact(tmp_path):

@@ -1,16 +1,14 @@
-"""offboard.link.probe: loss over a window of round-trip probes, and their round-trip times.
-
-The link here is a fake that answers each probe after a fixed delay on the asyncio loop (or
-not at all), so the timing arithmetic is checked without a vehicle; the real TIMESYNC path is
-flown in tests/e2e/test_linkfault_flight.py (20 ms each way through the fault proxy)."""
+"""offboard.link.probe: loss over a window of round-trip probes, and their round-trip times
+(the arithmetic, on given clocks; the real TIMESYNC path is flown in
+tests/e2e/test_linkfault_flight.py, 20 ms each way through the fault proxy)."""
 
 from __future__ import annotations
 
-import asyncio
+import math
 
 import pytest
 
-from offboard.link.probe import PROBE_BASE, LinkProbe, measure_round_trip
+from offboard.link.probe import PROBE_BASE, LinkProbe
 
 
 def test_loss_counts_unanswered_probes_once_they_are_old_enough():
@@ -40,40 +38,15 @@ def test_round_trip_is_answer_minus_send_and_ignores_foreign_timesync():
     assert a > PROBE_BASE
 
 
-class _FakeLink:
-    """Answers each probe `delay` s later on the running loop, or never (delay None)."""
-
-    def __init__(self, delay: float | None) -> None:
-        self.delay = delay
-        self.probe: LinkProbe | None = None
-        self.loop = asyncio.get_running_loop()
-
-    def start_probe(self, probe) -> None:
-        self.probe = probe
-
-    def send_probe(self, now: float) -> None:
-        ts1 = self.probe.due(now)
-        if ts1 is not None and self.delay is not None:
-            self.loop.call_later(self.delay, self.probe.on_reply, ts1)
-
-
-def test_measure_round_trip_times_a_slow_link_and_leaves_no_probe_behind():
-    async def go():
-        link = _FakeLink(0.030)
-        rt = await measure_round_trip(link, count=10, rate=40.0)
-        return rt, link.probe
-
-    rt, left = asyncio.run(go())
-    assert left is None
-    assert rt is not None and rt.answered == 10 and rt.sent == 10
-    assert 0.029 < rt.median < 0.045 and rt.max >= rt.median  # the loop's wake-up on top
-    assert "median of 10 of 10" in rt.describe()
-
-
-def test_measure_round_trip_says_none_when_the_autopilot_does_not_answer():
-    async def go():
-        link = _FakeLink(None)
-        return await measure_round_trip(link, count=5, rate=50.0, reply_timeout=0.1), link.probe
-
-    rt, left = asyncio.run(go())
-    assert rt is None and left is None
+def test_summary_reports_round_trip_percentiles_in_ms():
+    p = LinkProbe(rate=100.0, window=1.0, reply_timeout=1.0)
+    assert math.isnan(p.summary()["link_rtt_p50_ms"])  # nothing answered yet
+    for k in range(100):
+        ts1 = p.due(0.01001 * k)
+        if k < 90:  # 10 unanswered
+            p.on_reply(ts1, now=0.01001 * k + 0.001 * (1 + k % 10))  # 1..10 ms
+    d = p.summary()
+    assert d["link_probes_sent"] == 100 and d["link_probes_timed"] == 90
+    assert d["link_rtt_p50_ms"] == pytest.approx(5.5, abs=0.01)
+    assert d["link_rtt_max_ms"] == pytest.approx(10.0, abs=0.01)
+    assert "90 of 100 TIMESYNC probes answered" in p.describe()
