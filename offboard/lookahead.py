@@ -113,7 +113,7 @@ class LookaheadFit:
                 if scaled else f"; all >= {self.min_margin_db:g} dB, kept")
         return (f"{f3(self.full)} s from MC_*RATE_P/D/K; gain margin {f3(self.margin_db)} dB "
                 f"through lags roll/pitch {f3(self.lags[0])} s, yaw {f3(self.lags[2])} s and "
-                f"{self.latency * 1e3:.1f} ms latency{tail}: t_r {f3(self.t_r)} s")
+                f"{self.latency:g} s latency{tail}: t_r {f3(self.t_r)} s")
 
 
 def fit_lookahead(params: dict[str, float], airframe: Airframe,

@@ -71,10 +71,6 @@ class LinkProbe:
             if t_sent is not None:
                 self._rtt.append((time.perf_counter() if now is None else now) - t_sent)
 
-    def round_trips(self) -> list[float]:
-        """Round trips (s) of the newest answered probes, oldest first."""
-        return list(self._rtt)
-
     def summary(self) -> dict[str, float | int]:
         """Probes sent and timed, and their round trip p50 / p99 / max in ms (NaN: none)."""
         rtt = np.asarray(self._rtt) * 1e3
@@ -111,4 +107,3 @@ class LinkProbe:
         if n < self.min_count:
             return None
         return lost / n, n
-

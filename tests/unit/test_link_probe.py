@@ -34,7 +34,10 @@ def test_round_trip_is_answer_minus_send_and_ignores_foreign_timesync():
     p.on_reply(a, now=1.031)
     p.on_reply(a, now=1.500)  # a duplicate answer is not a second round trip
     p.on_reply(12345, now=1.6)  # an autopilot's own TIMESYNC, not a probe
-    assert p.round_trips() == pytest.approx([0.045, 0.031])
+    d = p.summary()
+    assert d["link_probes_sent"] == 2 and d["link_probes_timed"] == 2
+    assert d["link_rtt_max_ms"] == pytest.approx(45.0)
+    assert d["link_rtt_p50_ms"] == pytest.approx(38.0)  # the two timed: 31 and 45 ms
     assert a > PROBE_BASE
 
 
