@@ -9,7 +9,7 @@ flies EHGO-RLS-DI on it offline against the PX4 SIH airframe (rotors, 20 ms cont
 the offline stand-in that reproduces PX4 SITL within a few percent, see the README), and
 scores the flight against the mission's own reference, as `offboard compare` does.
 
-    .venv/bin/python examples/reference_governor.py      # about 20 s
+    .venv/bin/python examples/reference_governor.py      # about 10 s
 
 Result (2026-12-17): no variant beats flying the step itself; the limit is the attitude loop
 (the paper's roll/pitch gains behind PX4's rate loop and the delay), not the reference path.
@@ -68,8 +68,14 @@ class Governed:
         self.name, self.frame = mission.name, mission.frame
         self.start_altitude, self.duration = mission.start_altitude, mission.duration
         self.ts, self.p, self.v, self.a = plan(mission, **limits)
+        self.dt = float(self.ts[1] - self.ts[0])
 
     def with_origin(self, origin, yaw0=None) -> Governed:
+        """Placed at `origin` (as simulate() places a relative mission); already there: itself,
+        so the path is planned once."""
+        if (tuple(float(c) for c in origin) == self.mission.origin
+                and yaw0 == self.mission.yaw0):
+            return self
         return Governed(self.mission.with_origin(origin, yaw0), **self.limits)
 
     def segment_at(self, t: float) -> str:
@@ -79,7 +85,7 @@ class Governed:
         r = self.mission.reference(t)
         if not 0.0 <= t < self.duration:
             return r
-        k = min(int(t / (self.ts[1] - self.ts[0])), len(self.ts) - 1)
+        k = min(int(t / self.dt), len(self.ts) - 1)
         return Reference(self.p[k].copy(), self.v[k].copy(), self.a[k].copy(), r.yaw,
                          r.yaw_rate, r.yaw_accel)
 
@@ -94,7 +100,7 @@ def main() -> None:
     print(f"{'EHGO-RLS-DI, px4_sih, 20 ms delay':<38}{'x':>8}{'y':>8}{'z':>8}{'psi':>8}"
           f"{'total':>8}   path alone: y")
     for label, limits in variants.items():
-        flown = mission if limits is None else Governed(mission, **limits)
+        flown = mission if limits is None else Governed(placed, **limits)
         res = simulate("ehgo-rls-di", flown, airframe="px4_sih", env="default",
                        gains="px4_sih", output="rotors", scenario=Scenario(delay_periods=5))
         arr = dict(res.arrays)
@@ -103,9 +109,8 @@ def main() -> None:
         r = rmse(arr, 0.0, mission.duration)
         alone = ""
         if limits is not None:
-            ts, p, _, _ = plan(placed, **limits)
-            y_ref = np.array([placed.reference(t).position[1] for t in ts])
-            alone = f"{math.sqrt(np.mean((p[:, 1] - y_ref) ** 2)):.3f}"
+            y_ref = np.array([placed.reference(t).position[1] for t in flown.ts])
+            alone = f"{math.sqrt(np.mean((flown.p[:, 1] - y_ref) ** 2)):.3f}"
         flag = " (diverged)" if res.diverged else ""
         print(f"{label:<38}" + "".join(f"{r[k]:8.3f}" for k in ("x", "y", "z", "psi", "total"))
               + f"   {alone}{flag}")
