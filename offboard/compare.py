@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import json
 
+from offboard.authority import Start
 from offboard.fly import CONTROLLERS, FlyOptions, new_run_dir, run_flight
 from offboard.report import AXES, PAPER_TABLE2
 
@@ -73,7 +74,7 @@ def run(args) -> int:
                               output=v.output_for(n, args.output), airframe=v.airframe,
                               gains=v.gains_for(n), log_dir=str(base_dir / n),
                               safety="lockstep" if lockstep else "default",
-                              echo_events=False)
+                              echo_events=False, start=Start.AUTO)
             res = run_flight(opts, dashboard=False)
         results[n] = res
         gt = v.ground_truth(res.log) if res.rmse is not None else None

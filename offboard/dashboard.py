@@ -93,9 +93,12 @@ def _render(title: str, st: dict | None, events: list):
         head.append(f"segment {st.get('segment', '')}  ")
         head.append(f"t = {st.get('t', 0.0):6.2f} / {st.get('duration', 0.0):.0f} s  ")
         head.append(f"mode {st.get('mode', '?')}  ", style="bold")
-        fs = st.get("failsafe")
-        head.append(f"FAILSAFE: {fs}" if fs else "no failsafe",
-                    style="bold red" if fs else "green")
+        fs, tk = st.get("failsafe"), st.get("takeover")
+        if tk:  # the pilot or PX4 has the vehicle: the app only logs
+            head.append(f"YIELDED: {tk}", style="bold yellow")
+        else:
+            head.append(f"FAILSAFE: {fs}" if fs else "no failsafe",
+                        style="bold red" if fs else "green")
         tab = Table(expand=True)
         for c in ("axis", "measured", "reference", "error", "RMSe"):
             tab.add_column(c, justify="right")

@@ -15,6 +15,7 @@ import contextlib
 import json
 import sys
 
+from offboard.authority import Start
 from offboard.fly import FlyOptions, exit_code, new_run_dir, run_flight
 
 DEMO_SEED = 7
@@ -93,7 +94,7 @@ def run(args) -> int:
                           output=v.output_for(args.controller, args.output),
                           airframe=v.airframe, gains=v.gains_for(args.controller),
                           log_dir=str(run_dir), echo_events=not dash and not args.json,
-                          title="offboard demo")
+                          title="offboard demo", start=Start.AUTO)
         res = run_flight(opts, dash)
     gt = v.ground_truth(res.log) if res.rmse is not None else None
     plot = None

@@ -1,15 +1,20 @@
 """`offboard fly`: fly a mission on a MAVLink vehicle through MAVSDK.
 
 Sequence (each step is an event with its time, in events.txt, the dashboard and stderr):
-connect -> wait for a healthy position estimate -> telemetry at 250 Hz -> arm -> take off to
-mission.start_altitude (action plugin) -> wait until there -> pre-stream setpoints (> 1 s, the
-controller already running on a hold reference) -> start offboard -> run the mission
-(mission.with_origin(position where tracking starts, yaw 0)) -> stop offboard (-> Hold) ->
-land -> disarm. Failsafes: see offboard/safety.py.
+connect -> wait for a healthy position estimate -> telemetry at 250 Hz, then by --start:
+  pilot (default): wait for the pilot to arm and take off -> stream hold setpoints -> the
+    pilot switches to OFFBOARD -> run the mission placed where that happened -> Hold (or land
+    with --at-end land); the pilot lands;
+  auto (simulators): arm -> take off to mission.start_altitude -> settle -> pre-stream
+    setpoints (> 1 s) -> start offboard -> run the mission -> Hold -> land -> disarm.
+Failsafes: see offboard/safety.py. Who is in charge: offboard/authority.py (a mode change
+the app did not ask for, or a disarm, ends the app's authority for the rest of the run).
 
-Exit codes: 0 mission complete, 1 failsafe (the vehicle was left in Hold / landed), 3 link lost
-(the autopilot's own failsafe owns the vehicle), 130 interrupted by SIGINT/SIGTERM, 2 usage or
-configuration error (one line, no traceback).
+Exit codes (offboard.authority.End): 0 mission complete, 1 the app's failsafe (the vehicle was
+left in Hold / landed), 3 link lost (the autopilot's own failsafe owns the vehicle), 4 taken
+over (the pilot, a ground station or a PX4 failsafe took the vehicle, or it was disarmed: the
+app sent nothing after that), 130 interrupted by SIGINT/SIGTERM, 2 usage or configuration
+error (one line, no traceback).
 """
 
 from __future__ import annotations
@@ -28,6 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
+from offboard.authority import AuthorityYielded, End, Start, Takeover
 from offboard.config import REPO_ROOT, ConfigError
 from offboard.control.factory import FLIGHT_CONTROLLERS as CONTROLLERS
 from offboard.output import OUTPUTS, make_output
@@ -55,11 +61,21 @@ class FlyOptions:
     title: str = ""
     # rates output: t_r from the autopilot's MC_*RATE_* ("autopilot") or the gains file ("gains")
     rate_lookahead: str = "autopilot"
+    # who arms, takes off and engages OFFBOARD (offboard.authority.Start): the pilot by default
+    start: Start = Start.PILOT
+    # after the mission: "hold" (default for a pilot start: the pilot lands) or "land"
+    # (default for an auto start); None: the start's default
+    at_end: str | None = None
+
+    def end_action(self) -> str:
+        if self.at_end is not None:
+            return self.at_end
+        return "hold" if Start(self.start) is Start.PILOT else "land"
 
 
 @dataclass
 class FlightResult:
-    end: str  # complete | failsafe | link_lost | interrupted | error
+    end: End
     failsafe: str | None
     rmse: dict | None
     timing: dict
@@ -67,6 +83,7 @@ class FlightResult:
     events: list[tuple[float, str]] = field(default_factory=list)
     tlog: str | None = None
     track_time: float = 0.0
+    takeover: Takeover | None = None
 
     def summary_json(self) -> dict:
         t = self.timing
@@ -74,7 +91,11 @@ class FlightResult:
                 "timing": {"period_err_p99_ms": t.get("period_err_p99_ms"),
                            "latency_p99_ms": t.get("latency_p99_ms"),
                            "overruns": t.get("overruns")},
-                "failsafe": self.failsafe, "log": self.log}
+                "failsafe": self.failsafe, "log": self.log,
+                "takeover": None if self.takeover is None else {
+                    "kind": self.takeover.kind.value, "mode": self.takeover.mode,
+                    "t": round(self.takeover.t, 3), "reason": self.takeover.reason,
+                    "text": self.takeover.describe()}}
 
 
 class Events:
@@ -141,6 +162,13 @@ def prepare(opts: FlyOptions):
                           f"got {opts.controller!r}")
     if opts.output not in OUTPUTS:
         raise ConfigError(f"--output: expected one of {', '.join(OUTPUTS)}, got {opts.output!r}")
+    try:
+        opts.start = Start(opts.start)
+    except ValueError:
+        raise ConfigError(f"--start: expected one of {', '.join(s.value for s in Start)}, got "
+                          f"{opts.start!r}") from None
+    if opts.at_end not in (None, "hold", "land"):
+        raise ConfigError(f"--at-end: expected hold or land, got {opts.at_end!r}")
     # PX4's own controller is fed position setpoints; position setpoints only come from it
     if (opts.controller == "px4-native") != (opts.output == "position"):
         raise ConfigError(f"--output {opts.output}: px4-native flies with --output position "
@@ -158,26 +186,31 @@ class Interrupted(Exception):
 
 
 async def _wait_for(pred, timeout: float, what: str, poll: float = 0.02,
-                    signals=None) -> None:
+                    signals=None, authority=None) -> None:
+    """Poll pred until true; LinkError after timeout s, Interrupted on a signal,
+    AuthorityYielded when the pilot or PX4 took the vehicle meanwhile."""
     from offboard.link.mavsdk_link import LinkError
 
     t_end = time.perf_counter() + timeout
     while not pred():
         if signals is not None and signals.name:
             raise Interrupted(signals.name)
+        if authority is not None and authority.takeover is not None:
+            raise AuthorityYielded(f"{what}: {authority.takeover.describe()}")
         if time.perf_counter() > t_end:
             raise LinkError(f"timed out after {timeout:g} s waiting for {what}")
         await asyncio.sleep(poll)
 
 
 class _Waits:
-    """_wait_for bound to the flight's signal flag."""
+    """_wait_for bound to the flight's signal flag and authority."""
 
-    def __init__(self, signals) -> None:
+    def __init__(self, signals, authority) -> None:
         self.signals = signals
+        self.authority = authority
 
     async def __call__(self, pred, timeout: float, what: str) -> None:
-        await _wait_for(pred, timeout, what, signals=self.signals)
+        await _wait_for(pred, timeout, what, signals=self.signals, authority=self.authority)
 
 
 SETTLE_TIMEOUT = 20.0  # s after reaching the takeoff altitude
@@ -243,8 +276,8 @@ async def _refuse_ignored_output(link, output: str) -> None:
 
 
 async def fly(opts: FlyOptions, on_state=None, events: Events | None = None) -> FlightResult:
-    """One complete flight. Raises ConfigError / LinkError before takeoff on bad input or
-    no vehicle; after takeoff every problem ends in a failsafe and a FlightResult."""
+    """One complete flight. Raises ConfigError / LinkError before the vehicle is touched on
+    bad input or no vehicle; after that every problem ends in a FlightResult."""
     from offboard.link.mavsdk_link import LinkError, MavsdkLink
     from offboard.log import FlightLog
     from offboard.runtime import ControlLoop, SignalFlag
@@ -259,14 +292,17 @@ async def fly(opts: FlyOptions, on_state=None, events: Events | None = None) -> 
     run_dir = new_run_dir(opts.log_dir)
     log_path = run_dir / "flight.csv"
     ev = events or Events(run_dir / "events.txt", opts.echo_events)
+    auth = link.authority
+    auth.set_clock(lambda: time.perf_counter() - ev.t0)  # takeover times as in events.txt
+    auth.listeners.append(lambda tk: ev(f"authority: {tk.describe()}"))
     ev(f"{opts.title or 'fly'}: {controller.name} / {opts.output} output / mission "
-       f"{mission.name} ({mission.duration:.0f} s) -> {run_dir}")
+       f"{mission.name} ({mission.duration:.0f} s) / start {opts.start.value} -> {run_dir}")
     tlog = None
     loop_result = None
     home_z: float | None = None
-    end, failsafe = "error", None
+    end, failsafe = End.ERROR, None
     signals = SignalFlag().install(asyncio.get_running_loop())
-    waits = _Waits(signals)
+    waits = _Waits(signals, auth)
     try:
         ev(f"connected to {opts.url}: autopilot found in "
            f"{time.perf_counter() - t_connect:.2f} s")
@@ -279,73 +315,51 @@ async def fly(opts: FlyOptions, on_state=None, events: Events | None = None) -> 
         home = np.array(link.posvel.sample.value.position)
         home_z = float(home[2])
         ev(f"position estimate healthy: home NED {np.round(home, 2).tolist()}")
-
-        if link.value("in_air", False):
-            raise LinkError("vehicle is already in the air; land it first")
-        await link.arm()
-        await waits(lambda: link.value("armed", False), 5.0, "armed state")
-        ev("armed")
-        alt = float(mission.start_altitude)
-        await link.takeoff(alt)
-        ev(f"takeoff to {alt:g} m")
-        await waits(lambda: _altitude(link, home) > alt - 0.15, limits.takeoff_timeout,
-                        f"takeoff to {alt:g} m")
-        settle = Settle(link)
-        await waits(settle.done, SETTLE_TIMEOUT, "the vehicle to settle after takeoff "
-                    "(autopilot back in Hold, position steady)")
-        ev(f"settled: {settle.describe()}")
-        origin = np.array(link.posvel.sample.value.position)
-        heading = float(link.attitude.sample.value.euler[2])
-        ev(f"at {_altitude(link, home):.2f} m, tracking origin NED {np.round(origin, 2).tolist()}"
-           f", heading {math.degrees(heading):.1f} deg")
-        if getattr(mission, "frame", "relative") == "relative":
-            # segments without their own yaw hold the heading tracking starts with (a takeoff
-            # leaves the vehicle facing wherever it was armed), as Mission.with_origin says;
-            # the loop places it again at the pose where offboard becomes active
-            mission = mission.with_origin(origin, heading)
+        if opts.start is Start.AUTO:
+            mission = await _auto_takeoff(link, mission, limits, home, waits, ev)
+        else:
+            await _wait_for_pilot(link, signals, ev)
 
         extra = ["t_vehicle", *out.columns, "period_ms", "compute_ms", "latency_ms", "phase",
                  "failsafe"]
         meta = {"controller": controller.name, "mission": mission.name, "output": out.name,
-                "airframe": airframe.name, "url": opts.url,
+                "airframe": airframe.name, "url": opts.url, "start": opts.start.value,
                 "gains": flight_gains(opts) or "default",
                 "rmse_window": "phase == tracking (offboard active, mission time 0..duration)"}
         with FlightLog(log_path, extra_columns=extra, meta=meta) as log:
             cl = ControlLoop(link, controller, mission, out, limits, home, log=log,
                              on_event=ev, on_state=on_state,
                              inject_nan_at=opts.inject_nan_at, signals=signals,
-                             place_at_start=True)
+                             place_at_start=True, start=opts.start)
             loop_result = await cl.run()
             end, failsafe = loop_result.end, loop_result.failsafe
-            if signals.name:
-                end = "interrupted"
-        if end != "link_lost":
-            await _report_mode_after_offboard(link, ev)
-        if end == "link_lost":
-            ev("link lost: exiting; the autopilot's failsafe (COM_OBL_RC_ACT) is in charge")
-        elif end == "complete" or end == "interrupted" or limits.land_on_failsafe:
-            await _land_and_disarm(link, limits, ev, home_z)
-        else:
-            ev("failsafe: vehicle left in Hold (land_on_failsafe: false)")
+            if signals.name and end is not End.TAKEOVER:
+                end = End.INTERRUPTED
+        await _after_loop(link, opts, limits, end, ev, home_z)
     except Interrupted as e:
-        # Ctrl-C / SIGTERM before offboard (arming, takeoff): land and disarm, then exit
-        end, failsafe = "interrupted", f"interrupted ({e})"
+        # Ctrl-C / SIGTERM before offboard: land and disarm what the app itself took off
+        end, failsafe = End.INTERRUPTED, f"interrupted ({e})"
         ev(f"{failsafe} before offboard")
-        if link.value("armed", False):
+        if auth.may_command() and link.value("armed", False):
             await _land_and_disarm(link, limits, ev, home_z)
+    except AuthorityYielded as e:
+        # the pilot or PX4 took the vehicle during takeoff or landing: nothing more is sent
+        end = End.TAKEOVER
+        ev(f"TAKEOVER {e}: the app sends nothing more")
     except LinkError as e:
-        if loop_result is None and not link.value("armed", False):
-            raise  # nothing flying yet: a one-line error
+        if loop_result is None and not auth.holding and auth.takeover is None:
+            raise  # nothing flying for the app yet: a one-line error
         ev(f"error: {e}")
-        end, failsafe = "failsafe", failsafe or f"error: {e}"
-        if link.value("armed", False):
+        end, failsafe = End.FAILSAFE, failsafe or f"error: {e}"
+        if auth.may_command() and link.value("armed", False):
             await _land_and_disarm(link, limits, ev, home_z)
     except Exception as e:  # a bug: still try to get the vehicle down, then show it
         ev(f"internal error: {e!r}; leaving offboard and landing")
-        with contextlib.suppress(Exception):
-            await link.stop_offboard()
-        with contextlib.suppress(Exception):
-            await _land_and_disarm(link, limits, ev, home_z)
+        if auth.may_command():
+            with contextlib.suppress(Exception):
+                await link.stop_offboard()
+            with contextlib.suppress(Exception):
+                await _land_and_disarm(link, limits, ev, home_z)
         raise
     finally:
         signals.remove()
@@ -356,7 +370,8 @@ async def fly(opts: FlyOptions, on_state=None, events: Events | None = None) -> 
     rmse = _rmse(log_path) if log_path.exists() else None
     timing = loop_result.timing if loop_result else {}
     if timing:  # reordered / duplicated ATTITUDE datagrams the link dropped (vehicle time)
-        timing = {**timing, "attitude_out_of_order": link.out_of_order}
+        timing = {**timing, "attitude_out_of_order": link.out_of_order,
+                  "setpoints_blocked": link.setpoints_blocked}
     if timing and link.probe is not None:  # the link-quality probes' round trips
         timing = {**timing, **link.probe.summary()}
         ev(link.probe.describe())
@@ -366,15 +381,99 @@ async def fly(opts: FlyOptions, on_state=None, events: Events | None = None) -> 
            "period error p50/p99/max {period_err_p50_ms}/{period_err_p99_ms}/"
            "{period_err_max_ms} ms, overruns {overruns}, latency p50/p99 {latency_p50_ms}/"
            "{latency_p99_ms} ms, compute p99 {compute_p99_ms} ms, {cycles} cycles".format(**timing))
+    takeover = auth.takeover
+    if takeover is not None:
+        end = End.TAKEOVER  # also when it came during the app's own landing
+    if end is End.TAKEOVER and takeover is not None:
+        ev(f"run ended: {takeover.describe()}; the app sent no command after it")
     res = FlightResult(end, failsafe, rmse, timing, str(log_path), list(ev.items),
                        str(tlog.path) if tlog else None,
-                       loop_result.track_time if loop_result else 0.0)
+                       loop_result.track_time if loop_result else 0.0, takeover)
     (run_dir / "result.json").write_text(json.dumps(
-        {**res.summary_json(), "end": end, "timing_full": timing,
-         "options": {**asdict(opts), "gains": flight_gains(opts)}}, indent=1))
+        {**res.summary_json(), "end": end.value, "timing_full": timing,
+         "options": {**asdict(opts), "start": opts.start.value,
+                     "gains": flight_gains(opts)}}, indent=1))
     if events is None:
         ev.close()
     return res
+
+
+async def _auto_takeoff(link, mission, limits, home, waits, ev):
+    """Start.AUTO: the app claims the vehicle, arms, takes off to the mission's start altitude
+    and waits until it has settled; returns the mission placed there."""
+    from offboard.link.mavsdk_link import LinkError
+
+    if link.value("in_air", False):
+        raise LinkError("vehicle is already in the air: land it first, or let the pilot "
+                        "engage OFFBOARD with --start pilot")
+    auth = link.authority
+    auth.claim()  # from here on a mode the app did not ask for is a takeover
+    await link.arm()
+    await waits(lambda: link.value("armed", False), 5.0, "armed state")
+    ev("armed")
+    alt = float(mission.start_altitude)
+    auth.request("AUTO.TAKEOFF")
+    await link.takeoff(alt)
+    ev(f"takeoff to {alt:g} m")
+    await waits(lambda: _altitude(link, home) > alt - 0.15, limits.takeoff_timeout,
+                f"takeoff to {alt:g} m")
+    settle = Settle(link)
+    await waits(settle.done, SETTLE_TIMEOUT, "the vehicle to settle after takeoff "
+                "(autopilot back in Hold, position steady)")
+    ev(f"settled: {settle.describe()}")
+    origin = np.array(link.posvel.sample.value.position)
+    heading = float(link.attitude.sample.value.euler[2])
+    ev(f"at {_altitude(link, home):.2f} m, tracking origin NED {np.round(origin, 2).tolist()}"
+       f", heading {math.degrees(heading):.1f} deg")
+    if getattr(mission, "frame", "relative") == "relative":
+        # segments without their own yaw hold the heading tracking starts with (a takeoff
+        # leaves the vehicle facing wherever it was armed), as Mission.with_origin says;
+        # the loop places it again at the pose where offboard becomes active
+        mission = mission.with_origin(origin, heading)
+    return mission
+
+
+async def _wait_for_pilot(link, signals, ev, poll: float = 0.05) -> None:
+    """Start.PILOT: wait, commanding nothing, until the pilot has armed and taken off (the
+    loop then streams hold setpoints until the pilot's switch to OFFBOARD). No timeout: the
+    pilot decides; Ctrl-C ends the wait (Interrupted)."""
+    ev("waiting for the pilot: arm, take off (e.g. Position mode), then switch to OFFBOARD; "
+       "the app commands nothing until then")
+    while not (link.value("armed", False) and link.value("in_air", False)
+               and link.measurement() is not None):
+        if signals.name:
+            raise Interrupted(signals.name)
+        await asyncio.sleep(poll)
+    ev(f"vehicle armed and in the air ({link.authority.mode or link.value('flight_mode', '?')})"
+       ": streaming hold setpoints")
+
+
+async def _after_loop(link, opts: FlyOptions, limits, end: End, ev, home_z) -> None:
+    """What the app does once the loop is over, by who is in charge (README table)."""
+    if end is End.TAKEOVER:
+        return  # the vehicle is the pilot's or PX4's: nothing more
+    if end is End.LINK_LOST:
+        ev("link lost: exiting; the autopilot's failsafe (COM_OBL_RC_ACT) is in charge")
+        return
+    await _report_mode_after_offboard(link, ev)
+    if link.authority.takeover is not None:
+        return
+    if opts.start is Start.PILOT:
+        if end is End.COMPLETE and opts.end_action() == "land":
+            await _land_and_disarm(link, limits, ev, home_z)
+        else:
+            ev("vehicle left in Hold for the pilot (pilot start: the pilot lands)")
+            link.authority.release()
+        return
+    if end in (End.COMPLETE, End.INTERRUPTED) or limits.land_on_failsafe:
+        if end is End.COMPLETE and opts.end_action() == "hold":
+            ev("vehicle left in Hold (--at-end hold)")
+            link.authority.release()
+            return
+        await _land_and_disarm(link, limits, ev, home_z)
+    else:
+        ev("failsafe: vehicle left in Hold (land_on_failsafe: false)")
+        link.authority.release()
 
 
 async def _fit_rate_lookahead(opts: FlyOptions, link, airframe, controller, ev):
@@ -472,13 +571,15 @@ async def _land_and_disarm(link, limits, ev, home_z: float | None = None) -> Non
     crashed instead (see _CrashCheck). home_z: NED z of home, m."""
     from offboard.link.mavsdk_link import LinkError
 
+    auth = link.authority
     try:
+        auth.request("AUTO.LAND", disarm=True)
         await link.land()
         ev("landing")
         crashed = _CrashCheck(link, limits, home_z)
         await _wait_for(lambda: link.value("landed_state") == "ON_GROUND"
                         or not link.value("armed", True) or crashed(),
-                        limits.land_timeout, "landing")
+                        limits.land_timeout, "landing", authority=auth)
         if link.value("armed", False) and link.value("landed_state") != "ON_GROUND":
             # down but not landed: a vehicle on its side or back with the motors armed, which
             # the autopilot will not disarm (no landing detected) and a plain disarm is
@@ -499,6 +600,10 @@ async def _land_and_disarm(link, limits, ev, home_z: float | None = None) -> Non
         ev("disarmed")
     except LinkError as e:
         ev(f"land/disarm: {e}")
+    except AuthorityYielded as e:
+        ev(f"land/disarm: TAKEOVER {e}: the app sends nothing more")
+        return
+    auth.release()
 
 
 def _rmse(log_path: Path) -> dict | None:
@@ -551,6 +656,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="rates output: body-rate lookahead t_r from the autopilot's MC_*RATE_* "
                         "and MC_YAW_TQ_CUTOFF, shortened where an axis lacks gain margin "
                         "(default), or the gains file's as is")
+    p.add_argument("--start", choices=[s.value for s in Start], default=Start.PILOT.value,
+                   help="pilot (default): the safety pilot arms, takes off and switches to "
+                        "OFFBOARD; the app streams hold setpoints until then and the mission "
+                        "starts where the vehicle is. auto: the app arms, takes off and "
+                        "engages OFFBOARD itself (simulators)")
+    p.add_argument("--at-end", choices=("hold", "land"), default=None,
+                   help="after the mission: hold (default with --start pilot) or land "
+                        "(default with --start auto)")
     add_common(p)
 
 
@@ -603,7 +716,7 @@ async def _finish_pending_calls(timeout: float = PENDING_CALLS_TIMEOUT) -> None:
 
 
 def exit_code(res: FlightResult) -> int:
-    return {"complete": 0, "failsafe": 1, "link_lost": 3, "interrupted": 130}.get(res.end, 1)
+    return End(res.end).exit_code
 
 
 def run_flight(opts: FlyOptions, dashboard: bool):
@@ -637,7 +750,8 @@ def run(args) -> int:
                       output=args.output, airframe=args.airframe, gains=args.gains,
                       safety=args.safety, log_dir=args.log_dir, connect_timeout=args.timeout,
                       inject_nan_at=args.inject_nan, tlog=not args.no_tlog,
-                      rate_lookahead=args.rate_lookahead)
+                      rate_lookahead=args.rate_lookahead, start=Start(args.start),
+                      at_end=args.at_end)
     dash = use_dashboard(args)
     opts.echo_events = not dash
     note = set_rt_priority(args.rt_priority)
@@ -645,7 +759,10 @@ def run(args) -> int:
         print(f"offboard fly: {note}", file=sys.stderr)
     res = run_flight(opts, dash)
     print_result(res, args.json)
-    if res.end == "link_lost":
+    if res.end == End.LINK_LOST:
         print("offboard fly: link lost: the vehicle is under its own offboard-loss failsafe "
               "(COM_OBL_RC_ACT); check it before reconnecting", file=sys.stderr)
+    if res.takeover is not None:
+        print(f"offboard fly: {res.takeover.describe()}; the app sent nothing after it",
+              file=sys.stderr)
     return exit_code(res)

@@ -10,11 +10,15 @@ One cycle, driven by the newest telemetry sample (never a queued stale one):
       -> setpoint = output.convert(cmd); send it          offboard.output -> MAVSDK
       -> timing + log row + dashboard state
 
-Phases: "prestream" (controller runs on a hold reference at the tracking origin, setpoints
-stream for limits.prestream_time so PX4 accepts offboard, and the high-gain observer's peaking
-is over before it flies), "tracking" (mission time runs from the moment offboard was accepted),
-"stopping" (offboard stop requested, setpoints keep streaming until the autopilot has left
-OFFBOARD). A failsafe moves to "stopping" with its reason; link loss ends the loop at once.
+Phases (offboard.authority.Phase): PRESTREAM (auto start: the controller runs on a hold
+reference at the tracking origin, setpoints stream for limits.prestream_time, then the app asks
+for OFFBOARD), WAIT_PILOT (pilot start: hold setpoints stream at the measured pose until the
+pilot switches to OFFBOARD), TRACKING (mission time runs from the moment OFFBOARD was active),
+STOPPING (the app asked for Hold or Land; setpoints stream until the autopilot has left
+OFFBOARD), YIELDED (a takeover: the pilot, a ground station or a PX4 failsafe moved the vehicle
+out of the modes the app asked for, or disarmed it; the app sends nothing and only logs). The
+app's failsafes move to STOPPING with their reason, and act only in PRESTREAM and TRACKING;
+link loss ends the loop at once.
 
 Timing per cycle (perf_counter, s): period = interval between consecutive setpoint sends,
 compute = send time - wake time, latency = send time - arrival of the ATTITUDE sample used.
@@ -34,6 +38,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from offboard.authority import End, Phase, Start, Takeover, TakeoverKind
 from offboard.link.probe import LinkProbe
 from offboard.safety import (
     SafetyLimits,
@@ -108,14 +113,16 @@ class TimingStats:
 
 @dataclass
 class LoopResult:
-    """How the loop ended: "complete", "failsafe", or "link_lost" (then failsafe says why)."""
+    """How the loop ended (End); failsafe: the app's failsafe or link-loss reason; takeover:
+    who took the vehicle when end is End.TAKEOVER."""
 
-    end: str
+    end: End
     failsafe: str | None
     timing: dict
     track_start: float | None  # vehicle time s when tracking started
     track_time: float  # s of mission flown
     last_position: np.ndarray | None = None
+    takeover: Takeover | None = None
 
 
 def _retrieve(task: asyncio.Task) -> None:
@@ -205,14 +212,21 @@ class SignalFlag:
 
 
 class ControlLoop:
-    """The 250 Hz loop of one flight. `run()` is the data path, top to bottom."""
+    """The 250 Hz loop of one flight. `run()` is the data path, top to bottom.
+
+    start: Start.AUTO (the app asks for OFFBOARD after the pre-stream) or Start.PILOT (the
+    loop streams hold setpoints and the mission begins when the pilot switches to OFFBOARD).
+    Who is in charge is link.authority's verdict (offboard.authority): a takeover moves the
+    loop to Phase.YIELDED at once, whatever it was doing."""
 
     def __init__(self, link, controller, mission, output, limits: SafetyLimits,
                  home: np.ndarray, log=None, on_event: Callable[[str], None] | None = None,
                  on_state: Callable[[dict], None] | None = None,
                  inject_nan_at: float | None = None,
-                 signals: SignalFlag | None = None, place_at_start: bool = False) -> None:
+                 signals: SignalFlag | None = None, place_at_start: bool = False,
+                 start: Start = Start.AUTO) -> None:
         self.link = link
+        self.auth = link.authority
         self.controller = controller
         self.mission = mission
         # a relative mission is (re)placed at the measured pose when offboard becomes active
@@ -228,10 +242,17 @@ class ControlLoop:
             float(env) if env else None)
         self.timing = TimingStats()
         self.signals = signals or SignalFlag()
+        self.start = Start(start)
+        self.phase = Phase.WAIT_PILOT if self.start is Start.PILOT else Phase.PRESTREAM
+        self.failsafe: str | None = None
+        self.takeover: Takeover | None = None
+        self.stop_task: asyncio.Task | None = None
+        self.stop_what = "Hold"  # what leaving offboard asked the autopilot for
+        self.t_track: float | None = None  # vehicle time at tracking start
+        self.t_mission = 0.0
         self.sq_err = np.zeros(4)  # running sums for the dashboard's RMSe
         self.n_err = 0
         self._t_pre: float | None = None
-        self._t_track: float | None = None
         self._old_reported = link.out_of_order  # ATTITUDE samples the link dropped as old
         self._pos_seq = link.posvel.seq  # the stale-position check (see _check_sources)
         self._pos_missing_since: float | None = None
@@ -261,16 +282,10 @@ class ControlLoop:
 
     async def _run(self) -> LoopResult:
         loop = asyncio.get_running_loop()
-        link, lim, out = self.link, self.limits, self.output
+        link, lim, out, auth = self.link, self.limits, self.output, self.auth
         trigger = Trigger(link, loop)
-        phase = "prestream"
         t_phase = time.perf_counter()
         offboard_task: asyncio.Task | None = None
-        stop_task: asyncio.Task | None = None
-        stop_what = "Hold"  # what leaving offboard asked the autopilot for
-        t_track: float | None = None  # vehicle time at tracking start
-        t_mission = 0.0
-        failsafe: str | None = None
         last_sp = out.neutral()  # last safe setpoint (finite, sent)
         last_send = math.nan
         stale_since: float | None = None
@@ -280,44 +295,46 @@ class ControlLoop:
         if lim.link_probe_rate > 0:
             link.start_probe(LinkProbe(lim.link_probe_rate, lim.link_window,
                                        lim.link_reply_timeout))
-        ref = self.mission.reference(0.0)
+        ref = self._reference(meas)
         self.controller.reset(meas, ref)
-        self.on_event("prestream: controller running, streaming setpoints")
-
-        def to_stopping(reason: str | None) -> None:
-            nonlocal phase, failsafe, stop_task, stop_what
-            # Hold needs a position estimate: PX4 answers TEMPORARILY_REJECTED without one and
-            # stays in OFFBOARD (rates setpoints need no position, so its own failsafe does
-            # not fire); Land (PX4: Descend without position) is what is left
-            land = reason is not None and position_lost(reason) and phase != "stopping"
-            if reason is not None and failsafe is None:
-                failsafe = reason
-                self.on_event(f"FAILSAFE {reason}: leaving offboard "
-                              f"{'(-> Land: Hold needs a position)' if land else '(-> Hold)'}")
-            if phase != "stopping":
-                phase = "stopping"
-                stop_what = "Land" if land else "Hold"
-                stop_task = loop.create_task(link.land() if land else link.stop_offboard())
-                # retrieved even when the loop ends first (link lost: the stop times out in
-                # the dead link after we return), so no "exception never retrieved" traceback
-                stop_task.add_done_callback(_retrieve)
+        self.on_event("waiting for the pilot: streaming hold setpoints; the mission starts "
+                      "when the pilot switches to OFFBOARD" if self.phase is Phase.WAIT_PILOT
+                      else "prestream: controller running, streaming setpoints")
 
         while True:
             # 1. newest telemetry (or a timeout when it is stale)
             fresh = await trigger.wait(PERIOD * 1.5)
             t_wake = time.perf_counter()
             link.send_probe(t_wake)
-            if self.signal and failsafe is None:
-                to_stopping(f"interrupted ({self.signal})")
+
+            # 2. who is in charge, before anything else: after a takeover the app only logs
+            if auth.takeover is not None and self.phase is not Phase.YIELDED:
+                self._yield(auth.takeover)
+            if self.phase is Phase.YIELDED:
+                end = self._yielded_cycle(fresh)
+                if end is not None:
+                    return self._result(end, meas)
+                continue
+            if self.phase is Phase.WAIT_PILOT:
+                if auth.armed is False:  # landed and disarmed without engaging us
+                    self._yield(Takeover(TakeoverKind.DISARMED, auth.mode or "?",
+                                         auth.clock(), "before the pilot engaged OFFBOARD"))
+                    continue
+                if self.signal:
+                    self.failsafe = f"interrupted ({self.signal})"
+                    self.on_event(f"{self.failsafe} while waiting for the pilot: nothing sent")
+                    return self._result(End.INTERRUPTED, meas)
+            elif self.signal and self.failsafe is None:
+                self._to_stopping(f"interrupted ({self.signal})")
             att = link.attitude.sample
             tel_age = link.attitude.age(t_wake)
             if tel_age > lim.link_lost_time:
-                failsafe = failsafe or f"link lost: no telemetry for {tel_age:.1f} s"
+                self.failsafe = self.failsafe or f"link lost: no telemetry for {tel_age:.1f} s"
                 self.on_event(f"LINK LOST: no telemetry for {tel_age:.1f} s; the autopilot's "
                               "offboard-loss failsafe owns the vehicle")
-                return self._result("link_lost", failsafe, t_track, t_mission, meas)
+                return self._result(End.LINK_LOST, meas)
 
-            # 2. stale telemetry: re-send the last safe setpoint for stale_hold_time, then
+            # 3. stale telemetry: re-send the last safe setpoint for stale_hold_time, then
             #    leave offboard and stop streaming (so the autopilot's own offboard-loss
             #    failsafe takes over even if the stop command cannot get through)
             if not fresh or tel_age > lim.stale_cycles * PERIOD:
@@ -326,75 +343,77 @@ class ControlLoop:
                 if t_wake - stale_since <= lim.stale_hold_time:
                     out.send(link, last_sp)
                     last_send = time.perf_counter()
-                elif phase != "stopping":
+                elif self.phase in (Phase.PRESTREAM, Phase.TRACKING):
                     # say how long the vehicle has been silent (or its samples too late to
                     # use), not only the newest sample's age: under load a late sample can
                     # arrive within the hold and still leave the loop without usable data
-                    to_stopping(f"stale telemetry: no usable attitude from the vehicle for "
-                                f"{t_wake - stale_since + lim.stale_cycles * PERIOD:.2f} s "
-                                f"(limit {lim.stale_hold_time:g} s; newest sample "
-                                f"{tel_age * 1e3:.0f} ms old): link down or vehicle not "
-                                "sending")
+                    self._to_stopping(
+                        f"stale telemetry: no usable attitude from the vehicle for "
+                        f"{t_wake - stale_since + lim.stale_cycles * PERIOD:.2f} s (limit "
+                        f"{lim.stale_hold_time:g} s; newest sample {tel_age * 1e3:.0f} ms "
+                        "old): link down or vehicle not sending")
                 # done once the autopilot confirmed Hold; if the stop command failed (no
                 # link), keep waiting: telemetry comes back, or link_lost_time ends the loop
-                if stop_task is not None and stop_task.done() and \
-                        stop_task.exception() is None:
+                if self._stop_done():
                     break
                 continue
             stale_since = None
 
-            # 3. measurement and reference at mission time
+            # 4. measurement and phase: who flies, and the mission time
             meas = link.measurement()
             # the vehicle's clock first: after a restart or a jump meas.t means nothing, and
             # the mission clock below must not run on it (a jump read as "mission complete")
             clock_bad = self.monitor.clock.update(meas.t, att.t_arrival)
-            if clock_bad is not None and phase != "stopping":
-                to_stopping(clock_bad)
-            if phase == "prestream" and offboard_task is None and \
+            if clock_bad is not None and self._app_in_charge():
+                self._to_stopping(clock_bad)
+            if self.phase is Phase.WAIT_PILOT and auth.mode == "OFFBOARD" and auth.armed:
+                auth.claim("OFFBOARD")
+                self._engage(meas, f"pilot switched to OFFBOARD at t = {auth.clock():.1f} s: "
+                                   "tracking the mission")
+            if self.phase is Phase.PRESTREAM and offboard_task is None and \
                     t_wake - t_phase >= lim.prestream_time:
+                auth.request("OFFBOARD")
                 offboard_task = loop.create_task(link.start_offboard())
+                offboard_task.add_done_callback(_retrieve)
                 self.on_event("offboard start requested")
-            if phase == "prestream" and offboard_task is not None and offboard_task.done():
+            if self.phase is Phase.PRESTREAM and offboard_task is not None and \
+                    offboard_task.done():
                 if offboard_task.exception() is not None:
-                    failsafe = f"offboard rejected: {offboard_task.exception()}"
-                    self.on_event(failsafe)
-                    return self._result("failsafe", failsafe, t_track, t_mission, meas)
-                phase, t_track = "tracking", meas.t
-                self._t_track = t_track
-                if self.place_at_start:
-                    # x_init of Section 6.4 is where tracking starts, not where the vehicle
-                    # was before the pre-stream: PX4's Hold wanders 0.1-0.3 m meanwhile
-                    self.mission = self.mission.with_origin(meas.position, float(meas.euler[2]))
-                    self.on_event("mission placed at the tracking start: NED "
-                                  f"{np.round(meas.position, 2).tolist()}, heading "
-                                  f"{math.degrees(meas.euler[2]):.1f} deg")
-                # until now the autopilot ignored our setpoints: an observer that assumed they
-                # were applied has booked their absence as disturbance. Start it afresh.
-                self.controller.reset(meas, self.mission.reference(0.0))
-                self.on_event("OFFBOARD active: tracking the mission")
-            if phase == "tracking":
-                t_mission = meas.t - t_track
-                if t_mission >= self.mission.duration:
-                    t_mission = self.mission.duration
-                    self.on_event(f"mission complete ({t_mission:.1f} s)")
-                    to_stopping(None)
-            ref = self.mission.reference(t_mission)
+                    if auth.takeover is not None:
+                        continue  # refused because someone else took over: step 2 says so
+                    self.failsafe = f"offboard rejected: {offboard_task.exception()}"
+                    self.on_event(self.failsafe)
+                    return self._result(End.FAILSAFE, meas)
+                self._engage(meas, "OFFBOARD active: tracking the mission")
+            if self.phase is Phase.TRACKING:
+                self.t_mission = meas.t - self.t_track
+                if self.t_mission >= self.mission.duration:
+                    self.t_mission = self.mission.duration
+                    self.on_event(f"mission complete ({self.t_mission:.1f} s)")
+                    self._to_stopping(None)
+            ref = self._reference(meas)
 
-            # 4. controller (pure) and the test hook
+            # 5. controller (pure) and the test hook. Waiting for the pilot, the observer starts
+            #    afresh every cycle at the measured pose: nothing applies our commands yet, and
+            #    the setpoint PX4 flies for the first moments after the pilot's switch must be
+            #    a plain hold, not an observer wound up by a vehicle it did not fly
+            if self.phase is Phase.WAIT_PILOT:
+                self.controller.reset(meas, ref)
             cmd = self.controller.update(meas, ref)
-            if self.inject_nan_at is not None and phase == "tracking" and \
-                    t_mission >= self.inject_nan_at:
+            if self.inject_nan_at is not None and self.phase is Phase.TRACKING and \
+                    self.t_mission >= self.inject_nan_at:
                 cmd.thrust = math.nan
 
-            # 5. safety, then the setpoint
-            reason = self.monitor.check_measurement(meas, tracking=phase == "tracking")
+            # 6. safety (acted on only while the app is in charge), then the setpoint
+            tracking = self.phase is Phase.TRACKING
+            reason = self.monitor.check_measurement(meas, tracking=tracking)
             reason = reason or self._check_sources(t_wake)
             sp = out.convert(cmd)
             reason = reason or self.monitor.check_command(cmd, sp)
             reason = reason or self.monitor.check_following(
-                meas, cmd, link.value("flight_mode"), tracking=phase == "tracking")
-            if reason is not None and phase != "stopping":
-                to_stopping(reason)
+                meas, cmd, link.value("flight_mode"), tracking=tracking)
+            if reason is not None and self._app_in_charge():
+                self._to_stopping(reason)
             if clock_bad is None and (reason is None or not reason.startswith("nan")):
                 if np.all(np.isfinite(sp)):
                     last_sp = sp  # computed from a sample we trust
@@ -404,21 +423,96 @@ class ControlLoop:
             last_send = t_sent
             self.timing.add(period, t_sent - t_wake, t_sent - att.t_arrival, t_sent)
 
-            # 6. log + dashboard
-            self._record(meas, ref, cmd, last_sp, phase, t_mission, failsafe, period,
-                         t_sent - t_wake, t_sent - att.t_arrival)
-            if stop_task is not None and stop_task.done():
-                if stop_task.exception() is not None:
-                    self.on_event(f"offboard stop failed: {stop_task.exception()}")
+            # 7. log + dashboard
+            self._record(meas, ref, cmd, last_sp, period, t_sent - t_wake,
+                         t_sent - att.t_arrival)
+            if self.stop_task is not None and self.stop_task.done():
+                if self.stop_task.exception() is not None:
+                    if auth.takeover is not None:
+                        continue  # the stop was refused by the gate: step 2 yields
+                    self.on_event(f"offboard stop failed: {self.stop_task.exception()}")
                 break
-        if stop_task.exception() is None:
+        if self.stop_task.exception() is None:
             # both exits (fresh or stale telemetry) come here once the stop is done. Accepted is
             # not obeyed: PX4 in its own failsafe (e.g. Descend after losing position) ACKs the
-            # Hold request and stays where it is; the mode it then reports comes with its 1 Hz
+            # Hold request and stays where it is; the mode it then reports comes with its
             # HEARTBEAT (fly waits for it)
-            self.on_event(f"offboard stopped: the autopilot accepted {stop_what}")
-        end = "failsafe" if failsafe else "complete"
-        return self._result(end, failsafe, t_track, t_mission, meas)
+            self.on_event(f"offboard stopped: the autopilot accepted {self.stop_what}")
+        return self._result(End.FAILSAFE if self.failsafe else End.COMPLETE, meas)
+
+    # ------------------------------------------------------------------ phases
+    def _app_in_charge(self) -> bool:
+        """The app's own failsafes act only while the vehicle flies for the app."""
+        return self.phase in (Phase.PRESTREAM, Phase.TRACKING) and self.auth.may_command()
+
+    def _reference(self, meas: Measurement) -> Reference:
+        """Waiting for the pilot: hold where the vehicle is; else the mission at its time."""
+        if self.phase is Phase.WAIT_PILOT:
+            return Reference(np.array(meas.position), yaw=float(meas.euler[2]))
+        return self.mission.reference(self.t_mission)
+
+    def _engage(self, meas: Measurement, what: str) -> None:
+        """OFFBOARD is active (the app's start accepted, or the pilot's switch): track."""
+        self.phase, self.t_track = Phase.TRACKING, meas.t
+        self.t_mission = 0.0
+        if self.place_at_start:
+            # x_init of Section 6.4 is where tracking starts, not where the vehicle was before
+            # the pre-stream: PX4's Hold wanders 0.1-0.3 m meanwhile (and a pilot flew it)
+            self.mission = self.mission.with_origin(meas.position, float(meas.euler[2]))
+            self.on_event("mission placed at the tracking start: NED "
+                          f"{np.round(meas.position, 2).tolist()}, heading "
+                          f"{math.degrees(meas.euler[2]):.1f} deg")
+        # until now the autopilot ignored our setpoints: an observer that assumed they were
+        # applied has booked their absence as disturbance. Start it afresh.
+        self.controller.reset(meas, self.mission.reference(0.0))
+        self.on_event(what)
+
+    def _to_stopping(self, reason: str | None) -> None:
+        """Leave OFFBOARD the app's way: Hold, or Land when the position is lost (PX4 answers
+        a Hold without position TEMPORARILY_REJECTED and stays in OFFBOARD, where rates
+        setpoints need no position, so its own failsafe would not fire)."""
+        land = reason is not None and position_lost(reason) and self.phase is not Phase.STOPPING
+        if reason is not None and self.failsafe is None:
+            self.failsafe = reason
+            self.on_event(f"FAILSAFE {reason}: leaving offboard "
+                          f"{'(-> Land: Hold needs a position)' if land else '(-> Hold)'}")
+        if self.phase is Phase.STOPPING:
+            return
+        self.phase = Phase.STOPPING
+        self.stop_what = "Land" if land else "Hold"
+        self.auth.request("AUTO.LAND" if land else "AUTO.LOITER", disarm=land)
+        self.stop_task = asyncio.get_running_loop().create_task(
+            self.link.land() if land else self.link.stop_offboard())
+        # retrieved even when the loop ends first (link lost: the stop times out in the dead
+        # link after we return), so no "exception never retrieved" traceback
+        self.stop_task.add_done_callback(_retrieve)
+
+    def _stop_done(self) -> bool:
+        return self.stop_task is not None and self.stop_task.done() and \
+            self.stop_task.exception() is None
+
+    def _yield(self, takeover: Takeover) -> None:
+        """Someone else has the vehicle: say who, send nothing more (the link refuses it too),
+        keep logging until the vehicle is disarmed or the user stops the app."""
+        when = f" (mission time {self.t_mission:.1f} s)" if self.phase is Phase.TRACKING else ""
+        self.phase, self.takeover = Phase.YIELDED, takeover
+        self.on_event(f"TAKEOVER {takeover.describe()}{when}: the app yields, sends nothing more "
+                      "and keeps logging until the vehicle is disarmed (Ctrl-C ends it sooner)")
+
+    def _yielded_cycle(self, fresh: bool) -> End | None:
+        """One cycle after a takeover: log what the vehicle does; End.TAKEOVER when done."""
+        if self.auth.armed is False or self.signal:
+            why = f"interrupted ({self.signal})" if self.signal else "vehicle disarmed"
+            self.on_event(f"{why}: run ends after the takeover")
+            return End.TAKEOVER
+        if self.link.attitude.age() > self.limits.link_lost_time:
+            self.on_event("telemetry lost after the takeover: run ends")
+            return End.TAKEOVER
+        meas = self.link.measurement() if fresh else None
+        if meas is not None:
+            self._record(meas, None, None, None, math.nan, 0.0,
+                         time.perf_counter() - self.link.attitude.sample.t_arrival)
+        return None
 
     # ------------------------------------------------------------------ helpers
     def _check_sources(self, t_wake: float) -> str | None:
@@ -437,6 +531,8 @@ class ControlLoop:
         reason = check_estimator(None if est is None else est.flags)
         if reason is None and self.link.probe is not None:
             reason = check_link_quality(self.link.probe.loss(t_wake), lim)
+        if reason is None:
+            reason = self.monitor.battery.update(t_wake, self.link.value("battery"))
         # counted in fresh cycles, not by the position's age alone: after a host stall both
         # streams resume, and the first attitude may be in before the first position
         seq = self.link.posvel.seq
@@ -454,34 +550,44 @@ class ControlLoop:
                       f"{lim.stale_hold_time:g} s): the autopilot's position estimate stopped")
         return reason
 
-    def _result(self, end, failsafe, t_track, t_mission, meas) -> LoopResult:
+    def _result(self, end: End, meas: Measurement | None) -> LoopResult:
         pos = None if meas is None else np.array(meas.position)
-        return LoopResult(end, failsafe, self.timing.summary(), t_track, t_mission, pos)
+        return LoopResult(end, self.failsafe, self.timing.summary(), self.t_track,
+                          self.t_mission, pos, self.takeover)
 
-    def _log_time(self, meas: Measurement, phase: str, t_mission: float) -> float:
+    def _log_time(self, meas: Measurement) -> float:
         """Log time s: mission time while tracking; before, negative time to the planned
-        offboard start; after (stopping), mission time continues past the duration."""
-        if phase == "prestream":
+        offboard start (auto start) or NaN (waiting for the pilot: the start is the pilot's);
+        after (stopping, yielded), mission time continues past the end. t_vehicle is the
+        monotonic column."""
+        if self.phase is Phase.PRESTREAM:
             if self._t_pre is None:
                 self._t_pre = meas.t
             return meas.t - self._t_pre - self.limits.prestream_time
-        if phase == "stopping" and self._t_track is not None:
-            return meas.t - self._t_track
-        return t_mission
+        if self.phase in (Phase.STOPPING, Phase.YIELDED):
+            return math.nan if self.t_track is None else meas.t - self.t_track
+        if self.phase is Phase.WAIT_PILOT:
+            return math.nan
+        return self.t_mission
 
-    def _record(self, meas: Measurement, ref: Reference, cmd: Command, sp: np.ndarray,
-                phase: str, t_mission: float, failsafe: str | None, period: float,
-                compute: float, latency: float) -> None:
-        tracking = phase == "tracking"
+    def _record(self, meas: Measurement, ref: Reference | None, cmd: Command | None,
+                sp: np.ndarray | None, period: float, compute: float, latency: float) -> None:
+        """One flight.csv row and dashboard state; after a takeover ref, cmd and sp are None
+        (nothing commanded): their columns are NaN."""
+        tracking = self.phase is Phase.TRACKING
+        ref = ref or _NO_REFERENCE
+        cmd = cmd or _NO_COMMAND
+        sp = _NO_SETPOINT if sp is None else sp
         e = np.array([*(meas.position - ref.position),
                       (meas.euler[2] - ref.yaw + math.pi) % (2 * math.pi) - math.pi])
         if tracking and np.all(np.isfinite(e)):
             self.sq_err += e * e
             self.n_err += 1
-        segment = self.mission.segment_at(t_mission) if tracking else phase
+        phase = self.phase.value
+        segment = self.mission.segment_at(self.t_mission) if tracking else phase
         if self.log is not None:
             row = {
-                "t": self._log_time(meas, phase, t_mission),
+                "t": self._log_time(meas),
                 "x": meas.position[0], "y": meas.position[1], "z": meas.position[2],
                 "xr": ref.position[0], "yr": ref.position[1], "zr": ref.position[2],
                 "vxr": ref.velocity[0], "vyr": ref.velocity[1], "vzr": ref.velocity[2],
@@ -495,19 +601,26 @@ class ControlLoop:
                 **{c: float(v) for c, v in zip(self.output.columns, sp, strict=True)},
                 "period_ms": period * 1e3 if math.isfinite(period) else 0.0,
                 "compute_ms": compute * 1e3, "latency_ms": latency * 1e3,
-                "phase": phase, "failsafe": failsafe or "",
+                "phase": phase, "failsafe": self.failsafe or "",
             }
             self.log.write_row(row)
         if self.on_state is not None:
             self.on_state({
-                "phase": phase, "segment": segment, "t": t_mission,
+                "phase": phase, "segment": segment, "t": self.t_mission,
                 "duration": self.mission.duration,
                 "pos": meas.position.tolist(), "ref": ref.position.tolist(),
                 "psi": float(meas.euler[2]), "psir": float(ref.yaw),
                 "rmse": (np.sqrt(self.sq_err / self.n_err).tolist() if self.n_err else None),
                 "thrust": float(cmd.thrust), "torque": cmd.torque.tolist(),
                 "period_ms": period * 1e3 if math.isfinite(period) else 0.0,
-                "latency_ms": latency * 1e3, "failsafe": failsafe,
+                "latency_ms": latency * 1e3, "failsafe": self.failsafe,
+                "takeover": self.takeover.describe() if self.takeover else None,
                 "mode": self.link.value("flight_mode", "?"),
                 "link_age_ms": self.link.attitude.age() * 1e3,
             })
+
+
+_NAN3 = np.full(3, math.nan)
+_NO_REFERENCE = Reference(_NAN3, _NAN3, _NAN3, math.nan, math.nan, math.nan)
+_NO_COMMAND = Command(math.nan, _NAN3, _NAN3, _NAN3)
+_NO_SETPOINT = np.full(4, math.nan)

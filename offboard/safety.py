@@ -15,7 +15,11 @@ Each check returns None (fine) or a short failsafe name + reason, e.g.
     autopilot with our system id), an attitude outside its range, or local position no longer
     arriving while attitude does: leave offboard (-> Hold; -> Land when the position itself is
     lost, as Hold needs one), land if configured;
+  - the battery below the safety file's limit (BatteryCheck): leave offboard (-> Hold), land
+    if configured;
   - SIGINT/SIGTERM: leave offboard, land, disarm, exit.
+Every one of them acts only while the vehicle flies for the app (offboard.authority): after a
+pilot's or PX4's takeover the app commands nothing.
 """
 
 from __future__ import annotations
@@ -44,7 +48,10 @@ class SafetyLimits:
     other than OFFBOARD), follow_yaw_error rad (filtered heading error limit).
     link_*: the link-quality check (offboard/link/probe.py): link_probe_rate Hz of TIMESYNC
     round trips (0: off), link_window s, link_reply_timeout s, link_max_loss (0..1) of
-    round trips lost over the window."""
+    round trips lost over the window.
+    battery_*: the battery check (BatteryCheck): battery_min_remaining (0..1) and
+    battery_min_voltage V (0: off) below which the app ends the mission its way, once the
+    reading has stayed below for battery_hold_time s."""
 
     geofence_radius: float = 15.0
     altitude_min: float = 0.2
@@ -66,6 +73,9 @@ class SafetyLimits:
     link_window: float = 3.0
     link_reply_timeout: float = 1.0
     link_max_loss: float = 0.40
+    battery_min_remaining: float = 0.20
+    battery_min_voltage: float = 0.0
+    battery_hold_time: float = 2.0
     source: str = ""
 
 
@@ -97,6 +107,11 @@ def load_safety(path: str | Path = "default") -> SafetyLimits:
     lq_timeout = lq.number("reply_timeout", 1.0, positive=True, max=5.0)
     lq_loss = lq.number("max_loss", 0.40, positive=True, max=1.0)
     lq.done()
+    bat = s.section("battery", {})
+    b_rem = bat.number("min_remaining", 20.0, min=0.0, max=100.0)
+    b_volt = bat.number("min_voltage", 0.0, min=0.0, max=100.0)
+    b_hold = bat.number("hold_time", 2.0, min=0.0, max=30.0)
+    bat.done()
     lim = SafetyLimits(
         geofence_radius=radius, altitude_min=amin, altitude_max=amax,
         tilt_limit=math.radians(tilt), stale_cycles=cycles, stale_hold_time=hold,
@@ -109,6 +124,8 @@ def load_safety(path: str | Path = "default") -> SafetyLimits:
         follow_mode_time=f_mode, follow_yaw_error=math.radians(f_yaw),
         link_probe_rate=lq_rate, link_window=lq_window, link_reply_timeout=lq_timeout,
         link_max_loss=lq_loss,
+        battery_min_remaining=b_rem / 100.0, battery_min_voltage=b_volt,
+        battery_hold_time=b_hold,
         source=str(p),
     )
     s.check("link_lost_time", lim.link_lost_time > lim.stale_hold_time,
@@ -295,6 +312,37 @@ class ClockCheck:
         return None
 
 
+class BatteryCheck:
+    """The battery (BATTERY_STATUS through MAVSDK: remaining 0..1, voltage V; NaN or negative
+    = not reported) below the safety file's limits for limits.battery_hold_time s (a reading
+    dips under load). The app's limit sits above PX4's own BAT_LOW_THR so the app ends its
+    mission before PX4's battery failsafe does; when PX4's fires first, the mode change is a
+    takeover like any other (offboard.authority)."""
+
+    def __init__(self, limits: SafetyLimits) -> None:
+        self.limits = limits
+        self._low_since: float | None = None
+
+    def update(self, t: float, battery: tuple[float, float] | None) -> str | None:
+        """t: s (any monotonic clock); battery: (remaining, voltage) or None."""
+        lim = self.limits
+        if battery is None:
+            return None
+        rem, volt = battery
+        low_rem = math.isfinite(rem) and 0.0 <= rem < lim.battery_min_remaining
+        low_volt = lim.battery_min_voltage > 0 and math.isfinite(volt) and 0.0 < volt < \
+            lim.battery_min_voltage
+        if not (low_rem or low_volt):
+            self._low_since = None
+            return None
+        self._low_since = t if self._low_since is None else self._low_since
+        if t - self._low_since < lim.battery_hold_time:
+            return None
+        what = (f"{100 * rem:.0f} % remaining < {100 * lim.battery_min_remaining:.0f} %"
+                if low_rem else f"{volt:.2f} V < {lim.battery_min_voltage:g} V")
+        return f"battery low: {what} for {t - self._low_since:.1f} s: ending the mission"
+
+
 class SafetyMonitor:
     """Per-cycle checks against SafetyLimits around a home position (NED, m). Stateless
     except for check_following (a filter and timers, see FollowCheck)."""
@@ -305,6 +353,7 @@ class SafetyMonitor:
         self._home = tuple(self.home.tolist())
         self.following = FollowCheck(limits)
         self.clock = ClockCheck()
+        self.battery = BatteryCheck(limits)
 
     def check_following(self, meas: Measurement, cmd: Command, mode: str | None,
                         tracking: bool = True) -> str | None:

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from offboard.authority import Start
 from offboard.fly import FlyOptions, fly
 from offboard.log import read_log
 from sim.vehicle import VehicleOptions, start_vehicle
@@ -47,6 +48,7 @@ def vehicle(**kw):
 
 def fly_against(ep, tmp_path: Path, **kw):
     kw.setdefault("safety", "lockstep")
+    kw.setdefault("start", Start.AUTO)  # the app arms and takes off: no pilot in these tests
     opts = FlyOptions(url=ep.offboard_url, log_dir=str(tmp_path / "run"), echo_events=False,
                       **kw)
     return asyncio.run(fly(opts))

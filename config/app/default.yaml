@@ -23,3 +23,7 @@ link_quality:           # round trips to the autopilot (TIMESYNC, offboard/link/
   window: 3.0           # s of probes judged together
   reply_timeout: 1.0    # s without an answer: that probe is lost (a late answer is not a lost one: a CI host stall of 0.3-0.5 s put 10 % each way at 42 % with 0.5 s)
   max_loss: 0.40        # fraction lost over the window -> failsafe (10 % each way loses ~19 +- 5 %, 30 % each way ~51 %; a host stall longer than reply_timeout adds its share: 0.35 tripped at 37 % on 10 % loss in CI)
+battery:                # BATTERY_STATUS, while the app flies (offboard/safety.py BatteryCheck)
+  min_remaining: 20.0   # %, below this for hold_time -> end the mission the app's way (above PX4's BAT_LOW_THR 15 %)
+  min_voltage: 0.0      # V, 0: off (set it for your pack: e.g. 3.5 V x cells)
+  hold_time: 2.0        # s below a limit before acting (the reading dips under load)

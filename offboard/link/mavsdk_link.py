@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from offboard.authority import Authority
 from offboard.types import Measurement
 
 DEG = math.pi / 180.0
@@ -40,6 +41,25 @@ REORDER_WINDOW = 1.0
 ESTIMATOR_STATUS_HZ = 50.0
 ESTIMATOR_STATUS_ID = 230
 MAV_CMD_SET_MESSAGE_INTERVAL = 511
+#: HEARTBEAT rate asked for, Hz: PX4 sends it at 1 Hz, so a pilot's mode switch would reach
+#: the app up to 1 s late; the mode decides who is in charge (offboard.authority)
+HEARTBEAT_HZ = 10.0
+HEARTBEAT_ID = 0
+MAV_MODE_FLAG_SAFETY_ARMED = 128
+MAV_MODE_FLAG_CUSTOM_MODE_ENABLED = 1
+#: PX4 custom_mode: main mode (bits 16-23) and AUTO sub mode (bits 24-31) -> PX4 mode names
+PX4_MAIN_MODES = {1: "MANUAL", 2: "ALTCTL", 3: "POSCTL", 5: "ACRO", 6: "OFFBOARD",
+                  7: "STABILIZED", 8: "RATTITUDE"}
+PX4_AUTO_MODES = {1: "AUTO.READY", 2: "AUTO.TAKEOFF", 3: "AUTO.LOITER", 4: "AUTO.MISSION",
+                  5: "AUTO.RTL", 6: "AUTO.LAND", 8: "AUTO.FOLLOW_TARGET", 9: "AUTO.PRECLAND"}
+
+
+def px4_mode_name(custom_mode: int) -> str:
+    """PX4 mode name of a HEARTBEAT custom_mode ("UNKNOWN(m.s)" when not a PX4 mode)."""
+    main, sub = (custom_mode >> 16) & 0xFF, (custom_mode >> 24) & 0xFF
+    if main == 4:
+        return PX4_AUTO_MODES.get(sub, f"UNKNOWN(4.{sub})")
+    return PX4_MAIN_MODES.get(main, f"UNKNOWN({main}.{sub})")
 
 
 class LinkError(Exception):
@@ -165,6 +185,12 @@ class MavsdkLink:
         self.health = Latest("health")
         self.estimator = Latest("estimator")  # None until the autopilot sends ESTIMATOR_STATUS
         self.connected = Latest("connected")
+        self.battery = Latest("battery")  # (remaining 0..1 or nan, voltage V or nan)
+        #: who is in charge (offboard.authority): fed by every HEARTBEAT, asked before every
+        #: command and setpoint
+        self.authority = Authority(texts=lambda: [(t, txt) for t, _, txt in
+                                                  list(self.status_texts)])
+        self.setpoints_blocked = 0  # setpoints not sent because the app had yielded
         self.out_of_order = 0  # ATTITUDE samples dropped as older than the newest
         self._clock_seen = False  # an ATTITUDE with time_boot_ms > 0 has arrived
         self.probe = None  # offboard.link.probe.LinkProbe once start_probe() was called
@@ -278,6 +304,8 @@ class MavsdkLink:
                                                                                    m.name))),
             (tel.subscribe_health, lambda h: self.health.put(h)),
             (tel.subscribe_status_text, on_text),
+            (tel.subscribe_battery, lambda b: self.battery.put(
+                (b.remaining_percent / 100.0, b.voltage_v))),
         ]
         # MAVSDK's callbacks receive (data, user_data)
         for sub, cb in subs:
@@ -288,6 +316,8 @@ class MavsdkLink:
             "ESTIMATOR_STATUS", lambda m, _ud=None: self._on_estimator(m)))
         self._handles.append(self._direct.subscribe_message(
             "TIMESYNC", lambda m, _ud=None: self._on_timesync(m)))
+        self._handles.append(self._direct.subscribe_message(
+            "HEARTBEAT", lambda m, _ud=None: self._on_heartbeat(m)))
         sysn = self.system._system
         self._handles.append(sysn.subscribe_is_connected(
             lambda c, _ud=None: self.connected.put(bool(c))))
@@ -303,6 +333,20 @@ class MavsdkLink:
         except (ValueError, KeyError, TypeError):
             return  # malformed: the autopilot's next one will tell
         self.estimator.put(EstimatorStatus(flags, acc))
+
+    def _on_heartbeat(self, m) -> None:
+        """The autopilot's HEARTBEAT (ours: system id and component 1) -> the authority."""
+        if m.system_id != self._target or m.component_id != 1:
+            return  # a ground station, a companion or another vehicle on the same link
+        try:
+            d = json.loads(m.fields_json)
+            base, custom = int(d["base_mode"]), int(d["custom_mode"])
+        except (ValueError, KeyError, TypeError):
+            return
+        if not base & MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
+            return
+        armed = bool(base & MAV_MODE_FLAG_SAFETY_ARMED)
+        self.authority.on_heartbeat(px4_mode_name(custom), armed)
 
     def _on_timesync(self, m) -> None:
         probe = self.probe
@@ -340,8 +384,10 @@ class MavsdkLink:
         MAVSDK's own retries of one and the app gave up here)."""
         for f in (self.telemetry.set_rate_attitude_euler,
                   self.telemetry.set_rate_position_velocity_ned):
-            await self._act(f"setting the telemetry rate to {hz:g} Hz", lambda f=f: f(hz))
+            await self._act(f"setting the telemetry rate to {hz:g} Hz", lambda f=f: f(hz),
+                            flight=False)
         self.request_message_rate(ESTIMATOR_STATUS_ID, ESTIMATOR_STATUS_HZ)
+        self.request_message_rate(HEARTBEAT_ID, HEARTBEAT_HZ)
 
     def request_message_rate(self, msg_id: int, hz: float, copies: int = 3) -> None:
         """MAV_CMD_SET_MESSAGE_INTERVAL for msg_id at hz, fire and forget (sent `copies` times:
@@ -408,6 +454,8 @@ class MavsdkLink:
         through MavlinkDirect on every call. The Offboard plugin is given an actuator setpoint
         with no groups once (MAVSDK needs a setpoint for offboard start; with no groups its
         resend timer sends nothing, so no stale value is ever interleaved with ours)."""
+        if self._blocked():
+            return
         if not self._actuator_primed:
             self._off.set_actuator_control(self._ActuatorControl([]))
             self._actuator_primed = True
@@ -421,6 +469,8 @@ class MavsdkLink:
 
     def send_rates(self, body_rates_rad_s, thrust: float) -> None:
         """SET_ATTITUDE_TARGET body rates (rad/s here, deg/s to MAVSDK) + thrust in [0, 1]."""
+        if self._blocked():
+            return
         p, q, r = (float(x) / DEG for x in body_rates_rad_s)
         self._off.set_attitude_rate(self._AttitudeRate(p, q, r, float(thrust)))
 
@@ -454,20 +504,34 @@ class MavsdkLink:
         feed-forward."""
         from mavsdk.plugins.offboard import AccelerationNed, PositionNedYaw, VelocityNedYaw
 
+        if self._blocked():
+            return
         yd = float(yaw) / DEG
         p, v, a = ([float(x) for x in vec] for vec in (position, velocity, acceleration))
         self._off.set_position_velocity_acceleration_ned(
             PositionNedYaw(p[0], p[1], p[2], yd), VelocityNedYaw(v[0], v[1], v[2], yd),
             AccelerationNed(a[0], a[1], a[2]))
 
+    def _blocked(self) -> bool:
+        """A setpoint after a takeover is not sent (counted): the app no longer flies. (Before
+        the app holds authority they are: a pilot start streams them as proof of life.)"""
+        if self.authority.takeover is None:
+            return False
+        self.setpoints_blocked += 1
+        return True
+
     # ------------------------------------------------------------------ actions
     async def _act(self, what: str, call, repeat: bool = True, attempts: int = 3,
-                   lost: tuple[str, ...] = ("TIMEOUT",)) -> None:
+                   lost: tuple[str, ...] = ("TIMEOUT",), flight: bool = True) -> None:
         """Send a MAVSDK command (call: a function returning its coroutine). With repeat, one
         whose result says it was lost (`lost`: TIMEOUT, MAVSDK's own retries all lost, as on a
         bursty radio) is sent again, up to `attempts` in all: only for commands harmless to
-        repeat."""
+        repeat. flight: a command that acts on the vehicle's flight (mode, arm, takeoff,
+        land): sent only while the app holds authority (AuthorityYielded otherwise), each
+        attempt asked again."""
         for n in range(1, attempts + 1):
+            if flight:
+                self.authority.check(what)
             try:
                 await call()
                 return

@@ -75,7 +75,8 @@ def test_sigint_to_the_app_process(tmp_path, hold_mission):
     with vehicle() as ep:
         env = dict(os.environ, PYTHONUNBUFFERED="1")
         proc = subprocess.Popen(
-            [sys.executable, "-m", "offboard", "fly", "--connect", ep.offboard_url,
+            [sys.executable, "-m", "offboard", "fly", "--start", "auto", "--connect",
+             ep.offboard_url,
              "--mission", hold_mission, "--safety", "lockstep", "--no-dashboard", "--json",
              "--log", str(tmp_path / "run")],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)

@@ -66,7 +66,7 @@ def test_tilt_failsafe_in_flight_exits_1_through_the_cli(tmp_path, bundled):
     safety = _safety(tmp_path, tilt_limit=10.0)
     ep = bundled
     p = subprocess.run(
-        [sys.executable, "-m", "offboard", "fly", "--connect", ep.offboard_url,
+        [sys.executable, "-m", "offboard", "fly", "--start", "auto", "--connect", ep.offboard_url,
          "--mission", _mission(tmp_path, DASH), "--safety", safety, "--no-dashboard",
          "--json", "--log", str(tmp_path / "run")],
         capture_output=True, text=True, timeout=120, env=dict(os.environ))
@@ -164,7 +164,7 @@ def test_link_lost_exits_3_through_the_cli(tmp_path):
             spawn_vehicle(["--config", "default", "--seed", "2", "--port-offboard",
                            str(proxy.vehicle_port)]):
         proc = subprocess.Popen(
-            [sys.executable, "-m", "offboard", "fly", "--connect",
+            [sys.executable, "-m", "offboard", "fly", "--start", "auto", "--connect",
              f"udpin://0.0.0.0:{app_port}", "--mission", _mission(tmp_path, HOLD),
              "--safety", safety, "--no-dashboard", "--json", "--log", str(tmp_path / "run")],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)

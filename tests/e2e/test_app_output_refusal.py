@@ -23,7 +23,7 @@ def _fly_cli(url: str, tmp_path: Path, output: str = "actuator",
              timeout: float = 60.0) -> subprocess.CompletedProcess:
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     return subprocess.run(
-        [sys.executable, "-m", "offboard", "fly", "--connect", url, "--mission",
+        [sys.executable, "-m", "offboard", "fly", "--start", "auto", "--connect", url, "--mission",
          "takeoff_hold_land", "--output", output, "--safety", "lockstep", "--no-dashboard",
          "--log", str(tmp_path / "run")],
         capture_output=True, text=True, env=env, timeout=timeout)

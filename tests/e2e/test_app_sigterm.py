@@ -16,7 +16,8 @@ def test_sigterm_during_takeoff_lands_and_disarms(tmp_path):
     with vehicle() as ep:
         ap = ep.vehicle.autopilot
         proc = subprocess.Popen(
-            [sys.executable, "-m", "offboard", "fly", "--connect", ep.offboard_url,
+            [sys.executable, "-m", "offboard", "fly", "--start", "auto", "--connect",
+             ep.offboard_url,
              "--mission", "hold_circle_hold", "--safety", "lockstep", "--no-dashboard",
              "--json", "--log", str(tmp_path / "run")],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)

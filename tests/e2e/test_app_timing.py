@@ -12,6 +12,7 @@ import json
 
 import pytest
 
+from offboard.authority import Start
 from offboard.fly import FlyOptions, fly
 from offboard.safety import APP_DIR, load_safety
 from sim.vehicle import spawn_vehicle
@@ -27,7 +28,8 @@ def test_real_time_loop_timing(tmp_path, capsys):
         "hold_time: 0.5 ", "hold_time: 0.9 "))
     assert load_safety(safety).stale_hold_time == 0.9
     with spawn_vehicle(["--json"]) as ep:
-        res = asyncio.run(fly(FlyOptions(url=ep.offboard_url, mission="hold_circle_hold",
+        res = asyncio.run(fly(FlyOptions(start=Start.AUTO, url=ep.offboard_url,
+                                         mission="hold_circle_hold",
                                          safety=str(safety), log_dir=str(tmp_path / "run"),
                                          echo_events=False)))
         ep.process.terminate()

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pytest
 
+from offboard.authority import Start
 from offboard.fly import Events, FlyOptions, fly
 from sim.linkfault import DirectionFaults, LinkFaultProxy, first_msgid
 from sim.vehicle import free_udp_port, spawn_vehicle
@@ -53,7 +54,7 @@ def _fly_through(tmp_path: Path, faults: DirectionFaults | None = None,
                 hook(proxy, t, msg, marks)
 
         ev.listeners.append(on_event)
-        opts = FlyOptions(url=f"udpin://0.0.0.0:{app_port}", mission=str(mission),
+        opts = FlyOptions(start=Start.AUTO, url=f"udpin://0.0.0.0:{app_port}", mission=str(mission),
                           output="rates", log_dir=str(tmp_path / "run"), echo_events=False)
         t0 = time.monotonic()
         res = asyncio.run(fly(opts, events=ev))

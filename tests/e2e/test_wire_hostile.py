@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from offboard.authority import Start
 from offboard.fly import Events, FlyOptions, fly
 from offboard.safety import SafetyLimits, SafetyMonitor
 from offboard.types import Measurement
@@ -55,7 +56,7 @@ def _fly_hostile(tmp_path: Path, mode: str):
                 marks["failsafe_at"] = t
 
         ev.listeners.append(on_event)
-        opts = FlyOptions(url=f"udpin://0.0.0.0:{app_port}", mission=str(mission),
+        opts = FlyOptions(start=Start.AUTO, url=f"udpin://0.0.0.0:{app_port}", mission=str(mission),
                           output="rates", log_dir=str(tmp_path / "run"), echo_events=False)
         try:
             res = asyncio.run(fly(opts, events=ev))

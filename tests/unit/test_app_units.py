@@ -177,7 +177,8 @@ def test_link_command_unanswered_is_sent_again_and_a_refusal_is_not():
                 raise Err(a)
         return call, calls
 
-    link = MavsdkLink.__new__(MavsdkLink)
+    link = MavsdkLink()  # no connection: _act only calls what it is given
+    link.authority.claim("AUTO.LOITER")  # flight commands need the app to hold authority
     call, calls = command([Result.TIMEOUT, Result.TIMEOUT, None])
     asyncio.run(link._act("arm", call))
     assert len(calls) == 3
@@ -226,3 +227,19 @@ def test_px4_sitl_params_file_errors_are_one_line(tmp_path, text, msg):
     # the shipped file: SIH's noise, as PX4_PARAM_* for rcS
     env = param_environment(load_sitl_params())
     assert env["PX4_PARAM_EKF2_GYR_NOISE"] == "0.09" and env["PX4_PARAM_EKF2_ACC_NOISE"] == "1"
+
+
+def test_battery_check_acts_after_the_hold_time_and_ignores_unknown_readings():
+    from offboard.safety import BatteryCheck, load_safety
+
+    lim = load_safety("default")
+    assert lim.battery_min_remaining == pytest.approx(0.20)
+    b = BatteryCheck(lim)
+    assert b.update(0.0, None) is None
+    assert b.update(0.0, (float("nan"), float("nan"))) is None  # not reported
+    assert b.update(0.0, (-1.0, 12.0)) is None  # MAVLink's "unknown" remaining
+    assert b.update(1.0, (0.19, 11.0)) is None  # below, not yet for hold_time
+    assert b.update(2.0, (0.25, 11.5)) is None  # a dip that recovered resets the timer
+    assert b.update(3.0, (0.18, 11.0)) is None
+    reason = b.update(3.0 + lim.battery_hold_time, (0.17, 11.0))
+    assert reason is not None and reason.startswith("battery low: 17 % remaining < 20 %")

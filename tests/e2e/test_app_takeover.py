@@ -1,0 +1,147 @@
+"""The pilot and PX4 stay in charge (offboard/authority.py): a mode change the app did not ask
+for ends the app's authority at once, on the bundled vehicle and on PX4 SITL. The pilot is
+sim.pilot.Pilot, a second MAVLink client on the vehicle's ground-station link, as PX4 sees a
+ground station with a joystick. Each test flies the real app through MAVSDK."""
+
+from __future__ import annotations
+
+import json
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from app_support import assert_log_intact, fly_against, vehicle, wait_until
+
+from offboard.authority import End, Start, TakeoverKind
+from sim.pilot import Pilot
+
+pytestmark = pytest.mark.slow
+
+#: the pilot acts this far into the mission (s of vehicle time after OFFBOARD)
+SWITCH_AT = 8.0
+#: and the vehicle must stay in the pilot's mode at least this long afterwards (the issue's 10 s)
+HOLD_FOR = 10.0
+
+
+class FlightThread(threading.Thread):
+    """The app's flight (fly_against) in a thread, so the test can act as the pilot."""
+
+    def __init__(self, fn) -> None:
+        super().__init__(daemon=True)
+        self.fn, self.result, self.error = fn, None, None
+
+    def run(self) -> None:
+        try:
+            self.result = self.fn()
+        except BaseException as e:  # noqa: BLE001 - re-raised in the test
+            self.error = e
+
+
+def _tracking_for(ap, seconds: float, timeout: float) -> bool:
+    """The bundled autopilot has been in OFFBOARD for `seconds` of sim time."""
+    t0: list[float] = []
+
+    def pred() -> bool:
+        if ap.mode != "OFFBOARD":
+            t0.clear()
+            return False
+        if not t0:
+            t0.append(ap._last_t or 0.0)
+        return (ap._last_t or 0.0) - t0[0] >= seconds
+
+    return wait_until(pred, timeout, poll=0.02)
+
+
+def _take_over_bundled(tmp_path: Path, mode: str, joystick: bool):
+    with vehicle(gcs=True) as ep:
+        ap = ep.vehicle.autopilot
+        fl = FlightThread(lambda: fly_against(ep, tmp_path, mission="hold_circle_hold_smooth",
+                                              controller="ehgo-rls-di", output="actuator"))
+        with Pilot.for_bundled(ep) as pilot:
+            assert pilot.wait_heartbeat(5.0)
+            pilot.joystick(joystick)
+            fl.start()
+            assert _tracking_for(ap, SWITCH_AT, 120.0), f"never tracked: mode {ap.mode}"
+            n_sp = ap.stats["setpoints"]
+            t_switch = ap._last_t
+            assert pilot.set_mode(mode) == 0  # MAV_RESULT_ACCEPTED
+            modes, setpoints = [], []
+            # the pilot's mode must stay for HOLD_FOR s of vehicle time, the app silent
+            while ap._last_t - t_switch < HOLD_FOR:
+                modes.append(ap.mode)
+                setpoints.append(ap.stats["setpoints"])
+                time.sleep(0.02)
+                assert fl.is_alive(), "the app ended while the vehicle was still flying"
+            sp_after = ap.stats["setpoints"] - n_sp
+            # the pilot lands; the app's run ends at the disarm
+            assert pilot.set_mode("AUTO.LAND") == 0
+            fl.join(120.0)
+        assert not fl.is_alive()
+        if fl.error:
+            raise fl.error
+        return fl.result, modes, setpoints, sp_after, ap
+
+
+@pytest.mark.parametrize("mode,joystick,kind", [
+    ("POSCTL", True, TakeoverKind.PILOT),
+    ("AUTO.LOITER", False, TakeoverKind.GROUND_STATION),
+])
+def test_bundled_pilot_takeover_is_final(tmp_path, mode, joystick, kind):
+    res, modes, setpoints, sp_after, ap = _take_over_bundled(tmp_path, mode, joystick)
+    assert set(modes) == {mode}, sorted(set(modes))  # never taken back by the app
+    # setpoints: at most the few in flight before the HEARTBEAT (10 Hz) reached the app, then
+    # none (MAVSDK's own 20 Hz re-send stops when it sees the vehicle out of OFFBOARD)
+    assert setpoints[-1] - setpoints[len(setpoints) // 3] == 0, (setpoints[0], setpoints[-1])
+    assert sp_after < 250 * 1.0, sp_after
+    assert res.end is End.TAKEOVER and res.takeover is not None
+    assert res.takeover.kind is kind and res.takeover.mode == mode, res.takeover
+    text = " ".join(m for _, m in res.events)
+    assert f"{res.takeover.describe()}" in text
+    after = [m for t, m in res.events if t >= res.takeover.t]
+    assert not any(m.startswith(("landing", "offboard stop", "FAILSAFE")) for m in after), after
+    d = json.loads((Path(res.log).parent / "result.json").read_text())
+    assert d["end"] == "takeover" and d["takeover"]["mode"] == mode
+    log = assert_log_intact(res.log)
+    yielded = log["phase"] == "yielded"
+    assert yielded.sum() > 100  # logging went on after the takeover
+    assert np.all(np.isnan(log["thrust"][yielded]))  # and nothing was commanded
+    assert not ap.armed
+
+
+def test_bundled_pilot_engaged_flight_tracks_as_well_as_auto_start(tmp_path):
+    """The lab procedure on the bundled vehicle: the pilot arms and takes off, the app only
+    streams hold setpoints; the pilot's switch to OFFBOARD starts the mission, which ends in
+    Hold for the pilot. Tracking no worse than the app's own start on the same mission."""
+    mission = "hold_circle_hold_smooth"
+    with vehicle(seed=3) as ep:
+        auto = fly_against(ep, tmp_path / "auto", mission=mission, output="actuator")
+    assert auto.end is End.COMPLETE, auto.failsafe
+    with vehicle(gcs=True, seed=3) as ep:
+        ap = ep.vehicle.autopilot
+        fl = FlightThread(lambda: fly_against(ep, tmp_path / "pilot", mission=mission,
+                                              output="actuator", start=Start.PILOT))
+        with Pilot.for_bundled(ep) as pilot:
+            assert pilot.wait_heartbeat(5.0)
+            pilot.joystick(True)
+            fl.start()
+            time.sleep(2.0)
+            assert not ap.armed and ap.mode != "OFFBOARD"  # the app armed nothing
+            assert pilot.arm() == 0
+            assert pilot.takeoff(5.0) == 0
+            assert pilot.wait_mode("AUTO.LOITER", 60.0)
+            time.sleep(2.0)
+            assert pilot.set_mode("OFFBOARD") == 0
+            fl.join(240.0)
+            assert not fl.is_alive()
+            if fl.error:
+                raise fl.error
+            res = fl.result
+            assert wait_until(lambda: ap.mode == "AUTO.LOITER", 5.0), ap.mode
+            assert ap.armed  # left for the pilot to land
+    assert res.end is End.COMPLETE, (res.end, res.failsafe)
+    assert res.rmse["total"] <= 1.15 * auto.rmse["total"] + 0.005, (res.rmse, auto.rmse)
+    msgs = [m for _, m in res.events]
+    assert any(m.startswith("pilot switched to OFFBOARD") for m in msgs), msgs
+    assert not any(m in ("armed", "landing") or m.startswith("takeoff") for m in msgs), msgs
