@@ -29,6 +29,33 @@ What a client sees, and why:
   clears it at once. Armed and landed in a hold mode, the motors idle (no thrust).
 Setpoints with NaN / inf or absurd values are rejected (counted in `stats`, never flown and
 not counted as proof of life); slightly out-of-range ones are clamped (counted).
+
+The pilot's side (PX4 main 02e73e3b6f48: commander, failsafe/failsafe.cpp, navigator rtl.cpp and
+geofence.cpp, mc_pos_control's position mode; measured on PX4 SITL with sim/pilot.py):
+- MANUAL_CONTROL (`manual_control()`) is the joystick. POSCTL / ALTCTL need one that was heard
+  within COM_RC_LOSS_T: armed without it -> TEMPORARILY_REJECTED, "Switching to Position is
+  currently not available" (measured). Centred sticks (inside MAN_DEADZONE) hold position (and
+  altitude) once the vehicle has slowed; sticks command velocity: x forward / y right in the
+  heading frame up to MPC_VEL_MANUAL, throttle up to MPC_Z_VEL_MAX_UP / MPC_Z_VEL_MAX_DN, yaw
+  rate up to MPC_MAN_Y_MAX, linear outside the deadzone (PX4 shapes sticks into accelerations
+  first). ALTCTL is flown as POSCTL. Landed in POSCTL, throttle up takes off.
+- Manual control lost (once heard, silent for COM_RC_LOSS_T) while armed -> failsafe NAV_RCL_ACT
+  (0 none, 1 hold, 2 return, 3 land, 5 terminate, 6 disarm) unless COM_RCL_EXCEPT exempts the
+  mode (bit 0 mission, 1 auto modes, 2 offboard).
+- Failsafe actions go through PX4's hold delay: return / land first hold COM_FAIL_ACT_T s
+  ("Failsafe activated: entering Hold for 5 seconds", AUTO.LOITER), then "Failsafe activated" and
+  the action's mode; hold is immediate. A worse cause during the delay upgrades the action.
+  A user's mode change ends the failsafe.
+- AUTO.RTL: climb to the return altitude (rtl.cpp's cone: within RTL_MIN_DIST of home at least
+  distance / tan(RTL_CONE_ANG), at least 2 NAV_ACC_RAD, at most RTL_RETURN_ALT, never below the
+  current altitude), fly home at MPC_XY_CRUISE, descend to RTL_DESCEND_ALT, land; texts "RTL:
+  start return at A m (R m above destination)" (A AMSL) and "RTL: land at destination".
+- Battery (sim/battery.py): "Low battery" / "Critical battery" (CRITICAL) / "Emergency battery
+  level" (EMERGENCY) as the warning rises; COM_LOW_BAT_ACT (0 warn, 1 return, 2 land, 3 return at
+  critical and land at emergency) picks the failsafe, only for a warning worse than at arming.
+- Geofence: farther than GF_MAX_HOR_DIST from home or higher than GF_MAX_VER_DIST above it (0:
+  off) -> "Geofence: exceeding maximum distance to Home" / "... maximum altitude above Home" and
+  GF_ACTION (0 none, 1 warn, 2 hold, 3 return, 4 terminate, 5 land).
 """
 
 from __future__ import annotations
@@ -50,8 +77,12 @@ from offboard.control.cascade import (
     quat_to_euler,
     thrust_to_attitude,
 )
+from sim.battery import BatteryReading, BatteryWarning, SimBattery
+from sim.streams import HOME_ALT
 
-MODES = ("POSCTL", "OFFBOARD", "AUTO.TAKEOFF", "AUTO.LOITER", "AUTO.LAND")
+MODES = ("POSCTL", "ALTCTL", "OFFBOARD", "AUTO.TAKEOFF", "AUTO.LOITER", "AUTO.LAND", "AUTO.RTL")
+#: modes that need a live joystick, and the name PX4's refusal uses for each
+MANUAL_MODES = {"POSCTL": "Position", "ALTCTL": "Altitude"}
 #: MAVLink "force" magic number for arm/disarm (param2 of MAV_CMD_COMPONENT_ARM_DISARM).
 FORCE_MAGIC = 21196
 
@@ -67,6 +98,70 @@ class CommandResult(enum.IntEnum):
     DENIED = 2
     UNSUPPORTED = 3
     FAILED = 4
+
+
+class FailsafeAction(enum.IntEnum):
+    """What a failsafe does, in PX4's order of severity (failsafe/framework.h Action)."""
+
+    NONE = 0
+    WARN = 1
+    HOLD = 5
+    RTL = 6
+    LAND = 7
+    DISARM = 9
+    TERMINATE = 10
+
+
+class RtlPhase(enum.Enum):
+    CLIMB = "climb"
+    RETURN = "return"
+    DESCEND = "descend"
+    LAND = "land"
+
+
+#: NAV_RCL_ACT (PX4 gcs_connection_loss_failsafe_mode) -> action
+_RCL_ACTION = {1: FailsafeAction.HOLD, 2: FailsafeAction.RTL, 3: FailsafeAction.LAND,
+               5: FailsafeAction.TERMINATE, 6: FailsafeAction.DISARM}
+#: GF_ACTION (PX4 geofence_violation_action) -> action
+_GF_ACTION = {1: FailsafeAction.WARN, 2: FailsafeAction.HOLD, 3: FailsafeAction.RTL,
+              4: FailsafeAction.TERMINATE, 5: FailsafeAction.LAND}
+_BATTERY_TEXT = {BatteryWarning.LOW: (2, "Low battery"),
+                 BatteryWarning.CRITICAL: (2, "Critical battery"),
+                 BatteryWarning.EMERGENCY: (0, "Emergency battery level")}
+
+
+def battery_action(com_low_bat_act: int, warning: BatteryWarning) -> FailsafeAction:
+    """PX4 Failsafe::fromBatteryWarningActParam: 0 warn, 1 return, 2 land, 3 return at critical
+    and land at emergency; a low warning only warns."""
+    if warning <= BatteryWarning.LOW:
+        return FailsafeAction.WARN if warning == BatteryWarning.LOW else FailsafeAction.NONE
+    if com_low_bat_act == 1:
+        return FailsafeAction.RTL
+    if com_low_bat_act == 2:
+        return FailsafeAction.LAND
+    if com_low_bat_act == 3:
+        return (FailsafeAction.RTL if warning == BatteryWarning.CRITICAL
+                else FailsafeAction.LAND)
+    return FailsafeAction.WARN
+
+
+def deadzone(v: float, dz: float) -> float:
+    """A stick value -1..1 through a deadzone, rescaled outside it (0 inside, +-1 at the ends).
+    PX4's position mode also shapes the sticks into accelerations (StickAccelerationXY); this
+    vehicle maps them to velocity linearly."""
+    v = min(max(v, -1.0), 1.0)
+    dz = min(max(dz, 0.0), 0.99)
+    return 0.0 if abs(v) <= dz else (v - math.copysign(dz, v)) / (1.0 - dz)
+
+
+@dataclass
+class ManualInput:
+    """MANUAL_CONTROL scaled: x forward, y right, r yaw clockwise in -1..1; z throttle 0..1."""
+
+    x: float = 0.0
+    y: float = 0.0
+    z: float = 0.5
+    r: float = 0.0
 
 
 class LandedState(enum.IntEnum):
@@ -212,6 +307,22 @@ class Autopilot:
         self._landed_since = 0.0
         self._fs_t0 = 0.0
         self._fs_land_pending = False
+        # pilot's side: joystick, failsafes with PX4's hold delay, RTL, battery, geofence
+        self.manual: ManualInput | None = None
+        self._manual_t = -math.inf
+        self._manual_lost = False  # the loss has been acted on (until heard again)
+        self._man_hold_xy: np.ndarray | None = None  # POSCTL locked point (None: flying sticks)
+        self._man_hold_z: float | None = None
+        self._fs_pending: tuple[float, FailsafeAction, str] | None = None  # (t due, action, why)
+        self._fs_action = FailsafeAction.NONE  # the action now running (mode of a failsafe)
+        self.battery = SimBattery(self.param)
+        self.battery_reading: BatteryReading = self.battery.update(0.0, False)
+        self._bat_warned = BatteryWarning.NONE
+        self._bat_at_arming = BatteryWarning.NONE
+        self._gf_breached = False
+        self._rtl_phase = RtlPhase.CLIMB
+        self._rtl_alt = 0.0  # m above home
+        self._rtl_sp = np.zeros(3)
 
     # ---------------------------------------------------------------------------- parameters
     def param(self, name: str) -> float:
@@ -255,6 +366,9 @@ class Autopilot:
                 return CommandResult.TEMPORARILY_REJECTED
         self.armed = True
         self._t_armed = now
+        self._bat_at_arming = self.battery_reading.warning
+        self._bat_warned = self.battery_reading.warning
+        self._gf_breached = False
         self._taken_off = False
         self._landed_since = now
         if self._state is not None:
@@ -281,6 +395,13 @@ class Autopilot:
         if mode == "OFFBOARD" and self.armed and not self.offboard_available(now):
             self._text(CRITICAL, "Switching to Offboard is currently not available")
             return CommandResult.TEMPORARILY_REJECTED
+        if mode in MANUAL_MODES and self.armed and not self.manual_available(now):
+            # measured on PX4 SITL: POSCTL without a joystick is refused, the mode stays
+            self._text(CRITICAL, f"Switching to {MANUAL_MODES[mode]} is currently not available")
+            return CommandResult.TEMPORARILY_REJECTED
+        if mode == "AUTO.RTL":
+            self._enter("AUTO.RTL")
+            return CommandResult.ACCEPTED
         if mode == "AUTO.TAKEOFF":
             return self.takeoff(now)
         if mode == "AUTO.LAND":
@@ -325,6 +446,22 @@ class Autopilot:
         self._sp_t = now
         return True
 
+    def manual_control(self, now: float, x: float, y: float, z: float, r: float) -> None:
+        """One MANUAL_CONTROL sample, scaled: x forward, y right, r yaw in -1..1, z throttle
+        0..1 (0.5 centre). Out-of-range or non-finite axes are clamped / centred."""
+        def clean(v: float, lo: float, centre: float) -> float:
+            v = float(v)
+            return centre if not math.isfinite(v) else min(max(v, lo), 1.0)
+
+        self.manual = ManualInput(clean(x, -1.0, 0.0), clean(y, -1.0, 0.0),
+                                  clean(z, 0.0, 0.5), clean(r, -1.0, 0.0))
+        self._manual_t = now
+        self._manual_lost = False
+
+    def manual_available(self, now: float) -> bool:
+        """A joystick sample arrived less than COM_RC_LOSS_T s ago."""
+        return now - self._manual_t < self.param("COM_RC_LOSS_T")
+
     def offboard_available(self, now: float) -> bool:
         """PX4's offboard check: a valid setpoint arrived less than COM_OF_LOSS_T s ago."""
         return self._sp is not None and now - self._sp_t < self.param("COM_OF_LOSS_T")
@@ -349,7 +486,8 @@ class Autopilot:
             return LandedState.ON_GROUND
         if self.mode == "AUTO.TAKEOFF":
             return LandedState.TAKEOFF
-        if self.mode == "AUTO.LAND":
+        if self.mode == "AUTO.LAND" or (self.mode == "AUTO.RTL"
+                                        and self._rtl_phase == RtlPhase.LAND):
             return LandedState.LANDING
         return LandedState.IN_AIR
 
@@ -370,6 +508,11 @@ class Autopilot:
         self._detect_land(now, state)
         self._auto_disarm(now)
         self._check_offboard(now)
+        self._check_manual(now)
+        self.battery_reading = self.battery.update(now, self.armed)
+        self._check_battery(now)
+        self._check_geofence(now, state)
+        self._run_pending_failsafe(now)
         if not self.armed:
             self._reset_loops()
             self.attitude_target = AttitudeTarget(q=np.asarray(state.quaternion, float).copy())
@@ -407,7 +550,7 @@ class Autopilot:
         if st is not None:
             if mode == "AUTO.TAKEOFF":
                 self._hold_yaw = float(quat_to_euler(st.quaternion)[2])  # climb on the heading
-            elif mode in ("POSCTL", "AUTO.LOITER", "AUTO.LAND"):
+            elif mode in ("POSCTL", "ALTCTL", "AUTO.LOITER", "AUTO.LAND"):
                 self._hold_pos = st.position.copy()
                 if mode == "AUTO.LOITER" and self.mode == "AUTO.TAKEOFF" and (
                         self._tko_target is not None):
@@ -418,9 +561,16 @@ class Autopilot:
             if st is not None:  # only flown with ignore_offboard_setpoints
                 self._hold_pos = st.position.copy()
                 self._hold_yaw = float(quat_to_euler(st.quaternion)[2])
+        if mode in MANUAL_MODES:
+            self._man_hold_xy = None
+            self._man_hold_z = None
+        if mode == "AUTO.RTL":
+            self._start_rtl()
         self.mode = mode
         self.failsafe = None
         self._fs_land_pending = False
+        self._fs_pending = None
+        self._fs_action = FailsafeAction.NONE
 
     def _detect_land(self, now: float, st: VehicleState) -> None:
         if self.landed:
@@ -451,7 +601,7 @@ class Autopilot:
         if timeout > 0 and now - max(self._landed_since, self._t_armed) > timeout:
             self._disarm("Disarmed by landing" if self._taken_off
                          else "Disarmed by auto preflight disarming")
-            if self.mode == "AUTO.LAND":
+            if self.mode in ("AUTO.LAND", "AUTO.RTL"):
                 self._enter("AUTO.LOITER")  # PX4 returns to hold after an autonomous landing
 
     def _check_offboard(self, now: float) -> None:
@@ -489,6 +639,186 @@ class Autopilot:
         if delay <= 0:
             self._check_offboard(now)
 
+    # ------------------------------------------------------ pilot's side: failsafes, RTL
+    def _check_manual(self, now: float) -> None:
+        if self.manual is None or self._manual_lost or self.manual_available(now):
+            return
+        self._manual_lost = True
+        if not self.armed:
+            return
+        except_mask = int(self.param("COM_RCL_EXCEPT"))
+        exempt = ((self.mode.startswith("AUTO.") and except_mask & 2)
+                  or (self.mode == "OFFBOARD" and except_mask & 4))
+        act = _RCL_ACTION.get(int(self.param("NAV_RCL_ACT")), FailsafeAction.NONE)
+        if not exempt:
+            self._failsafe(now, "manual control lost", act)
+
+    def _check_battery(self, now: float) -> None:
+        w = self.battery_reading.warning
+        if not self.armed or w <= self._bat_warned:
+            return
+        self._bat_warned = w
+        sev, text = _BATTERY_TEXT[w]
+        self._text(sev, text)
+        act_param = int(self.param("COM_LOW_BAT_ACT")) if w > self._bat_at_arming else 0
+        self._failsafe(now, f"battery {w.name.lower()}", battery_action(act_param, w))
+
+    def _check_geofence(self, now: float, st: VehicleState) -> None:
+        if not self.armed or self.home is None:
+            return
+        d = st.position - self.home
+        hor, ver = self.param("GF_MAX_HOR_DIST"), self.param("GF_MAX_VER_DIST")
+        out_hor = hor > 0 and math.hypot(d[0], d[1]) >= hor
+        out_ver = ver > 0 and -d[2] >= ver
+        if not (out_hor or out_ver):
+            self._gf_breached = False
+            return
+        if self._gf_breached:
+            return
+        self._gf_breached = True
+        self._text(CRITICAL, "Geofence: exceeding maximum distance to Home" if out_hor
+                   else "Geofence: exceeding maximum altitude above Home")
+        act = _GF_ACTION.get(int(self.param("GF_ACTION")), FailsafeAction.NONE)
+        self._failsafe(now, "geofence breached", act)
+
+    def _failsafe(self, now: float, why: str, action: FailsafeAction) -> None:
+        """Run a failsafe action as PX4's framework does (see the module docstring)."""
+        if action <= FailsafeAction.WARN or not self.armed:
+            return
+        if action in (FailsafeAction.DISARM, FailsafeAction.TERMINATE):
+            self._enter("AUTO.LOITER")
+            self.failsafe = why
+            self._text(CRITICAL, "Failsafe activated")
+            self._disarm("Disarmed by failsafe")
+            return
+        if self._fs_pending is not None:  # already holding before an action: the worse wins
+            t_due, pending, _ = self._fs_pending
+            if action > pending:
+                self._fs_pending = (t_due, action, why)
+            return
+        if action <= self._fs_action:
+            return  # that or worse is already running
+        delay = self.param("COM_FAIL_ACT_T")
+        if action == FailsafeAction.HOLD or delay <= 0 or self.landed:
+            self._start_failsafe_action(action, why)
+            return
+        self._enter("AUTO.LOITER")
+        self.failsafe = why
+        self._fs_pending = (now + delay, action, why)
+        self._text(CRITICAL, f"Failsafe activated: entering Hold for {int(delay)} seconds")
+
+    def _run_pending_failsafe(self, now: float) -> None:
+        if self._fs_pending is not None and now >= self._fs_pending[0]:
+            _, action, why = self._fs_pending
+            self._start_failsafe_action(action, why)
+
+    def _start_failsafe_action(self, action: FailsafeAction, why: str) -> None:
+        mode = {FailsafeAction.HOLD: "AUTO.LOITER", FailsafeAction.RTL: "AUTO.RTL",
+                FailsafeAction.LAND: "AUTO.LAND"}[action]
+        self._text(CRITICAL, "Failsafe activated")
+        self._enter(mode)
+        self.failsafe = why
+        self._fs_action = action
+
+    def _start_rtl(self) -> None:
+        st = self._state
+        if st is None:
+            return
+        home = self.home if self.home is not None else st.position
+        dist = float(math.hypot(*(st.position[:2] - home[:2])))
+        alt_now = float(home[2] - st.position[2])
+        self._rtl_alt = self.rtl_altitude(dist, alt_now)
+        self._rtl_phase = RtlPhase.CLIMB
+        self._rtl_sp = st.position.copy()
+        self._hold_yaw = float(quat_to_euler(st.quaternion)[2])
+        amsl = HOME_ALT - float(home[2]) + self._rtl_alt
+        self._text(INFO, f"RTL: start return at {int(amsl)} m ({int(self._rtl_alt)} m above "
+                         "destination)")
+
+    def rtl_altitude(self, dist: float, alt_now: float) -> float:
+        """Return altitude m above home for a multicopter at `dist` m from home, `alt_now` m up
+        (PX4 RTL::computeReturnAltitude with a cone)."""
+        ret_max = self.param("RTL_RETURN_ALT")
+        acc = self.param("NAV_ACC_RAD")
+        cone = self.param("RTL_CONE_ANG")
+        if cone <= 0:
+            return max(alt_now, ret_max)
+        alt = ret_max
+        if dist <= acc:
+            alt = 2.0 * dist
+        else:
+            if dist <= self.param("RTL_MIN_DIST"):
+                alt = min(dist / math.tan(math.radians(min(max(cone, 1.0), 89.0))), alt)
+            alt = max(alt, 2.0 * acc)
+        return min(max(alt, alt_now), max(ret_max, alt_now))
+
+    def _rtl(self, dt: float, st: VehicleState, q: np.ndarray) -> tuple[float, np.ndarray]:
+        home = self.home if self.home is not None else st.position
+        z_ret = float(home[2]) - self._rtl_alt
+        ph = self._rtl_phase
+        vel_ff = None
+        if ph == RtlPhase.CLIMB:
+            sp = np.array([self._rtl_sp[0], self._rtl_sp[1], z_ret])
+            if abs(st.position[2] - z_ret) < self.param("NAV_MC_ALT_RAD"):
+                self._rtl_phase = RtlPhase.RETURN
+                self._rtl_sp = sp
+        elif ph == RtlPhase.RETURN:
+            # a carrot moving home at MPC_XY_CRUISE (PX4 flies the leg at cruise speed)
+            to_home = home[:2] - self._rtl_sp[:2]
+            d = float(np.linalg.norm(to_home))
+            v = self.param("MPC_XY_CRUISE")
+            step = min(d, v * dt)
+            if d > 1e-9:
+                self._rtl_sp[:2] += to_home / d * step
+                vel_ff = np.array([*(to_home / d * (v if d > v * dt else 0.0)), 0.0])
+            self._rtl_sp[2] = z_ret
+            sp = self._rtl_sp.copy()
+            if d < 1e-6 and math.hypot(*(st.position[:2] - home[:2])) < self.param("NAV_ACC_RAD"):
+                self._rtl_phase = RtlPhase.DESCEND
+                self._text(INFO, "RTL: land at destination")
+        elif ph == RtlPhase.DESCEND:
+            z_desc = float(home[2]) - min(self.param("RTL_DESCEND_ALT"), self._rtl_alt)
+            sp = np.array([home[0], home[1], z_desc])
+            if st.position[2] >= z_desc - self.param("NAV_MC_ALT_RAD"):
+                self._rtl_phase = RtlPhase.LAND
+        else:
+            sp = np.array([home[0], home[1], math.nan])
+            vel_ff = np.array([0.0, 0.0, self.param("MPC_LAND_SPEED")])
+        return self._position(dt, st, q, sp, vel_ff, self._hold_yaw)
+
+    def _manual_flight(self, dt: float, st: VehicleState, q: np.ndarray
+                       ) -> tuple[float, np.ndarray]:
+        """POSCTL: sticks -> velocity (heading frame), centred -> hold (see module docstring)."""
+        m = self.manual or ManualInput()
+        dz = self.param("MAN_DEADZONE")
+        fwd, right = deadzone(m.x, dz), deadzone(m.y, dz)
+        up, yaw_in = deadzone(2.0 * m.z - 1.0, dz), deadzone(m.r, dz)
+        self._hold_yaw += yaw_in * math.radians(self.param("MPC_MAN_Y_MAX")) * dt
+        self._hold_yaw = math.atan2(math.sin(self._hold_yaw), math.cos(self._hold_yaw))
+        vmax = self.param("MPC_VEL_MANUAL")
+        c, s = math.cos(self._hold_yaw), math.sin(self._hold_yaw)
+        vn, ve = (c * fwd - s * right) * vmax, (s * fwd + c * right) * vmax
+        vd = -up * (self.param("MPC_Z_VEL_MAX_UP") if up > 0 else self.param("MPC_Z_VEL_MAX_DN"))
+        pos = np.full(3, math.nan)
+        vel = np.array([vn, ve, vd])
+        if fwd == 0.0 and right == 0.0:
+            # PX4 brakes first and locks the position once slow (MPC_HOLD_MAX_XY)
+            if self._man_hold_xy is None and math.hypot(*st.velocity[:2]) < self.param(
+                    "MPC_HOLD_MAX_XY"):
+                self._man_hold_xy = st.position[:2].copy()
+            if self._man_hold_xy is not None:
+                pos[:2] = self._man_hold_xy
+        else:
+            self._man_hold_xy = None
+        if up == 0.0:
+            if self._man_hold_z is None and abs(st.velocity[2]) < self.param("MPC_HOLD_MAX_Z"):
+                self._man_hold_z = float(st.position[2])
+            if self._man_hold_z is not None:
+                pos[2] = self._man_hold_z
+        else:
+            self._man_hold_z = None
+        return self._position(dt, st, q, pos, vel, self._hold_yaw)
+
     # ------------------------------------------------------------------------------ control
     def _control(self, dt: float, st: VehicleState) -> tuple[float, np.ndarray]:
         """Thrust N and torque N m for the current mode."""
@@ -521,7 +851,10 @@ class Autopilot:
                     yaw_sp = self._sp_yaw
                 return self._position(dt, st, q, sp.position, sp.velocity, yaw_sp)
             return self._idle(st, q)
-        if self.landed and not (mode == "AUTO.TAKEOFF" and self._tko_target is not None):
+        throttle_up = (mode in MANUAL_MODES and self.manual is not None
+                       and deadzone(2.0 * self.manual.z - 1.0, self.param("MAN_DEADZONE")) > 0)
+        if self.landed and not (mode == "AUTO.TAKEOFF" and self._tko_target is not None
+                                ) and not throttle_up:
             return self._idle(st, q)
         if mode == "AUTO.TAKEOFF":
             return self._takeoff(dt, st, q)
@@ -529,7 +862,11 @@ class Autopilot:
             pos_sp = np.array([self._hold_pos[0], self._hold_pos[1], math.nan])
             vel = np.array([0.0, 0.0, self.param("MPC_LAND_SPEED")])
             return self._position(dt, st, q, pos_sp, vel, self._hold_yaw)
-        # POSCTL with centred sticks and AUTO.LOITER both hold a point
+        if mode == "AUTO.RTL":
+            return self._rtl(dt, st, q)
+        if mode in MANUAL_MODES:
+            return self._manual_flight(dt, st, q)
+        # AUTO.LOITER holds a point
         return self._position(dt, st, q, self._hold_pos, None, self._hold_yaw)
 
     def _idle(self, st: VehicleState, q: np.ndarray) -> tuple[float, np.ndarray]:

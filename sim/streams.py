@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
+from sim.battery import BatteryReading, BatteryWarning
 from sim.plant import rotation_from_quat
 
 M = mavlink
@@ -89,7 +90,7 @@ class Snapshot:
     thrust_sp: float = 0.0
     q_sp: np.ndarray = field(default_factory=lambda: np.array([1.0, 0, 0, 0]))
     rates_sp: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    battery_remaining: float = 1.0
+    battery: BatteryReading = BatteryReading(16.2, -1.0, 1.0, 4, BatteryWarning.NONE)
     home_ned: np.ndarray = field(default_factory=lambda: np.zeros(3))
     prearm_ok: bool = True  # arming checks pass (SYS_STATUS pre-arm health bit)
 
@@ -188,16 +189,16 @@ def b_gps_raw_int(s: Snapshot) -> M.MAVLink_message:
 
 
 def b_sys_status(s: Snapshot) -> M.MAVLink_message:
-    pct = int(round(100 * s.battery_remaining))
+    b = s.battery
     # PX4 clears the pre-arm health bit while an arming check fails (clients wait on it)
     health = SENSORS if s.prearm_ok else SENSORS & ~M.MAV_SYS_STATUS_PREARM_CHECK
     return M.MAVLink_sys_status_message(
-        SENSORS, SENSORS, health, 250, int(_voltage(s) * 1000), 1000 if s.armed else 50, pct,
-        0, 0, 0, 0, 0, 0)
+        SENSORS, SENSORS, health, 250, int(round(b.voltage * 1000)),
+        int(round(b.current * 100)), _percent(b), 0, 0, 0, 0, 0, 0)
 
 
-def _voltage(s: Snapshot) -> float:
-    return 3 * (3.6 + 0.6 * s.battery_remaining)  # 3S pack, V
+def _percent(b: BatteryReading) -> int:
+    return int(round(100 * b.remaining))
 
 
 def b_extended_sys_state(s: Snapshot) -> M.MAVLink_message:
@@ -205,12 +206,14 @@ def b_extended_sys_state(s: Snapshot) -> M.MAVLink_message:
 
 
 def b_battery_status(s: Snapshot) -> M.MAVLink_message:
-    cell = int(_voltage(s) / 3 * 1000)
-    voltages = [cell, cell, cell] + [65535] * 7
+    """As PX4 SITL fills it (measured): the pack voltage in voltages[0], the rest 65535, no
+    temperature (INT16_MAX), current -1 A (no sensor), charge_state from the warning."""
+    b = s.battery
+    voltages = [int(round(b.voltage * 1000))] + [65535] * 9
     return M.MAVLink_battery_status_message(
-        0, M.MAV_BATTERY_FUNCTION_ALL, M.MAV_BATTERY_TYPE_LIPO, 2500, voltages,
-        1000 if s.armed else 50, -1, -1, int(round(100 * s.battery_remaining)), 0,
-        M.MAV_BATTERY_CHARGE_STATE_OK, [0, 0, 0, 0], 0, 0)
+        0, M.MAV_BATTERY_FUNCTION_ALL, M.MAV_BATTERY_TYPE_LIPO, 32767, voltages,
+        int(round(b.current * 100)), -1, -1, _percent(b), 0, b.warning.charge_state,
+        [0, 0, 0, 0], 0, 0)
 
 
 def b_home_position(s: Snapshot) -> M.MAVLink_message:

@@ -39,6 +39,7 @@ from pymavlink.dialects.v20 import common as M
 
 from offboard.airframe import Airframe, load_airframe
 from sim import streams
+from sim.command_log import ReceivedCommand
 from sim.mavlink_io import Link, PortInUse
 from sim.params import ParamError, load_params
 from sim.plant import rotation_from_quat
@@ -260,6 +261,8 @@ class Vehicle:
         self.counters: dict[str, int] = {
             "setpoints": 0, "setpoints_rejected": 0, "setpoints_ignored": 0, "commands": 0,
             "commands_unsupported": 0, "param_sets": 0, "param_sets_rejected": 0, "statustexts": 0}
+        #: every COMMAND_LONG / COMMAND_INT handled, in order (sim/command_log.py reads it)
+        self.command_log: list[ReceivedCommand] = []
         self._sp_seq = 0
         self._last_sp_wall = -1e9
         self._last_sp: object | None = None
@@ -367,7 +370,8 @@ class Vehicle:
             armed=bool(self.autopilot.armed), mode=str(self.autopilot.mode),
             landed_state=self.landed_state(), system_status=self.system_status(),
             thrust_sp=thrust_sp, q_sp=q_sp, rates_sp=rates_sp, home_ned=self.home_ned(),
-            prearm_ok=bool(getattr(self.autopilot, "prearm_ok", lambda t: True)(self.t)))
+            prearm_ok=bool(getattr(self.autopilot, "prearm_ok", lambda t: True)(self.t)),
+            battery=self.autopilot.battery_reading)
 
     def _attitude_target(self) -> tuple[float, np.ndarray, np.ndarray]:
         """(thrust 0..1, q, body rates rad/s) the autopilot aims at, for ATTITUDE_TARGET."""
@@ -525,6 +529,15 @@ class Vehicle:
             return self._reject()
         return self._setpoint(self._ap_mod.PositionSetpoint(position=pos, velocity=vel, yaw=yaw))
 
+    def on_manual_control(self, link: Link, m) -> None:
+        """MANUAL_CONTROL (a joystick, from any link, as PX4's mavlink_receiver takes it):
+        x, y, r -1000..1000, z 0..1000 -> the autopilot's -1..1 / 0..1 sticks."""
+        if int(m.target) not in (0, self.sysid):
+            return
+        self.counters["manual_control"] = self.counters.get("manual_control", 0) + 1
+        self.autopilot.manual_control(self.t, m.x / 1000.0, m.y / 1000.0, m.z / 1000.0,
+                                      m.r / 1000.0)
+
     def on_command_long(self, link: Link, m) -> None:
         if m.target_component not in (0, 1):
             return
@@ -546,6 +559,9 @@ class Vehicle:
             self.counters["command_errors"] = self.counters.get("command_errors", 0) + 1
             self.last_error = f"command {cmd}: {type(e).__name__}: {e}"
             result, after = M.MAV_RESULT_FAILED, []
+        self.command_log.append(ReceivedCommand(self.t, m.get_srcSystem(), m.get_srcComponent(),
+                                                cmd, tuple(float(v) for v in p), link.name,
+                                                int(result)))
         if self._accepts_then_rejects(cmd, p, result):
             link.reply(m, M.MAVLink_command_ack_message(cmd, M.MAV_RESULT_ACCEPTED, 0, 0,
                                                         m.get_srcSystem(),
@@ -853,6 +869,7 @@ _HANDLERS = {
     "SET_ATTITUDE_TARGET": Vehicle.on_set_attitude_target,
     "SET_ACTUATOR_CONTROL_TARGET": Vehicle.on_set_actuator_control_target,
     "SET_POSITION_TARGET_LOCAL_NED": Vehicle.on_set_position_target_local_ned,
+    "MANUAL_CONTROL": Vehicle.on_manual_control,
     "COMMAND_LONG": Vehicle.on_command_long,
     "COMMAND_INT": Vehicle.on_command_int,
     "PARAM_REQUEST_LIST": Vehicle.on_param_request_list,

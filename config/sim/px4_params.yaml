@@ -75,3 +75,53 @@ params:
   MC_YAWRATE_K: {default: 1.0, type: float, min: 0.01, max: 5.0, description: "yaw rate gain multiplier"}
   MC_YAW_TQ_CUTOFF: {default: 2.0, type: float, min: 0.0, max: 10.0, unit: Hz, description: "yaw torque low-pass cutoff (PX4 MulticopterRateControl)"}
   MC_YR_INT_LIM: {default: 0.3, type: float, min: 0.0, max: 1.0, description: "yaw rate integrator limit"}
+  # --- the pilot's side: joystick, position mode, manual-control loss (PX4 main 02e73e3b6f48)
+  COM_RC_LOSS_T: {default: 0.5, type: float, min: 0.0, max: 35.0, unit: s,
+                  description: "manual control (RC / MANUAL_CONTROL) silent this long -> lost"}
+  COM_RCL_EXCEPT: {default: 0, type: int, min: 0, max: 15,
+                   description: "manual-control loss ignored in: bit 0 mission, bit 1 auto modes (hold, takeoff, land, return), bit 2 offboard"}
+  NAV_RCL_ACT: {default: 2, type: int, min: 0, max: 6,
+                description: "manual-control loss action: 0 none, 1 hold, 2 return, 3 land, 5 terminate, 6 disarm"}
+  MAN_DEADZONE: {default: 0.1, type: float, min: 0.0, max: 1.0,
+                 description: "stick deadzone (fraction of full deflection)"}
+  MPC_VEL_MANUAL: {default: 10.0, type: float, min: 3.0, max: 20.0, unit: m/s,
+                   description: "position mode: horizontal speed at full stick"}
+  MPC_MAN_Y_MAX: {default: 150.0, type: float, min: 0.0, max: 400.0, unit: deg/s,
+                  description: "position mode: yaw rate at full stick"}
+  MPC_HOLD_MAX_XY: {default: 0.8, type: float, min: 0.0, max: 3.0, unit: m/s,
+                    description: "position mode: lock the position once slower than this"}
+  MPC_HOLD_MAX_Z: {default: 0.6, type: float, min: 0.0, max: 3.0, unit: m/s,
+                   description: "position mode: lock the altitude once slower than this"}
+  # --- return (navigator rtl.cpp; multicopter defaults of rc.mc_defaults)
+  RTL_RETURN_ALT: {default: 30.0, type: float, min: 0.0, max: 150.0, unit: m,
+                   description: "return altitude above home (the cone may lower it near home)"}
+  RTL_DESCEND_ALT: {default: 10.0, type: float, min: 0.0, max: 100.0, unit: m,
+                    description: "descend to this above home before landing"}
+  RTL_MIN_DIST: {default: 10.0, type: float, min: 0.5, max: 100.0, unit: m,
+                 description: "within this of home the cone limits the return altitude"}
+  RTL_CONE_ANG: {default: 45, type: int, min: 0, max: 90, unit: deg,
+                 description: "half angle of the return cone (0: always RTL_RETURN_ALT)"}
+  NAV_ACC_RAD: {default: 2.0, type: float, min: 0.05, max: 200.0, unit: m,
+                description: "horizontal acceptance radius of a waypoint (home)"}
+  MPC_XY_CRUISE: {default: 5.0, type: float, min: 3.0, max: 20.0, unit: m/s,
+                  description: "horizontal speed of autonomous legs (return)"}
+  # --- battery (SITL's simulated battery and PX4's estimate, sim/battery.py) and its failsafe
+  SIM_BAT_DRAIN: {default: 60.0, type: float, min: 1.0, max: 86400.0, unit: s,
+                  description: "armed, the simulated battery drains fully in this time"}
+  SIM_BAT_MIN_PCT: {default: 50.0, type: float, min: 0.0, max: 100.0, unit: "%",
+                    description: "the simulated battery never drains below this"}
+  BAT1_V_EMPTY: {default: 3.6, type: float, min: 2.5, max: 4.5, unit: V, description: "empty cell voltage"}
+  BAT1_V_CHARGED: {default: 4.05, type: float, min: 3.0, max: 5.0, unit: V, description: "full cell voltage"}
+  BAT1_N_CELLS: {default: 4, type: int, min: 1, max: 16, description: "cells in series (PX4 SITL's rcS: 4)"}
+  BAT_LOW_THR: {default: 0.15, type: float, min: 0.12, max: 0.5, description: "low battery warning below this remaining"}
+  BAT_CRIT_THR: {default: 0.07, type: float, min: 0.05, max: 0.5, description: "critical battery below this remaining"}
+  BAT_EMERGEN_THR: {default: 0.05, type: float, min: 0.03, max: 0.5, description: "emergency battery below this remaining"}
+  COM_LOW_BAT_ACT: {default: 0, type: int, min: 0, max: 3,
+                    description: "battery failsafe: 0 warn, 1 return, 2 land, 3 return at critical and land at emergency"}
+  # --- geofence (navigator geofence.cpp)
+  GF_ACTION: {default: 2, type: int, min: 0, max: 5,
+              description: "geofence breach: 0 none, 1 warn, 2 hold, 3 return, 4 terminate, 5 land"}
+  GF_MAX_HOR_DIST: {default: 0.0, type: float, min: 0.0, max: 10000.0, unit: m,
+                    description: "maximum horizontal distance from home (0: off)"}
+  GF_MAX_VER_DIST: {default: 0.0, type: float, min: 0.0, max: 10000.0, unit: m,
+                    description: "maximum altitude above home (0: off)"}
