@@ -224,7 +224,7 @@ class ControlLoop:
                  on_state: Callable[[dict], None] | None = None,
                  inject_nan_at: float | None = None,
                  signals: SignalFlag | None = None, place_at_start: bool = False,
-                 start: Start = Start.AUTO) -> None:
+                 start: Start = Start.AUTO, shadow=None) -> None:
         self.link = link
         self.auth = link.authority
         self.controller = controller
@@ -243,6 +243,10 @@ class ControlLoop:
         self.timing = TimingStats()
         self.signals = signals or SignalFlag()
         self.start = Start(start)
+        #: shadow mode (offboard.shadow): a second controller stepped on the same telemetry
+        #: and reference, never flown; its `columns` are logged beside the flying controller's
+        self.shadow = shadow
+        self._shadow_row: tuple[float, ...] | None = None
         self.phase = Phase.WAIT_PILOT if self.start is Start.PILOT else Phase.PRESTREAM
         self.failsafe: str | None = None
         self.takeover: Takeover | None = None
@@ -400,6 +404,9 @@ class ControlLoop:
             if self.phase is Phase.WAIT_PILOT:
                 self.controller.reset(meas, ref)
             cmd = self.controller.update(meas, ref)
+            if self.shadow is not None:
+                self._shadow_row = self.shadow.step(meas, ref) \
+                    if self.phase is Phase.TRACKING else None
             if self.inject_nan_at is not None and self.phase is Phase.TRACKING and \
                     self.t_mission >= self.inject_nan_at:
                 cmd.thrust = math.nan
@@ -465,6 +472,8 @@ class ControlLoop:
         # until now the autopilot ignored our setpoints: an observer that assumed they were
         # applied has booked their absence as disturbance. Start it afresh.
         self.controller.reset(meas, self.mission.reference(0.0))
+        if self.shadow is not None:
+            self.shadow.reset(meas, self.mission.reference(0.0))
         self.on_event(what)
 
     def _to_stopping(self, reason: str | None) -> None:
@@ -603,6 +612,10 @@ class ControlLoop:
                 "compute_ms": compute * 1e3, "latency_ms": latency * 1e3,
                 "phase": phase, "failsafe": self.failsafe or "",
             }
+            if self.shadow is not None:
+                vals = self._shadow_row if tracking and self._shadow_row is not None else \
+                    (math.nan,) * len(self.shadow.columns)
+                row.update(zip(self.shadow.columns, vals, strict=True))
             self.log.write_row(row)
         if self.on_state is not None:
             self.on_state({
