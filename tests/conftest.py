@@ -8,7 +8,14 @@ flying a vehicle, CLI subprocesses, PX4 SITL)."""
 
 from __future__ import annotations
 
+import os
+
 import pytest
+
+#: set (to 1) by .ci/run: a missing or broken PX4 SITL fails the run instead of skipping
+REQUIRE_PX4_ENV = "OFFBOARD_REQUIRE_PX4"
+#: the skip reason every PX4 test gives when there is no PX4 SITL (offboard/px4_sitl.py)
+NO_PX4 = "no PX4 SITL"
 
 #: modules every test of which flies a vehicle in real time or starts one (the bundled vehicle
 #: through MAVSDK, PX4 SITL): seconds to a minute each. Marked `slow` here, in one place, so
@@ -22,6 +29,26 @@ SLOW_MODULES = frozenset({
     "test_conformance", "test_examples", "test_px4_flight", "test_px4_sitl",
     "test_vehicle_lockstep", "test_vehicle_mavsdk", "test_vehicle_robustness",
 })
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    """Under .ci/run a PX4 test may not skip for want of PX4: real-PX4 coverage must not vanish
+    silently."""
+    outcome = yield
+    rep = outcome.get_result()
+    if rep.skipped and os.environ.get(REQUIRE_PX4_ENV) and NO_PX4 in str(rep.longrepr):
+        rep.outcome = "failed"
+        rep.longrepr = f"{REQUIRE_PX4_ENV} is set and there is no PX4 SITL: {rep.longrepr}"
+
+
+def pytest_terminal_summary(terminalreporter):
+    """One line saying what a run without PX4 SITL did not test."""
+    n = sum(NO_PX4 in str(r.longrepr) for r in terminalreporter.stats.get("skipped", []))
+    if n:
+        terminalreporter.write_line(
+            f"PX4 SITL not found: {n} tests of real PX4 were skipped (set PX4_SITL or provide "
+            "../shared/px4-sitl/run; CI fails instead)", yellow=True)
 
 
 def pytest_collection_modifyitems(config, items):
