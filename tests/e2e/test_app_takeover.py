@@ -15,6 +15,7 @@ import pytest
 from app_support import assert_log_intact, fly_against, vehicle, wait_until
 
 from offboard.authority import End, Start, TakeoverKind
+from sim.command_log import AUTHORITY_COMMANDS, MAVSDK_SYSTEM, select
 from sim.pilot import Pilot
 
 pytestmark = pytest.mark.slow
@@ -63,7 +64,9 @@ def _take_over_bundled(tmp_path: Path, mode: str, joystick: bool):
             assert pilot.wait_heartbeat(5.0)
             pilot.joystick(joystick)
             fl.start()
-            assert _tracking_for(ap, SWITCH_AT, 120.0), f"never tracked: mode {ap.mode}"
+            ev = tmp_path / "run" / "events.txt"
+            assert _tracking_for(ap, SWITCH_AT, 120.0), \
+                f"never tracked: mode {ap.mode}\n{ev.read_text() if ev.exists() else ''}"
             n_sp = ap.stats["setpoints"]
             t_switch = ap._last_t
             assert pilot.set_mode(mode) == 0  # MAV_RESULT_ACCEPTED
@@ -81,6 +84,15 @@ def _take_over_bundled(tmp_path: Path, mode: str, joystick: bool):
         assert not fl.is_alive()
         if fl.error:
             raise fl.error
+        # counted at the vehicle: the app's commands after the pilot's switch (none), and
+        # before it (its takeoff and offboard start: the count sees the app's commands)
+        log = ep.vehicle.command_log
+        after = select(log, since=t_switch, source_system=MAVSDK_SYSTEM,
+                       commands=AUTHORITY_COMMANDS)
+        before = select(log, until=t_switch, source_system=MAVSDK_SYSTEM,
+                        commands=AUTHORITY_COMMANDS)
+        assert after == [], after
+        assert len(before) >= 3, before  # arm, takeoff, offboard start
         return fl.result, modes, setpoints, sp_after, ap
 
 

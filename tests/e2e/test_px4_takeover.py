@@ -1,0 +1,206 @@
+"""The pilot and PX4 stay in charge, on real PX4 SITL (SIH quad): a pilot's switch to Position
+mode, a ground station's Hold and PX4's own geofence failsafe each end the app's authority for
+good; a pilot-engaged flight (the pilot arms, takes off and switches to OFFBOARD) flies the
+mission. The pilot is sim.pilot.Pilot on PX4's ground-station link; what the app sent is counted
+at the vehicle, in PX4's ULog (vehicle_command, sim.command_log). Real time, ~2 min each."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from app_support import assert_log_intact
+
+from offboard.authority import End, Start, TakeoverKind
+from offboard.fly import FlyOptions, fly
+from offboard.px4_sitl import find_px4_sitl, load_sitl_params, px4_sitl
+from sim.command_log import AUTHORITY_COMMANDS, MAVSDK_SYSTEM, PILOT_SYSTEM, first, from_ulog
+from sim.command_log import select as select_commands
+from sim.pilot import Pilot
+from tests.conftest import TEST_INSTANCES
+
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(420)]
+
+SWITCH_AT = 8.0  # s of OFFBOARD before the pilot acts
+HOLD_FOR = 10.0  # s the vehicle must stay in the pilot's mode afterwards (the issue's 10 s)
+MAV_CMD_DO_SET_MODE = 176
+#: PX4 SITL smooth-mission RMSe with the app's own (auto) start, px4_sih gains, README table
+#: (0.111, 2026-12-17); a pilot start must be no worse, within run-to-run spread (~5 %)
+AUTO_START_SMOOTH_TOTAL = 0.111
+
+
+@contextlib.contextmanager
+def _px4(tmp_path: Path, **params):
+    if find_px4_sitl() is None:
+        pytest.skip("no PX4 SITL: set PX4_SITL or provide ../shared/px4-sitl/run")
+    with px4_sitl(instances=TEST_INSTANCES, ulog_dest=tmp_path / "ulog", keep_workdir=False,
+                  params={**load_sitl_params(), **params}) as sitl:
+        yield sitl
+
+
+class FlightThread(threading.Thread):
+    def __init__(self, opts: FlyOptions) -> None:
+        super().__init__(daemon=True)
+        self.opts, self.result, self.error = opts, None, None
+
+    def run(self) -> None:
+        import asyncio
+
+        try:
+            self.result = asyncio.run(fly(self.opts))
+        except BaseException as e:  # noqa: BLE001 - re-raised in the test
+            self.error = e
+
+
+def _opts(sitl, tmp_path: Path, start: Start = Start.AUTO,
+          mission: str = "hold_circle_hold_smooth") -> FlyOptions:
+    return FlyOptions(url=sitl.offboard_url, mission=mission, output="rates",
+                      airframe="px4_sih", gains="px4_sih", log_dir=str(tmp_path / "run"),
+                      echo_events=False, start=start)
+
+
+def _events(tmp_path: Path) -> str:
+    """The flight's events so far (for a failure message)."""
+    p = tmp_path / "run" / "events.txt"
+    return p.read_text()[-3000:] if p.exists() else "(no events.txt)"
+
+
+def _offboard_for(pilot: Pilot, seconds: float, timeout: float) -> bool:
+    t_end = time.monotonic() + timeout
+    since = None
+    while time.monotonic() < t_end:
+        if pilot.mode == "OFFBOARD":
+            since = since or time.monotonic()
+            if time.monotonic() - since >= seconds:
+                return True
+        else:
+            since = None
+        time.sleep(0.05)
+    return False
+
+
+def _stay(pilot: Pilot, fl: FlightThread, seconds: float) -> set[str]:
+    modes = set()
+    t_end = time.monotonic() + seconds
+    while time.monotonic() < t_end:
+        modes.add(pilot.mode)
+        assert fl.is_alive(), "the app ended while the vehicle was flying"
+        time.sleep(0.05)
+    return modes
+
+
+def _app_commands_after_switch(sitl, t_after_mission: float = 0.0):
+    """(the pilot's DO_SET_MODE, the app's authority commands after it), from PX4's ULog."""
+    sitl.stop()
+    cmds = from_ulog(sitl.newest_ulog())
+    switch = first(cmds, source_system=PILOT_SYSTEM, commands=[MAV_CMD_DO_SET_MODE])
+    assert switch is not None, [c.name for c in cmds]
+    app = select_commands(cmds, since=switch.t, source_system=MAVSDK_SYSTEM,
+                          commands=AUTHORITY_COMMANDS)
+    before = select_commands(cmds, until=switch.t, source_system=MAVSDK_SYSTEM,
+                             commands=AUTHORITY_COMMANDS)
+    return switch, app, before
+
+
+def _check_takeover(res, mode: str, kind: TakeoverKind) -> None:
+    assert res.end is End.TAKEOVER and res.takeover is not None, (res.end, res.failsafe)
+    assert res.takeover.kind is kind and res.takeover.mode == mode, res.takeover
+    msgs = [m for _, m in res.events]
+    assert any(res.takeover.describe() in m for m in msgs), msgs
+    d = json.loads((Path(res.log).parent / "result.json").read_text())
+    assert d["end"] == "takeover" and d["takeover"]["kind"] == kind.value
+    log = assert_log_intact(res.log)
+    yielded = log["phase"] == "yielded"
+    assert yielded.sum() > 100 and np.all(np.isnan(log["thrust"][yielded]))
+
+
+@pytest.mark.parametrize("mode,joystick,kind", [
+    ("POSCTL", True, TakeoverKind.PILOT),
+    ("AUTO.LOITER", False, TakeoverKind.GROUND_STATION),
+])
+def test_px4_pilot_takeover_is_final(tmp_path, mode, joystick, kind):
+    with _px4(tmp_path) as sitl, Pilot.for_px4(sitl.instance) as pilot:
+        assert pilot.wait_heartbeat(10.0)
+        pilot.joystick(joystick)
+        fl = FlightThread(_opts(sitl, tmp_path))
+        fl.start()
+        assert _offboard_for(pilot, SWITCH_AT, 150.0), \
+            f"never tracked: {pilot.mode}\n{_events(tmp_path)}"
+        assert pilot.set_mode(mode) == 0
+        assert pilot.wait_mode(mode, 2.0)  # PX4's GCS link says it with its 1 Hz HEARTBEAT
+        modes = _stay(pilot, fl, HOLD_FOR)
+        assert modes == {mode}, modes  # held: the app never took it back
+        assert pilot.set_mode("AUTO.LAND") == 0
+        fl.join(120.0)
+        assert not fl.is_alive()
+        if fl.error:
+            raise fl.error
+        switch, app_after, app_before = _app_commands_after_switch(sitl)
+    assert app_after == [], app_after  # counted at the vehicle: nothing after the switch
+    assert any(c.command == MAV_CMD_DO_SET_MODE for c in app_before)  # (the count can see it)
+    _check_takeover(fl.result, mode, kind)
+
+
+def test_px4_geofence_failsafe_is_yielded_to(tmp_path):
+    """PX4 booted with a 1.5 m fence and Return as its action: the circle breaches it, PX4's
+    failsafe takes the vehicle (Hold, then Return); the app yields and commands nothing."""
+    with _px4(tmp_path, GF_MAX_HOR_DIST=1.5, GF_ACTION=3) as sitl:
+        fl = FlightThread(_opts(sitl, tmp_path))
+        fl.start()
+        fl.join(300.0)
+        assert not fl.is_alive()
+        if fl.error:
+            raise fl.error
+        res = fl.result
+        sitl.stop()
+        cmds = from_ulog(sitl.newest_ulog())
+    assert res.end is End.TAKEOVER and res.takeover is not None, (res.end, res.failsafe)
+    assert res.takeover.kind is TakeoverKind.FAILSAFE, res.takeover
+    assert res.takeover.mode in ("AUTO.LOITER", "AUTO.RTL"), res.takeover
+    # the vehicle time of the takeover is not in the events; PX4's failsafe leaves OFFBOARD
+    # after the app's last mode command (its offboard start): nothing of the app's after it
+    app = select_commands(cmds, source_system=MAVSDK_SYSTEM, commands=AUTHORITY_COMMANDS)
+    assert app[-1].command == MAV_CMD_DO_SET_MODE and int(app[-1].params[1]) == 6, app[-1]
+    msgs = [m for _, m in res.events]
+    assert not any(m.startswith(("landing", "FAILSAFE", "offboard stop")) for m in msgs), msgs
+
+
+def test_px4_pilot_engaged_flight(tmp_path):
+    """The lab procedure: the pilot arms and takes off, the app streams hold setpoints, the
+    pilot switches to OFFBOARD, the mission flies from there and ends in Hold for the pilot."""
+    with _px4(tmp_path) as sitl, Pilot.for_px4(sitl.instance) as pilot:
+        assert pilot.wait_heartbeat(10.0)
+        pilot.joystick(True)
+        fl = FlightThread(_opts(sitl, tmp_path, start=Start.PILOT))
+        fl.start()
+        time.sleep(3.0)
+        assert pilot.mode != "OFFBOARD" and not pilot.armed  # the app armed nothing
+        assert pilot.arm() == 0
+        assert pilot.takeoff(5.0) == 0
+        assert pilot.wait_mode("AUTO.LOITER", 40.0)  # PX4's takeoff done: Hold
+        time.sleep(3.0)
+        assert pilot.set_mode("OFFBOARD") == 0  # the pilot's switch
+        fl.join(200.0)
+        assert not fl.is_alive()
+        if fl.error:
+            raise fl.error
+        res = fl.result
+        assert pilot.wait_mode("AUTO.LOITER", 5.0), pilot.mode  # left in Hold for the pilot
+        assert pilot.armed
+        assert pilot.set_mode("AUTO.LAND") == 0
+        assert pilot.wait_armed(False, 60.0)
+        sitl.stop()
+        cmds = from_ulog(sitl.newest_ulog())
+    assert res.end is End.COMPLETE, (res.end, res.failsafe)
+    total = res.rmse["total"]
+    assert total <= 1.2 * AUTO_START_SMOOTH_TOTAL, res.rmse
+    app = select_commands(cmds, source_system=MAVSDK_SYSTEM, commands=AUTHORITY_COMMANDS)
+    # the app's only authority command: Hold at the end (MAVSDK's offboard stop: main 4, sub 3)
+    assert [(c.command, int(c.params[1])) for c in app] == [(MAV_CMD_DO_SET_MODE, 4)], app
+    msgs = [m for _, m in res.events]
+    assert any(m.startswith("pilot switched to OFFBOARD") for m in msgs), msgs
