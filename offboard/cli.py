@@ -17,6 +17,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "bench": ("offboard.bench", "controller step time and offline simulation speed"),
     "sim": ("sim.cli", "run the bundled PX4-like MAVLink vehicle"),
     "fly": ("offboard.fly", "fly a mission on a MAVLink vehicle through MAVSDK"),
+    "check": ("offboard.check", "preflight check of a vehicle: parameters, battery, links"),
     "demo": ("offboard.demo", "start the bundled vehicle and fly hold/circle/hold through MAVSDK"),
     "missions": ("offboard.mission.cli", "list the bundled missions"),
     "report": ("offboard.report", "RMSe table and plots from a flight log"),
