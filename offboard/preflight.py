@@ -88,10 +88,10 @@ class PreflightReport:
                 "rows": [{**asdict(r), "status": r.status.value} for r in self.rows]}
 
     def print_table(self, console=None, title: str = "preflight check") -> None:
+        import sys
+
         from rich.console import Console
         from rich.table import Table
-
-        import sys
 
         # a pipe or a log gets the whole table unwrapped rather than rich's 80 columns
         con = console or (Console() if sys.stdout.isatty() else Console(width=200))
