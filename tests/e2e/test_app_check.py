@@ -1,0 +1,136 @@
+"""`offboard check` against the real vehicles: a default PX4 SITL passes (start auto; start pilot
+once a joystick streams MANUAL_CONTROL on the ground-station port), a PX4 SITL booted with a
+dangerous offboard-loss parameter fails naming it, the bundled vehicle runs and reports, and
+bad input or no vehicle is one line and exit 2."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import socket
+import subprocess
+import sys
+import threading
+import time
+
+import pytest
+
+from offboard.px4_sitl import PX4_GCS_BIND, find_px4_sitl, load_sitl_params, px4_sitl
+
+TEST_INSTANCES = range(5, 8)  # tests/conftest.py: the instances tests may start
+
+
+def check(url: str, *args: str, timeout: float = 90.0) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "offboard", "check", "--connect", url, *args],
+                          capture_output=True, text=True, timeout=timeout)
+
+
+def rows(res: subprocess.CompletedProcess) -> dict[str, dict]:
+    return {r["check"]: r for r in json.loads(res.stdout)["rows"]}
+
+
+@contextlib.contextmanager
+def joystick(instance: int, system_id: int):
+    """A ground station with a joystick, as DESIGN.md "Who is in charge" measured it: HEARTBEAT
+    at 1 Hz and MANUAL_CONTROL (centred sticks, z = 500) at 20 Hz, sent to PX4's GCS link."""
+    from pymavlink import mavutil
+
+    conn = mavutil.mavlink_connection(f"udpout:127.0.0.1:{PX4_GCS_BIND + instance}",
+                                      source_system=255, source_component=190)
+    stop = threading.Event()
+
+    def run():
+        k = 0
+        while not stop.is_set():
+            if k % 20 == 0:
+                conn.mav.heartbeat_send(6, 8, 0, 0, 0)  # MAV_TYPE_GCS, MAV_AUTOPILOT_INVALID
+            conn.mav.manual_control_send(system_id, 0, 0, 500, 0, 0)
+            k += 1
+            time.sleep(0.05)
+
+    th = threading.Thread(target=run, daemon=True)
+    th.start()
+    try:
+        yield
+    finally:
+        stop.set()
+        th.join()
+        conn.close()
+
+
+@pytest.mark.slow
+def test_check_passes_on_default_px4_and_needs_a_joystick_for_a_pilot_start(px4):
+    auto = check(px4.offboard_url, "--start", "auto", "--airframe", "px4_sih", "--json")
+    assert auto.returncode == 0, auto.stderr
+    r = rows(auto)
+    for name in ("COM_OF_LOSS_T", "COM_OBL_RC_ACT", "COM_RCL_EXCEPT", "NAV_DLL_ACT",
+                 "GF_ACTION", "battery", "estimator", "PX4 version", "hover thrust",
+                 "ATTITUDE rate", "LOCAL_POSITION_NED rate", "link round trip"):
+        assert r[name]["status"] != "FAIL", r[name]
+    assert r["estimator"]["status"] == "PASS" and r["PX4 version"]["seen"].startswith("1.")
+    assert r["RC / joystick"]["seen"] == "absent"
+
+    pilot = check(px4.offboard_url, "--start", "pilot", "--airframe", "px4_sih", "--json")
+    assert pilot.returncode == 2
+    assert rows(pilot)["RC / joystick"]["status"] == "FAIL"
+    assert "RC / joystick absent" in pilot.stderr.strip().splitlines()[-1]
+
+    with joystick(px4.instance, px4.system_id):
+        time.sleep(2.0)  # PX4 reports manual control present within ~1 s (SYS_STATUS)
+        joy = check(px4.offboard_url, "--start", "pilot", "--airframe", "px4_sih", "--json")
+    assert joy.returncode == 0, joy.stderr
+    assert rows(joy)["RC / joystick"]["seen"] == "present"
+
+    # paper_hw (fly's default airframe) predicts 0.317 hover thrust; PX4's SIH quad needs ~0.5
+    wrong = check(px4.offboard_url, "--start", "auto", "--json")
+    assert wrong.returncode == 2
+    assert rows(wrong)["hover thrust"]["status"] == "FAIL" and "hover thrust" in wrong.stderr
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name, value, shown", [("COM_OF_LOSS_T", 5.0, "COM_OF_LOSS_T 5 s"),
+                                                ("COM_OBL_RC_ACT", 7, "COM_OBL_RC_ACT 7 (Disarm)")])
+def test_check_fails_naming_a_dangerous_px4_parameter(tmp_path, name, value, shown):
+    if find_px4_sitl() is None:
+        pytest.skip("no PX4 SITL")
+    with px4_sitl(instances=TEST_INSTANCES, params={**load_sitl_params(), name: value},
+                  ulog_dest=tmp_path, keep_workdir=False, check_ulog=False) as sitl:
+        res = check(sitl.offboard_url, "--start", "auto", "--airframe", "px4_sih")
+    assert res.returncode == 2, res.stdout
+    err = res.stderr.strip().splitlines()
+    assert len(err) == 1 and "Traceback" not in res.stderr
+    assert err[0].startswith("offboard check: preflight failed (") and shown in err[0]
+    assert name in res.stdout  # the table names it too
+
+
+@pytest.mark.slow
+def test_check_runs_and_reports_on_the_bundled_vehicle(bundled_realtime):
+    res = check(bundled_realtime.offboard_url, "--start", "auto", "--output", "actuator",
+                "--json")
+    assert res.returncode == 0, res.stderr
+    r = rows(res)
+    assert r["PX4 version"]["status"] == "PASS"  # it says it is PX4 1.13: actuator followed
+    assert r["COM_OBL_RC_ACT"]["seen"] == "4 (Land)"  # the bundled vehicle's own default
+    assert r["battery"]["status"] == "PASS" and "3S" in r["battery"]["seen"]
+    assert r["hover thrust"]["status"] == "PASS"  # paper_hw is what it flies
+
+
+def _free_udp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_check_without_a_vehicle_is_one_line():
+    res = check(f"udpin://127.0.0.1:{_free_udp_port()}", "--timeout", "1", timeout=30)
+    assert res.returncode == 2
+    assert res.stderr.strip().count("\n") == 0 and "Traceback" not in res.stderr
+    assert "no autopilot heard" in res.stderr
+
+
+def test_check_bad_thresholds_file_is_one_line(tmp_path):
+    bad = tmp_path / "pf.yaml"
+    bad.write_text("offboard_loss: {max_timeout: -1}\n")
+    res = check("udpin://127.0.0.1:1", "--preflight", str(bad), timeout=30)
+    assert res.returncode == 2 and "Traceback" not in res.stderr
+    assert "pf.yaml: offboard_loss.max_timeout: expected a number > 0" in res.stderr
