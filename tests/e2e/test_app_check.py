@@ -134,3 +134,43 @@ def test_check_bad_thresholds_file_is_one_line(tmp_path):
     res = check("udpin://127.0.0.1:1", "--preflight", str(bad), timeout=30)
     assert res.returncode == 2 and "Traceback" not in res.stderr
     assert "pf.yaml: offboard_loss.max_timeout: expected a number > 0" in res.stderr
+
+
+@pytest.mark.slow
+def test_preflight_in_a_hover_measures_the_thrust_px4_commands(px4):
+    """In the air (as after a pilot's takeoff) the hover row reads ATTITUDE_TARGET.thrust, the
+    thrust PX4 commands, not the MPC_THR_HOVER parameter: on the SIH quad 0.49-0.50 against
+    px4_sih's predicted 0.491 (measured 0.494 mean over 3 s)."""
+    import asyncio
+
+    from offboard.airframe import load_airframe
+    from offboard.link.mavsdk_link import MavsdkLink
+    from offboard.preflight import Start, Status, preflight
+    from offboard.safety import load_safety
+
+    async def fly_up_and_check():
+        link = await MavsdkLink.connect(px4.offboard_url, 20.0)
+        try:
+            await link.arm()
+            await link.takeoff(2.5)
+            t_end = time.monotonic() + 40.0
+            while time.monotonic() < t_end:  # up and in Hold, slow
+                pv = link.value("posvel")
+                if pv is not None and -pv.position[2] > 2.2 and \
+                        link.value("flight_mode") == "AUTO.LOITER" and \
+                        sum(v * v for v in pv.velocity) < 0.04:
+                    break
+                await asyncio.sleep(0.1)
+            await asyncio.sleep(2.0)
+            return await preflight(link, load_airframe("px4_sih"), "rates", Start.AUTO,
+                                   load_safety("default"))
+        finally:
+            with contextlib.suppress(Exception):
+                await link.land()
+            link.close()
+
+    report = asyncio.run(fly_up_and_check())
+    hover = report.row("hover thrust")
+    assert hover.seen.startswith("ATTITUDE_TARGET in hover"), hover
+    assert hover.status is Status.PASS, hover
+    assert report.row("arming checks").seen == "armed"
