@@ -55,6 +55,13 @@ class Row:
     expected: str
     fix: str = ""
 
+    def line(self) -> str:
+        """One line for an event log: "preflight WARN NAV_DLL_ACT: 0 (Disabled) (expected
+        ...); fix: ..."."""
+        fix = f"; fix: {self.fix}" if self.fix else ""
+        return f"preflight {self.status.value} {self.check}: {self.seen} (expected " \
+               f"{self.expected}){fix}"
+
 
 @dataclass
 class PreflightReport:
@@ -549,6 +556,23 @@ class _Watch:
         self.link._direct.unsubscribe_message(self._h)
 
 
+ATTITUDE_TARGET_ID = 83
+BATTERY_STATUS_ID = 147
+
+
+def _default_rate(link, msg_id: int, copies: int = 3) -> None:
+    """MAV_CMD_SET_MESSAGE_INTERVAL with interval 0: the autopilot's default rate (PX4
+    mavlink_receiver.cpp set_message_interval; the bundled vehicle alike)."""
+    from offboard.link.mavsdk_link import MAV_CMD_SET_MESSAGE_INTERVAL
+
+    f = json.dumps({"target_system": link._target, "target_component": 1,
+                    "command": MAV_CMD_SET_MESSAGE_INTERVAL, "confirmation": 0,
+                    "param1": msg_id, "param2": 0, "param3": 0, "param4": 0, "param5": 0,
+                    "param6": 0, "param7": 0})
+    for _ in range(copies):
+        link._direct.send_message(link._MavlinkMessage("COMMAND_LONG", 0, 0, link._target, 1, f))
+
+
 async def preflight(link, airframe, output: str, start: Start, limits,
                     config: PreflightConfig | None = None,
                     mission_extent: tuple[float, float] | None = None) -> PreflightReport:
@@ -569,10 +593,15 @@ async def preflight(link, airframe, output: str, start: Start, limits,
     h_batt = link._tel.subscribe_battery(lambda b, _ud: batt.append(b))
     probe = LinkProbe(rate=20.0, window=cfg.sample_time, reply_timeout=1.0)
     old_probe = link.probe
+    # extra streams only while checking (ATTITUDE_TARGET at 50 Hz is ~2.5 kB/s: 40 % of a
+    # 57600 baud link), back to the autopilot's default rate afterwards
+    extra = {ATTITUDE_TARGET_ID: 50.0, BATTERY_STATUS_ID: 2.0}
+    if not link.value("in_air", False):
+        extra.pop(ATTITUDE_TARGET_ID)  # the hover thrust is measured in the air only
     try:
         await link.set_rates(cfg.request_hz)
-        link.request_message_rate(83, 50.0)  # ATTITUDE_TARGET: thrust samples for the hover
-        link.request_message_rate(147, 2.0)  # BATTERY_STATUS (PX4 onboard: ~0.5 Hz)
+        for msg_id, hz in extra.items():
+            link.request_message_rate(msg_id, hz)
         await asyncio.sleep(cfg.settle_time)
         a0, p0, t0 = link.attitude.seq, link.posvel.seq, time.perf_counter()
         n_thr = len(target.values)
@@ -587,6 +616,8 @@ async def preflight(link, airframe, output: str, start: Start, limits,
         thrust = target.values[n_thr:]
         ss = sys_status.last
     finally:
+        for msg_id in extra:
+            _default_rate(link, msg_id)
         link.probe = old_probe
         sys_status.close()
         target.close()
@@ -625,3 +656,23 @@ def mission_extent(mission, samples: int = 1000) -> tuple[float, float]:
         p = m.reference(mission.duration * k / samples).position
         hor, ver = max(hor, math.hypot(p[0], p[1])), max(ver, -float(p[2]))
     return hor, ver
+
+
+async def check_before_arming(link, airframe, output: str, start: Start, limits, mission=None,
+                              log=None, config: PreflightConfig | None = None
+                              ) -> PreflightReport:
+    """The refusal `fly` needs before it arms (or waits for the pilot): preflight(), every row
+    to log (a callable taking one line, e.g. offboard.fly.Events), and on any FAIL the link
+    closed and LinkError(report.summary()) raised (one line: the CLI prints it, exit 2).
+    mission: an offboard.mission Mission (its extent is checked against PX4's fence) or None."""
+    from offboard.link.mavsdk_link import LinkError
+
+    extent = mission_extent(mission) if mission is not None else None
+    report = await preflight(link, airframe, output, start, limits, config, extent)
+    if log is not None:
+        for r in report.rows:
+            log(r.line())
+    if report.failed:
+        link.close()
+        raise LinkError(f"refusing to arm: {report.summary()}")
+    return report

@@ -174,3 +174,41 @@ def test_preflight_in_a_hover_measures_the_thrust_px4_commands(px4):
     assert hover.seen.startswith("ATTITUDE_TARGET in hover"), hover
     assert hover.status is Status.PASS, hover
     assert report.row("arming checks").seen == "armed"
+
+
+@pytest.mark.slow
+def test_check_before_arming_refuses_in_one_line_and_logs_every_row(bundled_realtime):
+    """fly's call: on the bundled vehicle, passes and logs each row; after a ground station
+    sets COM_OBL_RC_ACT to 6 (Terminate) it refuses with the one-line summary."""
+    import asyncio
+
+    from mavsdk.asyncio.plugins.param import ParamAsync
+
+    from offboard.airframe import load_airframe
+    from offboard.link.mavsdk_link import LinkError, MavsdkLink
+    from offboard.mission import load_mission
+    from offboard.preflight import Start, check_before_arming
+    from offboard.safety import load_safety
+
+    args = (load_airframe("paper_hw"), "actuator", Start.AUTO, load_safety("default"))
+    lines: list[str] = []
+
+    async def run():
+        link = await MavsdkLink.connect(bundled_realtime.offboard_url, 10.0)
+        report = await check_before_arming(link, *args, mission=load_mission("square"),
+                                           log=lines.append)
+        await ParamAsync(link.system).set_param_int("COM_OBL_RC_ACT", 6)
+        try:
+            await check_before_arming(link, *args)
+        except LinkError as e:
+            return report, str(e)
+        finally:
+            link.close()
+        return report, None
+
+    report, refusal = asyncio.run(run())
+    assert not report.failed and len(lines) == len(report.rows)
+    assert all(ln.startswith("preflight ") for ln in lines)
+    assert refusal is not None and "\n" not in refusal
+    assert refusal.startswith("refusing to arm: preflight failed (1): COM_OBL_RC_ACT 6 "
+                              "(Terminate)"), refusal
