@@ -235,6 +235,16 @@ def b_attitude_target(s: Snapshot) -> M.MAVLink_message:
         float(s.thrust_sp))
 
 
+#: ESTIMATOR_STATUS flags PX4 SITL (EKF2 with GPS) reports when its estimate is healthy
+#: (measured: 0x3ff on the ground); the bundled vehicle's estimate is the plant's measurement
+ESTIMATOR_FLAGS_OK = 0x3FF
+
+
+def b_estimator_status(s: Snapshot) -> M.MAVLink_message:
+    return M.MAVLink_estimator_status_message(
+        _usec(s.t), ESTIMATOR_FLAGS_OK, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.5, 0.5)
+
+
 Builder = Callable[[Snapshot], M.MAVLink_message]
 
 BUILDERS: dict[int, Builder] = {
@@ -252,6 +262,7 @@ BUILDERS: dict[int, Builder] = {
     M.MAVLINK_MSG_ID_HOME_POSITION: b_home_position,
     M.MAVLINK_MSG_ID_ALTITUDE: b_altitude,
     M.MAVLINK_MSG_ID_ATTITUDE_TARGET: b_attitude_target,
+    M.MAVLINK_MSG_ID_ESTIMATOR_STATUS: b_estimator_status,
 }
 
 # Default rates (Hz) per link, close to PX4's "onboard" (14540) and "normal" (14550) modes.

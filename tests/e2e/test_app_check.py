@@ -113,6 +113,7 @@ def test_check_runs_and_reports_on_the_bundled_vehicle(bundled_realtime):
     assert r["COM_OBL_RC_ACT"]["seen"] == "4 (Land)"  # the bundled vehicle's own default
     assert r["battery"]["status"] == "PASS" and "3S" in r["battery"]["seen"]
     assert r["hover thrust"]["status"] == "PASS"  # paper_hw is what it flies
+    assert r["estimator"]["status"] == "PASS"  # ESTIMATOR_STATUS, as PX4 sends it
 
 
 def _free_udp_port() -> int:
