@@ -277,6 +277,20 @@ def row_rc_loss_exceptions(params: dict, start: Start) -> Row:
     return Row(name, Status.PASS, seen, "any (no pilot: start auto)")
 
 
+def row_rc_loss_action(params: dict) -> Row:
+    """NAV_RCL_ACT: PX4's action on RC / joystick loss (and, in a stick mode, on offboard loss
+    without sticks). Terminate / Disarm drop the vehicle on a transmitter glitch: FAIL."""
+    name = "NAV_RCL_ACT"
+    if name not in params:
+        return _missing(name, fail=False)
+    v = _int(params[name])
+    seen = f"{v} ({DLL_ACT.get(v, 'unknown: none')})"
+    if v in (5, 6):
+        return Row(name, Status.FAIL, seen, "not 5 Terminate / 6 Disarm",
+                   f"set {name} to 2 (Return) or 3 (Land) {QGC}")
+    return Row(name, Status.PASS, seen, "1 Hold / 2 Return / 3 Land")
+
+
 def row_datalink_loss(params: dict, start: Start) -> Row:
     """NAV_DLL_ACT: action on ground-station link loss (the app is a GCS to PX4). Terminate /
     Disarm drop the vehicle when a radio fades: FAIL. Disabled: fine with a pilot on RC;
@@ -511,6 +525,7 @@ def evaluate(params: dict, *, start: Start, output: str, airframe, stale_hold: f
         row_offboard_loss_timeout(params, cfg, stale_hold),
         row_offboard_loss_action(params, start),
         row_rc_loss_exceptions(params, start),
+        row_rc_loss_action(params),
         row_datalink_loss(params, start),
         row_geofence(params, mission_extent),
         row_low_battery_action(params),

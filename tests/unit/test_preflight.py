@@ -23,6 +23,7 @@ from offboard.preflight import (
     row_manual_control,
     row_offboard_loss_action,
     row_offboard_loss_timeout,
+    row_rc_loss_action,
     row_rc_loss_exceptions,
     row_round_trip,
     row_stream,
@@ -86,6 +87,12 @@ def test_rc_loss_ignored_in_offboard_fails_a_pilot_start_only():
     assert row.status is Status.FAIL and "value 1" in row.fix
     assert row_rc_loss_exceptions(p, Start.AUTO).status is Status.PASS
     assert row_rc_loss_exceptions({"COM_RCL_EXCEPT": 3.0}, Start.PILOT).status is Status.PASS
+
+
+@pytest.mark.parametrize("value, status", [(1, Status.PASS), (2, Status.PASS), (3, Status.PASS),
+                                           (5, Status.FAIL), (6, Status.FAIL)])
+def test_rc_loss_action(value, status):
+    assert row_rc_loss_action({"NAV_RCL_ACT": float(value)}).status is status
 
 
 @pytest.mark.parametrize("value, status", [(0, Status.WARN), (1, Status.PASS), (3, Status.PASS),
