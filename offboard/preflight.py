@@ -3,8 +3,9 @@ charge? One table of PASS / WARN / FAIL rows, each with the value seen, what is 
 one-line fix. Any FAIL refuses the flight (`offboard check` exits 2; `fly` does not arm).
 
     report = await preflight(link, airframe, "rates", Start.PILOT, limits)
-    if report.failed:
-        raise LinkError(report.summary())
+    report.print_table()            # or: await check_before_arming(...), which raises
+    if report.failed:               # LinkError(report.summary()) for fly
+        ...
 
 Every rule is a pure function of the values read (row_* below, tested without a vehicle);
 `preflight` reads them from an already-connected MavsdkLink: PX4 parameters (PARAM_REQUEST_READ),
@@ -15,6 +16,9 @@ request_hz, and TIMESYNC round trips. Thresholds: config/app/preflight.yaml.
 Parameter meanings are PX4 main 2026-03's (the SITL we run): commander_params.c, failsafe.cpp
 (Failsafe::fromOffboardLossActParam, fromNavDllOrRclActParam, checkStateAndMode),
 geofence_params.c, lib/battery/module.yaml, mavlink streams/SYS_STATUS.hpp.
+
+MAVLink messages MAVSDK has no plugin for are read through the link's MavlinkDirect plugin
+(link._direct), as offboard/link/mavsdk_link.py itself reads ESTIMATOR_STATUS and TIMESYNC.
 """
 
 from __future__ import annotations
@@ -197,6 +201,8 @@ PARAMS = ("COM_OF_LOSS_T", "COM_OBL_RC_ACT", "NAV_RCL_ACT", "COM_RCL_EXCEPT", "N
           "GF_ACTION", "GF_MAX_HOR_DIST", "GF_MAX_VER_DIST", "COM_LOW_BAT_ACT", "BAT_LOW_THR",
           "BAT_CRIT_THR", "BAT1_N_CELLS", "MPC_THR_HOVER")
 QGC = "(QGroundControl > Parameters)"
+#: MPC_THR_HOVER's default (mc_pos_control): a vehicle nobody tuned reports it
+PX4_THR_HOVER_DEFAULT = 0.5
 
 
 def _missing(name: str, fail: bool) -> Row:
@@ -491,7 +497,9 @@ def row_hover_thrust(px4_hover: float | None, measured: float | None, airframe,
     """The airframe file against the vehicle: its predicted hover thrust m g / (4 f_max)
     against the thrust PX4 commands in a hover (ATTITUDE_TARGET.thrust, measured) or, on the
     ground, PX4's MPC_THR_HOVER. Relative difference against hover_warn / hover_fail: the
-    controller's thrust normalisation (and so its altitude loop) depends on it."""
+    controller's thrust normalisation (and so its altitude loop) depends on it.
+    MPC_THR_HOVER at PX4's default 0.5 is no measurement (PX4's hover-thrust estimator adapts
+    in flight without writing it back), so on the ground with 0.5 a mismatch is only WARN."""
     name = "hover thrust"
     ours = float(airframe.hover_thrust)
     src, v = (("ATTITUDE_TARGET in hover", measured) if measured is not None
@@ -500,11 +508,15 @@ def row_hover_thrust(px4_hover: float | None, measured: float | None, airframe,
     if v is None or not v > 0:
         return Row(name, Status.WARN, "not reported", expected, "")
     d = (v - ours) / ours
-    seen = f"{src} {v:.3f} ({d:+.0%})"
+    default = measured is None and abs(v - PX4_THR_HOVER_DEFAULT) < 1e-6
+    seen = f"{src} {v:.3f}{' (PX4 default)' if default else ''} ({d:+.0%})"
     fix = (f"--airframe for this vehicle (mass, rotor max_thrust); or set MPC_THR_HOVER "
            f"after a hover {QGC}")
-    if abs(d) > cfg.hover_fail:
+    if abs(d) > cfg.hover_fail and not default:
         return Row(name, Status.FAIL, seen, expected, fix)
+    if default and abs(d) > cfg.hover_warn:
+        return Row(name, Status.WARN, seen, expected, "check in a hover (start pilot) or "
+                   "after a shadow flight; " + fix)
     if abs(d) > cfg.hover_warn:
         return Row(name, Status.WARN, seen, expected, fix)
     return Row(name, Status.PASS, seen, expected)

@@ -70,6 +70,13 @@ def test_check_passes_on_default_px4_and_needs_a_joystick_for_a_pilot_start(px4)
     assert r["estimator"]["status"] == "PASS" and r["PX4 version"]["seen"].startswith("1.")
     assert r["RC / joystick"]["seen"] == "absent"
 
+    # paper_hw (fly's default airframe) predicts 0.317 hover thrust; PX4's SIH quad needs ~0.5,
+    # but on the ground PX4 only has MPC_THR_HOVER at its default 0.5: a warning (the hover
+    # test below fails it in the air)
+    wrong = check(px4.offboard_url, "--start", "auto", "--json")
+    assert wrong.returncode == 0
+    assert rows(wrong)["hover thrust"]["status"] == "WARN"
+
     pilot = check(px4.offboard_url, "--start", "pilot", "--airframe", "px4_sih", "--json")
     assert pilot.returncode == 2
     assert rows(pilot)["RC / joystick"]["status"] == "FAIL"
@@ -81,10 +88,11 @@ def test_check_passes_on_default_px4_and_needs_a_joystick_for_a_pilot_start(px4)
     assert joy.returncode == 0, joy.stderr
     assert rows(joy)["RC / joystick"]["seen"] == "present"
 
-    # paper_hw (fly's default airframe) predicts 0.317 hover thrust; PX4's SIH quad needs ~0.5
-    wrong = check(px4.offboard_url, "--start", "auto", "--json")
-    assert wrong.returncode == 2
-    assert rows(wrong)["hover thrust"]["status"] == "FAIL" and "hover thrust" in wrong.stderr
+    # PX4 fact (measured): once manual control was present and stopped, PX4 refuses to arm
+    time.sleep(1.5)
+    after = check(px4.offboard_url, "--start", "auto", "--airframe", "px4_sih", "--json")
+    assert after.returncode == 2
+    assert rows(after)["arming checks"]["status"] == "FAIL"
 
 
 @pytest.mark.slow
@@ -141,7 +149,7 @@ def test_check_bad_thresholds_file_is_one_line(tmp_path):
 def test_preflight_in_a_hover_measures_the_thrust_px4_commands(px4):
     """In the air (as after a pilot's takeoff) the hover row reads ATTITUDE_TARGET.thrust, the
     thrust PX4 commands, not the MPC_THR_HOVER parameter: on the SIH quad 0.49-0.50 against
-    px4_sih's predicted 0.491 (measured 0.494 mean over 3 s)."""
+    px4_sih's predicted 0.491 (measured 0.494 mean over 3 s); paper_hw's 0.317 fails."""
     import asyncio
 
     from offboard.airframe import load_airframe
@@ -163,18 +171,22 @@ def test_preflight_in_a_hover_measures_the_thrust_px4_commands(px4):
                     break
                 await asyncio.sleep(0.1)
             await asyncio.sleep(2.0)
-            return await preflight(link, load_airframe("px4_sih"), "rates", Start.AUTO,
-                                   load_safety("default"))
+            limits = load_safety("default")
+            return [await preflight(link, load_airframe(name), "rates", Start.AUTO, limits)
+                    for name in ("px4_sih", "paper_hw")]
         finally:
             with contextlib.suppress(Exception):
                 await link.land()
             link.close()
 
-    report = asyncio.run(fly_up_and_check())
+    report, wrong = asyncio.run(fly_up_and_check())
     hover = report.row("hover thrust")
     assert hover.seen.startswith("ATTITUDE_TARGET in hover"), hover
     assert hover.status is Status.PASS, hover
     assert report.row("arming checks").seen == "armed"
+    # paper_hw's 0.317 against the ~0.49 PX4 commands: the wrong airframe, measured
+    assert wrong.row("hover thrust").status is Status.FAIL, wrong.row("hover thrust")
+    assert "hover thrust" in wrong.summary()
 
 
 @pytest.mark.slow

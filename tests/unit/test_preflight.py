@@ -183,8 +183,12 @@ def test_hover_thrust_against_the_airframe():
     sih, hw = load_airframe("px4_sih"), load_airframe("paper_hw")
     assert row_hover_thrust(0.5, None, sih, CFG).status is Status.PASS  # 0.491 vs 0.5
     assert row_hover_thrust(0.5, 0.494, sih, CFG).status is Status.PASS  # measured in hover
-    row = row_hover_thrust(0.5, None, hw, CFG)  # paper_hw predicts 0.317 on PX4's SIH quad
-    assert row.status is Status.FAIL and "--airframe" in row.fix
+    # paper_hw predicts 0.317 on PX4's SIH quad: PX4's default 0.5 is no measurement (WARN),
+    # a value someone set is (FAIL), and so is the thrust commanded in a hover
+    row = row_hover_thrust(0.5, None, hw, CFG)
+    assert row.status is Status.WARN and "--airframe" in row.fix and "default" in row.seen
+    assert row_hover_thrust(0.49, None, hw, CFG).status is Status.FAIL
+    assert row_hover_thrust(0.5, 0.49, hw, CFG).status is Status.FAIL
     # the thrust measured in a hover wins over the parameter
     assert row_hover_thrust(0.5, 0.6, sih, CFG).status is Status.WARN
 
