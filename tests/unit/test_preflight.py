@@ -216,3 +216,12 @@ def test_preflight_file_loads_and_bad_values_name_file_and_key(tmp_path):
     bad.write_text(PREFLIGHT_FILE.read_text() + "typo_key: 1\n")
     with pytest.raises(ConfigError, match="typo_key: unknown key"):
         load_preflight(bad)
+
+
+def test_the_bundled_vehicle_knows_every_parameter_the_check_reads():
+    """An unknown name costs MAVSDK a 3 s timeout and queues the reads after it."""
+    from offboard.preflight import PARAMS
+    from sim.params import load_params
+
+    store = load_params()
+    assert [n for n in PARAMS if n not in store.specs] == []
