@@ -11,8 +11,8 @@ import asyncio
 import json
 import sys
 
+from offboard.authority import Start
 from offboard.output import OUTPUTS
-from offboard.preflight import Start
 
 CHECK_FAILED = 2
 

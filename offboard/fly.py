@@ -288,10 +288,20 @@ async def fly(opts: FlyOptions, on_state=None, events: Events | None = None) -> 
     # connect first: a bad URL or no vehicle is one line and leaves no run directory behind
     t_connect = time.perf_counter()
     link = await MavsdkLink.connect(opts.url, opts.connect_timeout)
+    t_found = time.perf_counter() - t_connect
     await _refuse_ignored_output(link, opts.output)  # before arming: PX4 >= 1.14 vs actuator
+    # the preflight check (offboard check): a FAIL is one line, exit 2, nothing armed, no run
+    # directory; for a pilot start it runs before the wait, so the pilot knows before takeoff
+    from offboard.preflight import check_before_arming
+
+    checks: list[str] = []
+    await check_before_arming(link, airframe, opts.output, opts.start, limits, mission=mission,
+                              log=checks.append)
     run_dir = new_run_dir(opts.log_dir)
     log_path = run_dir / "flight.csv"
     ev = events or Events(run_dir / "events.txt", opts.echo_events)
+    for line in checks:
+        ev(line)
     auth = link.authority
     auth.set_clock(lambda: time.perf_counter() - ev.t0)  # takeover times as in events.txt
     auth.listeners.append(lambda tk: ev(f"authority: {tk.describe()}"))
@@ -304,8 +314,7 @@ async def fly(opts: FlyOptions, on_state=None, events: Events | None = None) -> 
     signals = SignalFlag().install(asyncio.get_running_loop())
     waits = _Waits(signals, auth)
     try:
-        ev(f"connected to {opts.url}: autopilot found in "
-           f"{time.perf_counter() - t_connect:.2f} s")
+        ev(f"connected to {opts.url}: autopilot found in {t_found:.2f} s")
         if opts.tlog:
             tlog = TlogWriter.attach(link, run_dir / "flight.tlog")
         await link.set_rates(TELEMETRY_HZ)

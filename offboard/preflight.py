@@ -31,15 +31,8 @@ from dataclasses import asdict, dataclass, field
 from enum import Enum
 from pathlib import Path
 
+from offboard.authority import Start
 from offboard.config import CONFIG_DIR, Section, resolve
-
-
-class Start(str, Enum):
-    """Who takes off. PILOT: a safety pilot arms, takes off and switches to OFFBOARD (RC or
-    joystick required); AUTO: the app arms and takes off (simulators)."""
-
-    PILOT = "pilot"
-    AUTO = "auto"
 
 
 class Status(str, Enum):
@@ -225,9 +218,15 @@ def row_offboard_loss_timeout(params: dict, cfg: PreflightConfig, stale_hold: fl
         return _missing(name, fail=True)
     v = params[name]
     expected = f"{stale_hold:g} s (stale.hold_time) < value <= {cfg.of_loss_max:g} s"
+    if v <= 0.0:
+        return Row(name, Status.FAIL, f"{v:g} s", expected, f"set {name} to 1.0 s {QGC}")
     if v <= stale_hold:
-        return Row(name, Status.FAIL, f"{v:g} s", expected,
-                   f"set {name} to 1.0 s {QGC}; it must exceed the app's stale hold")
+        # PX4's offboard-loss failsafe then acts before the app's own stale handling: PX4 in
+        # charge, so not unsafe, but the app's Hold/Land on stale telemetry never comes first
+        # (the lockstep safety file's 1.5 s hold against the simulator's 1 s does this)
+        return Row(name, Status.WARN, f"{v:g} s", expected,
+                   f"set {name} above the safety file's stale.hold_time {QGC}, or shorten "
+                   "the hold, so the app leaves offboard its way first")
     if v > cfg.of_loss_max:
         return Row(name, Status.FAIL, f"{v:g} s", expected,
                    f"set {name} to 1.0 s {QGC}: PX4 would fly the last setpoint {v:g} s "

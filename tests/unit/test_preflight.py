@@ -55,9 +55,10 @@ def test_px4_sitl_defaults_pass_with_a_start_auto():
 
 @pytest.mark.parametrize("value, status", [(1.0, Status.PASS), (0.8, Status.PASS),
                                            (5.0, Status.FAIL), (1.6, Status.FAIL),
-                                           (0.5, Status.FAIL), (0.0, Status.FAIL)])
+                                           (0.5, Status.WARN), (0.0, Status.FAIL)])
 def test_offboard_loss_timeout(value, status):
-    """Longer than the app's 0.5 s stale hold, at most 1.5 s."""
+    """Longer than the app's 0.5 s stale hold (else PX4's failsafe comes first: a warning), at
+    most 1.5 s."""
     assert row_offboard_loss_timeout({"COM_OF_LOSS_T": value}, CFG, 0.5).status is status
 
 
