@@ -26,29 +26,9 @@ params:
                    description: "landing descent speed"}
   LNDMC_TRIG_TIME: {default: 1.0, type: float, min: 0.1, max: 10.0, unit: s,
                     description: "ground contact this long -> landed"}
-  # --- failsafe and battery parameters `offboard check` reads (offboard/preflight.py). PX4 main
-  #     2026-03 names, enum values and defaults (commander_params.c, geofence_params.c,
-  #     lib/battery/module.yaml); the bundled vehicle's autopilot does not act on them unless
-  #     sim/autopilot.py says so
-  NAV_RCL_ACT: {default: 2, type: int, min: 1, max: 6,
-                description: "manual control loss action: 1 hold, 2 return, 3 land, 5 terminate, 6 disarm"}
-  COM_RCL_EXCEPT: {default: 0, type: int, min: 0, max: 31,
-                   description: "modes that ignore manual control loss, bits: 0 mission, 1 auto, 2 offboard, 3 external, 4 altitude cruise"}
+  # --- read by `offboard check` (offboard/preflight.py) only; PX4 main 2026-03 meaning
   NAV_DLL_ACT: {default: 0, type: int, min: 0, max: 6,
                 description: "ground station link loss action: 0 disabled, 1 hold, 2 return, 3 land, 5 terminate, 6 disarm"}
-  GF_ACTION: {default: 2, type: int, min: 0, max: 5,
-              description: "geofence breach action: 0 none, 1 warning, 2 hold, 3 return, 4 terminate, 5 land"}
-  GF_MAX_HOR_DIST: {default: 0.0, type: float, min: 0.0, max: 10000.0, unit: m,
-                    description: "geofence: horizontal distance from home (0: off)"}
-  GF_MAX_VER_DIST: {default: 0.0, type: float, min: 0.0, max: 10000.0, unit: m,
-                    description: "geofence: vertical distance from home (0: off)"}
-  COM_LOW_BAT_ACT: {default: 0, type: int, min: 0, max: 3,
-                    description: "battery failsafe: 0 warning, 2 land, 3 return at critical / land at emergency"}
-  BAT_LOW_THR: {default: 0.15, type: float, min: 0.12, max: 0.5, description: "low battery level, fraction"}
-  BAT_CRIT_THR: {default: 0.07, type: float, min: 0.05, max: 0.5, description: "critical battery level, fraction"}
-  BAT_EMERGEN_THR: {default: 0.05, type: float, min: 0.03, max: 0.5, description: "emergency battery level, fraction"}
-  BAT1_N_CELLS: {default: 3, type: int, min: 1, max: 16,
-                 description: "cells in series (the bundled vehicle's pack is 3S: sim/streams.py)"}
   # --- multicopter position control (normalised thrust, accelerations in m/s^2)
   MPC_THR_HOVER: {default: 0.5, type: float, min: 0.1, max: 0.8,
                   description: "hover thrust, normalised (seeded from the airframe)"}

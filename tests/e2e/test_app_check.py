@@ -10,12 +10,12 @@ import json
 import socket
 import subprocess
 import sys
-import threading
 import time
 
 import pytest
 
-from offboard.px4_sitl import PX4_GCS_BIND, find_px4_sitl, load_sitl_params, px4_sitl
+from offboard.px4_sitl import find_px4_sitl, load_sitl_params, px4_sitl
+from sim.pilot import Pilot
 
 TEST_INSTANCES = range(5, 8)  # tests/conftest.py: the instances tests may start
 
@@ -27,35 +27,6 @@ def check(url: str, *args: str, timeout: float = 90.0) -> subprocess.CompletedPr
 
 def rows(res: subprocess.CompletedProcess) -> dict[str, dict]:
     return {r["check"]: r for r in json.loads(res.stdout)["rows"]}
-
-
-@contextlib.contextmanager
-def joystick(instance: int, system_id: int):
-    """A ground station with a joystick, as DESIGN.md "Who is in charge" measured it: HEARTBEAT
-    at 1 Hz and MANUAL_CONTROL (centred sticks, z = 500) at 20 Hz, sent to PX4's GCS link."""
-    from pymavlink import mavutil
-
-    conn = mavutil.mavlink_connection(f"udpout:127.0.0.1:{PX4_GCS_BIND + instance}",
-                                      source_system=255, source_component=190)
-    stop = threading.Event()
-
-    def run():
-        k = 0
-        while not stop.is_set():
-            if k % 20 == 0:
-                conn.mav.heartbeat_send(6, 8, 0, 0, 0)  # MAV_TYPE_GCS, MAV_AUTOPILOT_INVALID
-            conn.mav.manual_control_send(system_id, 0, 0, 500, 0, 0)
-            k += 1
-            time.sleep(0.05)
-
-    th = threading.Thread(target=run, daemon=True)
-    th.start()
-    try:
-        yield
-    finally:
-        stop.set()
-        th.join()
-        conn.close()
 
 
 @pytest.mark.slow
@@ -82,7 +53,8 @@ def test_check_passes_on_default_px4_and_needs_a_joystick_for_a_pilot_start(px4)
     assert rows(pilot)["RC / joystick"]["status"] == "FAIL"
     assert "RC / joystick absent" in pilot.stderr.strip().splitlines()[-1]
 
-    with joystick(px4.instance, px4.system_id):
+    with Pilot.for_px4(px4.instance) as p:  # a ground station with a joystick (sim/pilot.py)
+        p.joystick(True)
         time.sleep(2.0)  # PX4 reports manual control present within ~1 s (SYS_STATUS)
         joy = check(px4.offboard_url, "--start", "pilot", "--airframe", "px4_sih", "--json")
     assert joy.returncode == 0, joy.stderr
@@ -104,6 +76,17 @@ def test_check_fails_naming_a_dangerous_px4_parameter(tmp_path, name, value, sho
     with px4_sitl(instances=TEST_INSTANCES, params={**load_sitl_params(), name: value},
                   ulog_dest=tmp_path, keep_workdir=False, check_ulog=False) as sitl:
         res = check(sitl.offboard_url, "--start", "auto", "--airframe", "px4_sih")
+        # and `fly` runs the same check before it arms: refused in one line, nothing flown
+        fly = subprocess.run([sys.executable, "-m", "offboard", "fly", "--connect",
+                              sitl.offboard_url, "--mission", "takeoff_hold_land", "--start",
+                              "auto", "--airframe", "px4_sih", "--gains", "px4_sih",
+                              "--no-dashboard", "--log", str(tmp_path / "run")],
+                             capture_output=True, text=True, timeout=90)
+    fly_err = fly.stderr.strip().splitlines()
+    assert fly.returncode == 2 and len(fly_err) == 1, fly.stderr[-2000:]
+    assert fly_err[0].startswith("offboard fly: error: refusing to arm: preflight failed")
+    assert shown in fly_err[0]
+    assert not (tmp_path / "run").exists()
     assert res.returncode == 2, res.stdout
     err = res.stderr.strip().splitlines()
     assert len(err) == 1 and "Traceback" not in res.stderr
@@ -119,7 +102,7 @@ def test_check_runs_and_reports_on_the_bundled_vehicle(bundled_realtime):
     r = rows(res)
     assert r["PX4 version"]["status"] == "PASS"  # it says it is PX4 1.13: actuator followed
     assert r["COM_OBL_RC_ACT"]["seen"] == "4 (Land)"  # the bundled vehicle's own default
-    assert r["battery"]["status"] == "PASS" and "3S" in r["battery"]["seen"]
+    assert r["battery"]["status"] == "PASS" and "4S" in r["battery"]["seen"]  # as PX4 SITL
     assert r["hover thrust"]["status"] == "PASS"  # paper_hw is what it flies
     assert r["estimator"]["status"] == "PASS"  # ESTIMATOR_STATUS, as PX4 sends it
 
@@ -160,6 +143,7 @@ def test_preflight_in_a_hover_measures_the_thrust_px4_commands(px4):
     async def fly_up_and_check():
         link = await MavsdkLink.connect(px4.offboard_url, 20.0)
         try:
+            link.authority.claim()  # this test flies the vehicle itself (as an auto start)
             await link.arm()
             await link.takeoff(2.5)
             t_end = time.monotonic() + 40.0
@@ -176,6 +160,7 @@ def test_preflight_in_a_hover_measures_the_thrust_px4_commands(px4):
                     for name in ("px4_sih", "paper_hw")]
         finally:
             with contextlib.suppress(Exception):
+                link.authority.request("AUTO.LAND", disarm=True)
                 await link.land()
             link.close()
 
