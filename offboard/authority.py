@@ -70,6 +70,9 @@ MANUAL_MODES = frozenset({"MANUAL", "STABILIZED", "ALTCTL", "POSCTL", "ACRO", "R
 FOLLOWERS = {"AUTO.TAKEOFF": ("AUTO.LOITER",), "AUTO.LAND": ("AUTO.LOITER",)}
 #: a STATUSTEXT at most this old (s) explains a mode change as PX4's failsafe
 FAILSAFE_TEXT_AGE = 3.0
+#: the failsafe's STATUSTEXT may come after the HEARTBEAT that showed its mode: a takeover no
+#: message explained yet is looked at again on HEARTBEATs for this long (s)
+REFINE_TIME = 2.0
 FAILSAFE_WORDS = ("failsafe", "battery", "geofence", "fence", "connection lost",
                   "control lost", "emergency")
 
@@ -124,6 +127,7 @@ class Authority:
         self.mode: str | None = None
         self.armed: bool | None = None
         self.t_mode = -1.0  # perf_counter of the newest HEARTBEAT
+        self._t_takeover = -1.0  # perf_counter of the HEARTBEAT that ended authority
         self.listeners: list[Callable[[Takeover], None]] = []
 
     # --------------------------------------------------------------------------- the app
@@ -166,30 +170,49 @@ class Authority:
     # --------------------------------------------------------------------------- the vehicle
     def on_heartbeat(self, mode: str, armed: bool, t_arrival: float | None = None) -> None:
         t_arrival = time.perf_counter() if t_arrival is None else t_arrival
-        fire: Takeover | None = None
         with self._lock:
             was_armed = self.armed
             self.mode, self.armed, self.t_mode = mode, armed, t_arrival
-            if not self.holding or self.takeover is not None:
-                return
-            if not self._expected and self._pending is None:
-                self._expected = {mode}  # the first mode seen after an unknown claim
-            if was_armed and not armed and not self._disarm_ok:
-                fire = Takeover(TakeoverKind.DISARMED, mode, self.clock(), self._explain())
-            elif mode == self._pending:
-                self._expected = {mode, *FOLLOWERS.get(mode, ())}
-                self._pending = None
-            elif mode in self._expected:
-                # the autopilot moving on by itself (takeoff -> hold) narrows nothing
-                self._expected |= set(FOLLOWERS.get(mode, ()))
+            if self.takeover is not None:
+                fire = self._refined(t_arrival)  # its failsafe message may come late
+            elif self.holding:
+                fire = self._judge(mode, armed, was_armed)
             else:
-                fire = Takeover(self._kind(mode), mode, self.clock(), self._explain())
+                fire = None
             if fire is not None:
+                if self.takeover is None:
+                    self._t_takeover = t_arrival
                 self.takeover = fire
                 self.holding = False
         if fire is not None:
             for cb in self.listeners:
                 cb(fire)
+
+    def _judge(self, mode: str, armed: bool, was_armed: bool | None) -> Takeover | None:
+        """While holding: a Takeover, or None when the vehicle is where the app put it."""
+        if not self._expected and self._pending is None:
+            self._expected = {mode}  # the first mode seen after an unknown claim
+        if was_armed and not armed and not self._disarm_ok:
+            return Takeover(TakeoverKind.DISARMED, mode, self.clock(), self._explain())
+        if mode == self._pending:
+            self._expected = {mode, *FOLLOWERS.get(mode, ())}
+            self._pending = None
+            return None
+        if mode in self._expected:
+            # the autopilot moving on by itself (takeoff -> hold) narrows nothing
+            self._expected |= set(FOLLOWERS.get(mode, ()))
+            return None
+        return Takeover(self._kind(mode), mode, self.clock(), self._explain())
+
+    def _refined(self, now: float) -> Takeover | None:
+        """The takeover again with PX4's failsafe message, if one came just after it."""
+        tk = self.takeover
+        if tk.kind is TakeoverKind.FAILSAFE or now - self._t_takeover > REFINE_TIME:
+            return None
+        why = self._explain()
+        if not why:
+            return None
+        return Takeover(TakeoverKind.FAILSAFE, tk.mode, tk.t, why)
 
     def clock(self) -> float:
         """The run's clock, s (fly sets it to the events clock, so times match events.txt)."""

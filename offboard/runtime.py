@@ -510,6 +510,7 @@ class ControlLoop:
 
     def _yielded_cycle(self, fresh: bool) -> End | None:
         """One cycle after a takeover: log what the vehicle does; End.TAKEOVER when done."""
+        self.takeover = self.auth.takeover or self.takeover  # named again by a late message
         if self.auth.armed is False or self.signal:
             why = f"interrupted ({self.signal})" if self.signal else "vehicle disarmed"
             self.on_event(f"{why}: run ends after the takeover")

@@ -270,6 +270,15 @@ class Pilot:
                 self._cond.wait(0.02)
 
     # --- threads -------------------------------------------------------------------------------
+    def set_param_float(self, name: str, value: float, copies: int = 3) -> None:
+        """PARAM_SET of a float (MAV_PARAM_TYPE_REAL32) parameter, as a ground station changes
+        one in flight (e.g. the fence); fire and forget, sent `copies` times."""
+        msg = M.MAVLink_param_set_message(self.target_system, 1, name.encode()[:16],
+                                          float(value), M.MAV_PARAM_TYPE_REAL32)
+        for _ in range(copies):
+            self._send(msg)
+            time.sleep(0.02)
+
     def _send(self, msg) -> None:
         with self._lock:
             buf = msg.pack(self._mav)

@@ -157,3 +157,78 @@ def test_bundled_pilot_engaged_flight_tracks_as_well_as_auto_start(tmp_path):
     msgs = [m for _, m in res.events]
     assert any(m.startswith("pilot switched to OFFBOARD") for m in msgs), msgs
     assert not any(m in ("armed", "landing") or m.startswith("takeoff") for m in msgs), msgs
+
+
+def _fly_with_params(tmp_path: Path, params: dict, **kw):
+    """An auto-start flight of the smooth mission on a bundled vehicle whose PX4 parameters
+    are set first (the vehicle's live parameter store)."""
+    with vehicle(**kw) as ep:
+        ep.vehicle.autopilot.params.update(params)
+        res = fly_against(ep, tmp_path, mission="hold_circle_hold_smooth", output="actuator")
+        return res, ep.vehicle.command_log, ep.vehicle.autopilot
+
+
+def _app_authority_commands(log):
+    return select(log, source_system=MAVSDK_SYSTEM, commands=AUTHORITY_COMMANDS)
+
+
+def test_bundled_geofence_failsafe_is_yielded_to(tmp_path):
+    """A ground station sets the vehicle's fence to 1.5 m (action Return) 3 s into the mission
+    (before arming the preflight check refuses a fence the mission does not fit in): the 2.5 m
+    circle breaches it, the vehicle's failsafe takes it (Hold, then Return and land); the app
+    yields and commands nothing."""
+    with vehicle(gcs=True) as ep:
+        ap = ep.vehicle.autopilot
+        ap.params["GF_ACTION"] = 3
+        fl = FlightThread(lambda: fly_against(ep, tmp_path, mission="hold_circle_hold_smooth",
+                                              output="actuator"))
+        with Pilot.for_bundled(ep) as pilot:
+            assert pilot.wait_heartbeat(5.0)
+            fl.start()
+            assert _tracking_for(ap, 3.0, 120.0), ap.mode
+            pilot.set_param_float("GF_MAX_HOR_DIST", 1.5)
+            fl.join(240.0)
+        assert not fl.is_alive()
+        if fl.error:
+            raise fl.error
+        res, log = fl.result, ep.vehicle.command_log
+    assert res.end is End.TAKEOVER and res.takeover is not None, (res.end, res.failsafe)
+    assert res.takeover.kind is TakeoverKind.FAILSAFE, res.takeover
+    assert res.takeover.mode in ("AUTO.LOITER", "AUTO.RTL"), res.takeover
+    assert "failsafe" in res.takeover.reason.lower(), res.takeover  # PX4's own words
+    cmds = _app_authority_commands(log)
+    # the app's last command is its offboard start (DO_SET_MODE, main mode 6): none after
+    assert cmds[-1].name == "MAV_CMD_DO_SET_MODE" and int(cmds[-1].params[1]) == 6, cmds[-1]
+    assert not ap.armed  # the vehicle's return landed it
+
+
+def test_bundled_battery_below_the_apps_limit_ends_the_mission_the_apps_way(tmp_path):
+    """A battery draining to empty in 30 s and PX4's own action off (COM_LOW_BAT_ACT 0): at
+    the safety file's 20 % the app leaves offboard itself (Hold, then lands: auto start)."""
+    res, log, ap = _fly_with_params(tmp_path, {"SIM_BAT_DRAIN": 30.0, "SIM_BAT_MIN_PCT": 1.0,
+                                               "COM_LOW_BAT_ACT": 0})
+    assert res.end is End.FAILSAFE and res.takeover is None, (res.end, res.takeover)
+    assert res.failsafe.startswith("battery low: "), res.failsafe
+    assert not ap.armed
+
+
+def test_bundled_battery_failsafe_of_the_vehicle_is_yielded_to(tmp_path):
+    """The same battery with the app's limit off and PX4's on (COM_LOW_BAT_ACT 2: land at
+    BAT_CRIT_THR): the vehicle's failsafe lands it, the app yields."""
+    safety = tmp_path / "safety.yaml"
+    from offboard.safety import APP_DIR
+
+    text = (APP_DIR / "lockstep.yaml").read_text()
+    safety.write_text(text + "battery: {min_remaining: 0.0}\n")
+    with vehicle() as ep:
+        ep.vehicle.autopilot.params.update({"SIM_BAT_DRAIN": 30.0, "SIM_BAT_MIN_PCT": 1.0,
+                                            "COM_LOW_BAT_ACT": 2})
+        res = fly_against(ep, tmp_path, mission="hold_circle_hold_smooth", output="actuator",
+                          safety=str(safety))
+        ap = ep.vehicle.autopilot
+    assert res.end is End.TAKEOVER and res.takeover is not None, (res.end, res.failsafe)
+    # PX4 holds for COM_FAIL_ACT_T before the action, as the bundled vehicle does
+    assert res.takeover.kind is TakeoverKind.FAILSAFE
+    assert res.takeover.mode in ("AUTO.LOITER", "AUTO.LAND"), res.takeover
+    assert res.takeover.reason, res.takeover  # PX4's message, e.g. "Low battery"
+    assert not ap.armed

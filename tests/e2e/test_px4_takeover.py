@@ -147,12 +147,18 @@ def test_px4_pilot_takeover_is_final(tmp_path, mode, joystick, kind):
 
 
 def test_px4_geofence_failsafe_is_yielded_to(tmp_path):
-    """PX4 booted with a 1.5 m fence and Return as its action: the circle breaches it, PX4's
-    failsafe takes the vehicle (Hold, then Return); the app yields and commands nothing."""
-    with _px4(tmp_path, GF_MAX_HOR_DIST=1.5, GF_ACTION=3) as sitl:
+    """PX4 booted with Return as its fence action and no fence (the preflight check refuses a
+    fence the mission does not fit in); 3 s into the mission a ground station sets a 1.5 m
+    fence: the circle breaches it, PX4's failsafe takes the vehicle (Hold, then Return); the
+    app yields and commands nothing."""
+    with _px4(tmp_path, GF_ACTION=3) as sitl, Pilot.for_px4(sitl.instance) as pilot:
+        assert pilot.wait_heartbeat(10.0)
         fl = FlightThread(_opts(sitl, tmp_path))
         fl.start()
-        fl.join(300.0)
+        assert _offboard_for(pilot, 3.0, 150.0), f"never tracked\n{_events(tmp_path)}"
+        pilot.set_param_float("GF_MAX_HOR_DIST", 1.5)
+        assert pilot.wait_mode("AUTO.RTL", 60.0), pilot.mode
+        fl.join(200.0)
         assert not fl.is_alive()
         if fl.error:
             raise fl.error
@@ -162,9 +168,8 @@ def test_px4_geofence_failsafe_is_yielded_to(tmp_path):
     assert res.end is End.TAKEOVER and res.takeover is not None, (res.end, res.failsafe)
     assert res.takeover.kind is TakeoverKind.FAILSAFE, res.takeover
     assert res.takeover.mode in ("AUTO.LOITER", "AUTO.RTL"), res.takeover
-    # the vehicle time of the takeover is not in the events; PX4's failsafe leaves OFFBOARD
-    # after the app's last mode command (its offboard start): nothing of the app's after it
     app = select_commands(cmds, source_system=MAVSDK_SYSTEM, commands=AUTHORITY_COMMANDS)
+    # the app's last command is its offboard start (DO_SET_MODE main mode 6): none after it
     assert app[-1].command == MAV_CMD_DO_SET_MODE and int(app[-1].params[1]) == 6, app[-1]
     msgs = [m for _, m in res.events]
     assert not any(m.startswith(("landing", "FAILSAFE", "offboard stop")) for m in msgs), msgs

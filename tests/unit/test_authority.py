@@ -142,3 +142,22 @@ def test_exit_codes_are_documented_ones():
     assert {e.value: e.exit_code for e in End} == {
         "complete": 0, "failsafe": 1, "link_lost": 3, "takeover": 4, "interrupted": 130,
         "error": 1}
+
+
+def test_a_failsafe_message_just_after_the_mode_change_still_names_px4():
+    """PX4 (and the bundled vehicle) may send the failsafe STATUSTEXT after the HEARTBEAT that
+    shows its mode: the takeover is named again when the message comes, authority stays gone."""
+    texts = []
+    seen = []
+    a = Authority(texts=lambda: texts)
+    a.listeners.append(seen.append)
+    _auto_start(a)
+    a.on_heartbeat("AUTO.LOITER", True)
+    assert a.takeover.kind is TakeoverKind.GROUND_STATION
+    texts.append((time.perf_counter(), "Geofence violated"))
+    a.on_heartbeat("AUTO.LOITER", True)
+    assert a.takeover.kind is TakeoverKind.FAILSAFE and a.takeover.reason == "Geofence violated"
+    assert [tk.kind for tk in seen] == [TakeoverKind.GROUND_STATION, TakeoverKind.FAILSAFE]
+    assert not a.may_command()
+    a.on_heartbeat("AUTO.RTL", True)  # nothing new to say: no third notice
+    assert len(seen) == 2
