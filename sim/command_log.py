@@ -14,7 +14,8 @@ Times are the vehicle's clock (bundled: sim time s; PX4: boot time s, the ULog's
 query on a command in the same log, e.g. the pilot's switch:
 
     cmds = from_ulog(px4.newest_ulog())
-    switch = first(cmds, source_system=PILOT_SYSTEM, command=MAV_CMD_DO_SET_MODE, after=t_mission)
+    switch = first(cmds, source_system=PILOT_SYSTEM, commands={MAV_CMD_DO_SET_MODE},
+                   after=t_mission)
     assert select(cmds, since=switch.t, source_system=APP_SYSTEM,
                   commands=AUTHORITY_COMMANDS) == []
 """

@@ -133,6 +133,9 @@ class Pilot:
         #: (time.monotonic() s, mode) at every mode change seen in HEARTBEAT
         self.mode_changes: list[tuple[float, str | None]] = []
         self.manual_sent = 0
+        #: the longest wall-clock gap between two MANUAL_CONTROL sends, s (a host stall longer
+        #: than the vehicle's COM_RC_LOSS_T is a joystick loss to it)
+        self.manual_max_gap = 0.0
 
     # --- construction ------------------------------------------------------------------------
     @classmethod
@@ -198,6 +201,16 @@ class Pilot:
     def wait_armed(self, armed: bool, timeout: float) -> bool:
         with self._cond:
             return self._cond.wait_for(lambda: self._armed == armed, timeout)
+
+    def wait_text(self, text: str, timeout: float, since: float | None = None) -> bool:
+        """True as soon as a STATUSTEXT containing `text` arrived (at or after time.monotonic()
+        `since`, default: any); False after timeout s."""
+        def seen() -> bool:
+            return any(text in x for t, _, x in self.statustexts
+                       if since is None or t >= since)
+
+        with self._cond:
+            return self._cond.wait_for(seen, timeout)
 
     def texts_since(self, t: float) -> list[str]:
         """STATUSTEXT texts received at or after time.monotonic() t."""
@@ -288,6 +301,7 @@ class Pilot:
     def _manual_loop(self) -> None:
         period = 1.0 / MANUAL_RATE_HZ
         nxt = time.monotonic()
+        last: float | None = None
         while not self._stop.is_set():
             with self._lock:
                 on, s = self._joystick, self._sticks
@@ -295,6 +309,12 @@ class Pilot:
                 self._send(M.MAVLink_manual_control_message(self.target_system, s.x, s.y, s.z,
                                                             s.r, 0))
                 self.manual_sent += 1
+                now = time.monotonic()
+                if last is not None:
+                    self.manual_max_gap = max(self.manual_max_gap, now - last)
+                last = now
+            else:
+                last = None
             nxt += period
             delay = nxt - time.monotonic()
             if delay < -0.5:  # stalled: restart the schedule rather than burst
