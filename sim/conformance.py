@@ -122,6 +122,8 @@ class ConformanceResult:
     timeline: list[tuple[float, str, bool]] = field(default_factory=list)  # (t, mode, armed)
     multi_acks: list[str] = field(default_factory=list)  # commands answered more than once
     statustexts: list[tuple[float, str]] = field(default_factory=list)
+    #: the first BATTERY_STATUS (on the ground, disarmed): the fields PX4 SITL fills
+    battery: dict[str, object] = field(default_factory=dict)
     errors: list[str] = field(default_factory=list)
     duration_s: float = 0.0
 
@@ -232,6 +234,8 @@ class _Client:
             self.landed_state = int(msg.landed_state)
         elif typ == "SYS_STATUS":
             self.sys_status = msg
+        elif typ == "BATTERY_STATUS" and not self.res.battery:
+            self.res.battery = battery_fields(msg)
         elif typ == "LOCAL_POSITION_NED":
             self.pos = (float(msg.x), float(msg.y), float(msg.z))
         elif typ == "ATTITUDE":
@@ -475,6 +479,21 @@ def _scenario(c: _Client, res: ConformanceResult, ready_timeout: float, rate_win
         res.errors.append("land: not on the ground after 40 s")
 
 
+def battery_fields(m) -> dict[str, object]:
+    """The BATTERY_STATUS fields a client reads, as PX4 SITL fills them (measured: the pack
+    voltage in voltages[0], the other cells 65535, no current sensor -100 cA, no temperature)."""
+    return {"function": int(m.battery_function), "type": int(m.type),
+            "cells reported": sum(v != 65535 for v in m.voltages),
+            "current cA": int(m.current_battery), "temperature": int(m.temperature),
+            "charge state": int(m.charge_state), "remaining %": int(m.battery_remaining)}
+
+
+#: BATTERY_STATUS of a full, disarmed PX4 SITL battery (fields as battery_fields names them)
+PX4_BATTERY_ON_GROUND = {"function": M.MAV_BATTERY_FUNCTION_ALL, "type": M.MAV_BATTERY_TYPE_LIPO,
+                         "cells reported": 1, "current cA": -100, "temperature": 32767,
+                         "charge state": M.MAV_BATTERY_CHARGE_STATE_OK, "remaining %": 100}
+
+
 # --- comparison ---------------------------------------------------------------------------------
 @dataclass
 class Check:
@@ -535,6 +554,8 @@ def expectations(r: ConformanceResult) -> list[Check]:
     rows = [
         ("no errors", r.errors, not r.errors, ""),
         ("boot mode", r.boot_mode, r.boot_mode == "AUTO.LOITER", "PX4 sits in Hold"),
+        ("battery status", r.battery, r.battery == PX4_BATTERY_ON_GROUND,
+         "full and disarmed, as PX4 SITL reports it"),
         ("params read", sorted(p), all(n in p for n in PARAMS), ""),
         ("ftp param.pck", ftp0.summary(), ftp0.reply_s is not None and ftp0.reply_s < 0.5
          and ftp0.opcode == "NAK", "answered at once: clients fall back to PARAM"),
@@ -589,6 +610,7 @@ def compare(a: ConformanceResult, b: ConformanceResult) -> list[Check]:
         rows.append(Check(name, x, y, "documented", None, DOCUMENTED.get(name, "")))
 
     exact("boot mode", a.boot_mode, b.boot_mode)
+    exact("battery status", a.battery, b.battery)
     for name in ("COM_OF_LOSS_T", "COM_FAIL_ACT_T", "COM_DISARM_LAND", "MIS_TAKEOFF_ALT"):
         exact(f"param {name}", a.params.get(name), b.params.get(name))
     doc("param COM_OBL_RC_ACT", a.params.get("COM_OBL_RC_ACT"), b.params.get("COM_OBL_RC_ACT"))

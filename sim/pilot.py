@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import math
 import socket
+import struct
 import threading
 import time
 from collections import deque
@@ -128,6 +129,7 @@ class Pilot:
         self._heartbeat_t: float | None = None
         self._home_amsl: float | None = None
         self._acks: deque[tuple[float, int, int]] = deque(maxlen=200)  # (t, command, result)
+        self._params: dict[str, float] = {}  # PARAM_VALUE echoes, decoded
         #: (time.monotonic() s, MAV_SEVERITY, text) of every STATUSTEXT from the vehicle
         self.statustexts: list[tuple[float, int, str]] = []
         #: (time.monotonic() s, mode) at every mode change seen in HEARTBEAT
@@ -254,6 +256,29 @@ class Pilot:
         return self.command(M.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, math.nan, math.nan, math.nan, alt,
                             timeout=timeout)
 
+    def set_param(self, name: str, value: float, integer: bool = False,
+                  timeout: float = 3.0) -> bool:
+        """PARAM_SET (PX4's bytewise encoding for an INT32) until PARAM_VALUE echoes `value`;
+        True if it did within timeout s (parameters such as SIM_BAT_DRAIN, GF_ACTION or
+        COM_LOW_BAT_ACT take effect in flight)."""
+        if integer:
+            raw = struct.unpack("<f", struct.pack("<i", int(value)))[0]
+            ptype, want = M.MAV_PARAM_TYPE_INT32, float(int(value))
+        else:
+            raw, ptype, want = float(value), M.MAV_PARAM_TYPE_REAL32, float(value)
+        end = time.monotonic() + timeout
+        with self._cond:
+            self._params.pop(name, None)
+        while time.monotonic() < end:
+            self._send(M.MAVLink_param_set_message(self.target_system, 1, name.encode(), raw,
+                                                   ptype))
+            with self._cond:
+                self._cond.wait_for(lambda: name in self._params, min(0.5, timeout))
+                got = self._params.get(name)
+            if got is not None and math.isclose(got, want, rel_tol=1e-6, abs_tol=1e-6):
+                return True
+        return False
+
     def command(self, cmd: int, *params: float, timeout: float = 3.0) -> int:
         """COMMAND_LONG to the autopilot, resent every COMMAND_RETRY s until an ACK; returns the
         final ACK's result (a second ACK within SECOND_ACK_WAIT s replaces the first), -1 if
@@ -359,6 +384,12 @@ class Pilot:
             elif t == "STATUSTEXT":
                 text = m.text if isinstance(m.text, str) else m.text.decode("utf-8", "replace")
                 self.statustexts.append((now, int(m.severity), text.rstrip("\x00")))
+            elif t == "PARAM_VALUE":
+                name = m.param_id if isinstance(m.param_id, str) else m.param_id.decode()
+                v = float(m.param_value)
+                if m.param_type == M.MAV_PARAM_TYPE_INT32:
+                    v = float(struct.unpack("<i", struct.pack("<f", v))[0])
+                self._params[name.rstrip("\x00")] = v
             elif t == "GLOBAL_POSITION_INT":
                 self._home_amsl = (m.alt - m.relative_alt) / 1000.0
             else:

@@ -238,6 +238,21 @@ def b_attitude_target(s: Snapshot) -> M.MAVLink_message:
         float(s.thrust_sp))
 
 
+#: ESTIMATOR_STATUS flags PX4 SITL (EKF2 with GNSS) reported, measured: 1023 on the ground (all
+#: of bits 0-9, with CONST_POS_MODE and POS_VERT_AGL), 895 in the air (no CONST_POS_MODE)
+ESTIMATOR_FLAGS_ON_GROUND = 1023
+ESTIMATOR_FLAGS_IN_AIR = 1023 & ~M.ESTIMATOR_CONST_POS_MODE
+
+
+def b_estimator_status(s: Snapshot) -> M.MAVLink_message:
+    """As PX4 SITL sends it (measured hovering: test ratios 0.01-0.16, horizontal accuracy
+    0.30 m, vertical 0.04 m, no airspeed). The bundled vehicle's estimate never fails."""
+    flags = (ESTIMATOR_FLAGS_ON_GROUND if s.landed_state == M.MAV_LANDED_STATE_ON_GROUND
+             else ESTIMATOR_FLAGS_IN_AIR)
+    return M.MAVLink_estimator_status_message(_usec(s.t), flags, 0.05, 0.03, 0.02, 0.15, 0.01,
+                                              math.nan, 0.30, 0.04)
+
+
 Builder = Callable[[Snapshot], M.MAVLink_message]
 
 BUILDERS: dict[int, Builder] = {
@@ -255,6 +270,7 @@ BUILDERS: dict[int, Builder] = {
     M.MAVLINK_MSG_ID_HOME_POSITION: b_home_position,
     M.MAVLINK_MSG_ID_ALTITUDE: b_altitude,
     M.MAVLINK_MSG_ID_ATTITUDE_TARGET: b_attitude_target,
+    M.MAVLINK_MSG_ID_ESTIMATOR_STATUS: b_estimator_status,
 }
 
 # Default rates (Hz) per link, close to PX4's "onboard" (14540) and "normal" (14550) modes.
@@ -263,12 +279,12 @@ DEFAULT_RATES = {
                  "LOCAL_POSITION_NED": 30, "ODOMETRY": 30, "HIGHRES_IMU": 50,
                  "GLOBAL_POSITION_INT": 50, "GPS_RAW_INT": 5, "SYS_STATUS": 5,
                  "EXTENDED_SYS_STATE": 5, "BATTERY_STATUS": 0.5, "HOME_POSITION": 0.5,
-                 "ALTITUDE": 10, "ATTITUDE_TARGET": 10},
+                 "ALTITUDE": 10, "ATTITUDE_TARGET": 10, "ESTIMATOR_STATUS": 0.5},
     "gcs": {"HEARTBEAT": 1, "ATTITUDE": 20, "ATTITUDE_QUATERNION": 10,
             "LOCAL_POSITION_NED": 5, "ODOMETRY": 0, "HIGHRES_IMU": 0,
             "GLOBAL_POSITION_INT": 5, "GPS_RAW_INT": 1, "SYS_STATUS": 1,
             "EXTENDED_SYS_STATE": 1, "BATTERY_STATUS": 0.5, "HOME_POSITION": 0.5,
-            "ALTITUDE": 1, "ATTITUDE_TARGET": 2},
+            "ALTITUDE": 1, "ATTITUDE_TARGET": 2, "ESTIMATOR_STATUS": 0.5},
 }
 
 

@@ -271,3 +271,17 @@ def test_a_pilots_mode_change_ends_the_failsafe():
     f.run(8.0, until=lambda f: f.ap.mode != "OFFBOARD")
     assert f.ap.set_mode(f.t, "POSCTL") == CommandResult.ACCEPTED  # during the hold delay
     assert f.hold_mode_for("POSCTL", 10.0) and f.ap.failsafe is None
+
+
+def test_joystick_loss_in_hold_returns_too():
+    """PX4 SITL (measured, tests/e2e/test_px4_pilot.py): COM_RCL_EXCEPT 0 does not exempt Hold;
+    a silent joystick there holds COM_FAIL_ACT_T, then returns."""
+    f = Flight()
+    f.take_off()
+    f.sticks = (0, 0, 500, 0)
+    f.run(1.0)
+    f.sticks = None
+    f.run(1.0)
+    assert "Failsafe activated: entering Hold for 5 seconds" in f.texts
+    f.run(5.0)
+    assert f.ap.mode == "AUTO.RTL"

@@ -4,10 +4,10 @@ needs the joystick, PX4's failsafes fire, and the vehicle logs who sent which co
 
 from __future__ import annotations
 
-import threading
 import time
 
 import pytest
+from pilot_support import APP, App
 from pymavlink.dialects.v20 import common as M
 
 from sim.command_log import AUTHORITY_COMMANDS, PILOT_SYSTEM, counts, first, select
@@ -17,49 +17,9 @@ from sim.vehicle import VehicleOptions, start_vehicle
 
 pytestmark = pytest.mark.slow
 
-APP = 245  # the app's system id (MAVSDK's as a ground station)
 #: sim s per wall s: real time, so a host stall of up to COM_RC_LOSS_T (0.5 s) in the pilot's
 #: 20 Hz joystick thread is not a joystick loss
 SPEED = 1.0
-
-
-class App:
-    """A stand-in for the app on the offboard link: streams a position setpoint at 20 Hz (wall)
-    and sends commands as system 245."""
-
-    def __init__(self, port: int, target=(0.0, 0.0, -3.0)) -> None:
-        self.client = RawClient(port, sysid=APP, compid=190)
-        assert self.client.wait_for("HEARTBEAT", 5.0) is not None
-        self.target = target
-        self._lock = threading.Lock()
-        self._stop = threading.Event()
-        self._th = threading.Thread(target=self._run, daemon=True)
-        self._th.start()
-
-    def _run(self) -> None:
-        while not self._stop.is_set():
-            x, y, z = self.target
-            with self._lock:
-                self.client.send(M.MAVLink_set_position_target_local_ned_message(
-                    0, 1, 1, M.MAV_FRAME_LOCAL_NED, 0b110111111000, x, y, z, 0, 0, 0, 0, 0, 0,
-                    0, 0))
-                self.client.recv(0.0)
-            self._stop.wait(0.05)
-
-    def set_mode(self, main: int, sub: int = 0) -> None:
-        with self._lock:
-            self.client.send(M.MAVLink_command_long_message(
-                1, 1, M.MAV_CMD_DO_SET_MODE, 0, 1, main, sub, 0, 0, 0, 0))
-
-    def latest(self, msg_type: str):
-        with self._lock:
-            found = [m for m in self.client.pending if m.get_type() == msg_type]
-        return found[-1] if found else None
-
-    def close(self) -> None:
-        self._stop.set()
-        self._th.join(2.0)
-        self.client.close()
 
 
 @pytest.fixture
@@ -116,6 +76,17 @@ def test_pilot_takes_over_and_the_vehicle_counts_who_commanded(flight):
                   commands=AUTHORITY_COMMANDS)
     assert len(late) == 1, counts(late)
     assert pilot.wait_mode("AUTO.LOITER", 2.0)  # the vehicle obeys it (PX4 would too)
+
+
+def test_estimator_status_as_px4_sitl_sends_it(flight):
+    """PX4 SITL measured: ESTIMATOR_STATUS at 0.5 Hz by default, flags 1023 on the ground and
+    895 in the air (no CONST_POS_MODE), horizontal accuracy ~0.3 m."""
+    ep, pilot, app = flight
+    e = app.latest("ESTIMATOR_STATUS")
+    assert e is not None and e.flags == 895 and e.pos_horiz_accuracy == pytest.approx(0.3)
+    with start_vehicle(VehicleOptions.ephemeral()) as ground, \
+            RawClient(ground.offboard_port) as c:
+        assert c.wait_for("ESTIMATOR_STATUS", 3.0, lambda m: m.flags == 1023) is not None
 
 
 def test_pilot_hold_is_held(flight):
