@@ -20,9 +20,10 @@ What a client sees, and why:
   without a signal -> TEMPORARILY_REJECTED.
 - Offboard loss: no valid setpoint for COM_OF_LOSS_T s while in OFFBOARD -> failsafe by
   COM_OBL_RC_ACT. PX4 v1.14 enum: 0 Position, 1 Altitude, 2 Manual, 3 Return, 4 Land, 5 Hold,
-  6 Terminate, 7 Disarm. PX4 first holds for COM_FAIL_ACT_T s, then runs the action. This
-  vehicle has no RC sticks and no return: 0-2 (manual modes, which need sticks PX4 would then
-  lose too) and 3 (return) are flown as hold-then-land at the current position; 4 is
+  6 Terminate, 7 Disarm. PX4 first holds for COM_FAIL_ACT_T s, then runs the action. 0-2 (the
+  manual modes) switch to POSCTL / ALTCTL / POSCTL at once while a joystick is live and
+  return at once without one (PX4 SITL measured: "COM_OBL_RC_ACT 0 without RC -> Return, at
+  once", sim/conformance.py); 3 holds, then returns (the failsafe framework below); 4 is
   hold-then-land; 5 holds; 6 and 7 cut the motors. The failsafe latches: it ends when a client
   sets a mode (or lands/disarms), as PX4's "once the action started" behaviour.
 - Landed state (EXTENDED_SYS_STATE): ground contact for LNDMC_TRIG_TIME s means landed; lift-off
@@ -39,6 +40,11 @@ geofence.cpp, mc_pos_control's position mode; measured on PX4 SITL with sim/pilo
   heading frame up to MPC_VEL_MANUAL, throttle up to MPC_Z_VEL_MAX_UP / MPC_Z_VEL_MAX_DN, yaw
   rate up to MPC_MAN_Y_MAX, linear outside the deadzone (PX4 shapes sticks into accelerations
   first). ALTCTL is flown as POSCTL. Landed in POSCTL, throttle up takes off.
+- Stick override (commander manualControlCheck, manual_control's MovingDiff): armed, in an auto
+  mode (COM_RC_OVERRIDE bit 0) or OFFBOARD (bit 1), a stick moving faster than COM_RC_STICK_OV
+  % of full deflection per second (rate low-passed with 0.1 s) switches to POSCTL, "Pilot took
+  over using sticks"; not during a failsafe's hold delay nor a battery failsafe. Measured on
+  PX4 SITL: centring a stick and switching to Hold within ~0.3 s lands back in POSCTL.
 - Manual control lost (once heard, silent for COM_RC_LOSS_T) while armed -> failsafe NAV_RCL_ACT
   (0 none, 1 hold, 2 return, 3 land, 5 terminate, 6 disarm) unless COM_RCL_EXCEPT exempts the
   mode (bit 0 mission, 1 auto modes, 2 offboard).
@@ -309,6 +315,7 @@ class Autopilot:
         self._fs_land_pending = False
         # pilot's side: joystick, failsafes with PX4's hold delay, RTL, battery, geofence
         self.manual: ManualInput | None = None
+        self._stick_rate = np.zeros(4)  # filtered stick rates x, y, throttle, r (1/s)
         self._manual_t = -math.inf
         self._manual_lost = False  # the loss has been acted on (until heard again)
         self._man_hold_xy: np.ndarray | None = None  # POSCTL locked point (None: flying sticks)
@@ -453,10 +460,32 @@ class Autopilot:
             v = float(v)
             return centre if not math.isfinite(v) else min(max(v, lo), 1.0)
 
-        self.manual = ManualInput(clean(x, -1.0, 0.0), clean(y, -1.0, 0.0),
-                                  clean(z, 0.0, 0.5), clean(r, -1.0, 0.0))
+        new = ManualInput(clean(x, -1.0, 0.0), clean(y, -1.0, 0.0), clean(z, 0.0, 0.5),
+                          clean(r, -1.0, 0.0))
+        old, dt = self.manual, now - self._manual_t
+        self.manual = new
         self._manual_t = now
         self._manual_lost = False
+        if old is None or not 0 < dt < 1.0:
+            self._stick_rate = np.zeros(4)
+            return
+        # PX4's MovingDiff: the stick rate (1/s, throttle as -1..1) through a 0.1 s low-pass
+        rate = np.array([new.x - old.x, new.y - old.y, 2 * (new.z - old.z), new.r - old.r]) / dt
+        self._stick_rate += dt / (dt + 0.1) * (rate - self._stick_rate)
+        if np.any(np.abs(self._stick_rate) > 0.01 * self.param("COM_RC_STICK_OV")):
+            self._stick_override(now)
+
+    def _stick_override(self, now: float) -> None:
+        bits = int(self.param("COM_RC_OVERRIDE"))
+        if not self.armed or self.landed or not (
+                (self.mode.startswith("AUTO.") and bits & 1)
+                or (self.mode == "OFFBOARD" and bits & 2)):
+            return
+        if self._fs_pending is not None or self._fs_land_pending or (
+                self.failsafe is not None and self.failsafe.startswith("battery")):
+            return  # PX4: no stick takeover in a hold delay, nor of a battery reaction
+        self._enter("POSCTL")
+        self._text(INFO, "Pilot took over using sticks")
 
     def manual_available(self, now: float) -> bool:
         """A joystick sample arrived less than COM_RC_LOSS_T s ago."""
@@ -625,6 +654,17 @@ class Autopilot:
             if self.armed:
                 self._disarm("Failsafe: no offboard signal, " + (
                     "terminating" if act == 6 else "disarming"))
+            return
+        if self.armed and act in (0, 1, 2):
+            if self.manual_available(now):
+                self._text(CRITICAL, "Failsafe activated")
+                self._enter("ALTCTL" if act == 1 else "POSCTL")
+                self.failsafe = reason
+            else:
+                self._start_failsafe_action(FailsafeAction.RTL, reason)
+            return
+        if self.armed and act == 3:
+            self._failsafe(now, reason, FailsafeAction.RTL)
             return
         self._enter("AUTO.LOITER")
         self.failsafe = reason

@@ -516,9 +516,11 @@ DOCUMENTED = {
                    "land within 25 s (an expectation)",
     "ftp ListDirectory /": "the bundled vehicle has no file system: NAK EOF (an empty root)",
     "offboard loss mode": "PX4: COM_OBL_RC_ACT 0 without RC -> NAV_RCL_ACT (Return), at once; "
-                          "the bundled vehicle has no RTL: Hold, then Land after COM_FAIL_ACT_T",
+                          "the bundled vehicle's default is 4: Hold, then Land after "
+                          "COM_FAIL_ACT_T (with COM_OBL_RC_ACT 0 it returns at once too)",
     "offboard loss: modes after": "see the row above",
-    "param COM_OBL_RC_ACT": "bundled 4 (hold, land): it has no RC and no RTL",
+    "param COM_OBL_RC_ACT": "bundled 4 (hold, land), so the app's tests land where the loss "
+                            "happened; 0-3 behave as on PX4",
     "double DO_SET_MODE ACK": "PX4 ACKs DO_SET_MODE twice (ACCEPTED, then the verdict)",
     "takeoff time": "PX4's jerk-limited takeoff ramp vs the bundled trapezoid",
     "ready time": "PX4 waits for EKF2 to converge; the bundled vehicle is ready at once",

@@ -21,13 +21,31 @@ fixed, and a second binder fails): `for_px4` binds a port of its own per instanc
 (PILOT_PORT_BASE + N), the same every time, so a second Pilot in the same PX4 run gets the
 stream the first one fixed. Messages are kept only from `target_system`.
 
-Measured on PX4 SITL (instance 1, 2026-12-20, /tmp run of tests/e2e/test_px4_pilot.py's steps):
+Measured on PX4 SITL (PX4 main 02e73e3b6f48, 2026-12-20; tests/e2e/test_px4_pilot.py):
 - MANUAL_CONTROL at 20 Hz, DO_SET_MODE POSCTL mid-offboard: ACK 0, HEARTBEAT POSCTL 0.3 s later,
-  held for 10 s and more.
-- No joystick: DO_SET_MODE POSCTL gets ACK 1 (TEMPORARILY_REJECTED), STATUSTEXT "Switching to
-  Position is currently not available", the vehicle stays in OFFBOARD.
-- Joystick stopped while in POSCTL: about 1.4 s later AUTO.LOITER with "Failsafe activated:
-  entering Hold for 5 seconds", then "Failsafe activated" and RTL ("RTL: start return at ...").
+  held 10 s while the app keeps streaming setpoints; centred sticks hold (< 1 m), x = 600 moved
+  it 2.9 m north in 3 s. Hold (AUTO.LOITER) needs no joystick.
+- No joystick: POSCTL gets ACK 1 (TEMPORARILY_REJECTED) and "Switching to Position is currently
+  not available"; the vehicle stays in OFFBOARD.
+- A stick moving in Hold switches to POSCTL, "Pilot took over using sticks" (COM_RC_OVERRIDE
+  1: auto modes only, not offboard); a Hold sent within ~0.3 s of centring a stick comes back
+  as POSCTL.
+- The joystick going silent (COM_RCL_EXCEPT 0: in any mode, Hold and OFFBOARD included): ~1.4 s
+  later "Failsafe activated: entering Hold for 5 seconds" (AUTO.LOITER), then "Failsafe
+  activated" and AUTO.RTL ("RTL: start return at 493 m (3 m above destination)").
+- Geofence (GF_MAX_HOR_DIST 5, GF_ACTION 3): "Geofence: exceeding maximum distance to Home",
+  "Failsafe activated: entering Hold for 5 seconds", AUTO.LOITER, then "Failsafe activated",
+  AUTO.RTL, "RTL: start return at 501 m (10 m above destination)", climb, fly home at that
+  altitude, "RTL: land at destination", "Landing detected", "Disarmed by landing".
+- Battery (SIM_BAT_DRAIN 20-40, SIM_BAT_MIN_PCT 1, COM_LOW_BAT_ACT 2 or 3): "Low battery" at
+  15 %, "Critical battery" at 7 % (not always: it is a health report and was missing once when
+  it followed "Low battery" within 1.6 s), "Failsafe activated: entering Hold for 5 seconds",
+  "Emergency battery level" at 5 %, "Failsafe activated", AUTO.LAND. All texts CRITICAL
+  (severity 2) but "Emergency battery level" (EMERGENCY, 0).
+- After a failsafe landing disarms, PX4 shows the user's intended mode again (OFFBOARD if the
+  app still streams setpoints).
+- PX4 SITL ran 0.6-0.7x real time on this busy host (PX4 boot time against the wall clock):
+  COM_FAIL_ACT_T's 5 s took 7-9 s of wall time. Wait on modes, not on fixed sleeps.
 """
 
 from __future__ import annotations
@@ -132,7 +150,7 @@ class Pilot:
         self._params: dict[str, float] = {}  # PARAM_VALUE echoes, decoded
         #: (time.monotonic() s, MAV_SEVERITY, text) of every STATUSTEXT from the vehicle
         self.statustexts: list[tuple[float, int, str]] = []
-        #: (time.monotonic() s, mode) at every mode change seen in HEARTBEAT
+        #: (time.monotonic() s, mode) at every mode change seen in HEARTBEAT (1 Hz on PX4)
         self.mode_changes: list[tuple[float, str | None]] = []
         self.manual_sent = 0
         #: the longest wall-clock gap between two MANUAL_CONTROL sends, s (a host stall longer

@@ -125,3 +125,7 @@ params:
                     description: "maximum horizontal distance from home (0: off)"}
   GF_MAX_VER_DIST: {default: 0.0, type: float, min: 0.0, max: 10000.0, unit: m,
                     description: "maximum altitude above home (0: off)"}
+  COM_RC_OVERRIDE: {default: 1, type: int, min: 0, max: 3,
+                    description: "moving sticks switches to position mode: bit 0 in auto modes, bit 1 in offboard"}
+  COM_RC_STICK_OV: {default: 30.0, type: float, min: 5.0, max: 80.0, unit: "%/s",
+                    description: "stick rate (of full deflection per second) that counts as moving"}

@@ -73,12 +73,20 @@ def test_pilot_posctl_and_hold_on_px4(flight):
     # measured 2.9 m in these 3 s: PX4's position mode accelerates (MPC_ACC_HOR, jerk-limited)
     # toward 0.6 MPC_VEL_MANUAL, where the bundled vehicle commands that velocity at once
     assert p2[0] - p1[0] > 1.5 and abs(p2[1] - p1[1]) < 1.0, (p1, p2)
+    time.sleep(1.0)  # let the sticks settle: a moving stick in Hold takes over (below)
     assert pilot.mode == "POSCTL"
     assert pilot.set_mode("AUTO.LOITER") == M.MAV_RESULT_ACCEPTED
-    assert pilot.wait_mode("AUTO.LOITER", 2.0)
+    assert pilot.wait_mode("AUTO.LOITER", 3.0), (pilot.mode_changes, pilot.statustexts[-5:])
     assert _held(pilot, "AUTO.LOITER", 10.0) == []
-    # a joystick that goes silent is a manual-control loss in Hold too (COM_RCL_EXCEPT 0):
-    # Hold for COM_FAIL_ACT_T, then NAV_RCL_ACT 2, return
+    # a stick moved in Hold is a takeover (COM_RC_OVERRIDE bit 0, PX4's default); measured
+    # first by accident: Hold within ~0.3 s of centring a stick came back as POSCTL
+    t_stick = time.monotonic()
+    pilot.sticks(y=300)
+    assert pilot.wait_mode("POSCTL", 3.0)
+    assert pilot.wait_text("Pilot took over using sticks", 2.0, since=t_stick)
+    pilot.sticks()
+    # a joystick that goes silent is a manual-control loss: Hold for COM_FAIL_ACT_T, then
+    # NAV_RCL_ACT 2, return
     t_off = time.monotonic()
     pilot.joystick(False)
     assert pilot.wait_text("Failsafe activated: entering Hold for 5 seconds", 5.0, since=t_off)

@@ -285,3 +285,57 @@ def test_joystick_loss_in_hold_returns_too():
     assert "Failsafe activated: entering Hold for 5 seconds" in f.texts
     f.run(5.0)
     assert f.ap.mode == "AUTO.RTL"
+
+
+@pytest.mark.parametrize("act, joystick, expect", [
+    (0, True, ["POSCTL"]),                       # position mode with the pilot's sticks
+    (0, False, ["AUTO.RTL"]),                    # no sticks: return at once (PX4 measured)
+    (1, True, ["ALTCTL"]),
+    (3, False, ["AUTO.LOITER", "AUTO.RTL"]),     # hold COM_FAIL_ACT_T, then return
+])
+def test_offboard_loss_by_com_obl_rc_act(act, joystick, expect):
+    f = Flight(COM_OBL_RC_ACT=act)
+    f.take_off()
+    if joystick:
+        f.sticks = (0, 0, 500, 0)
+    f.sp = PositionSetpoint(position=np.array([0.0, 0.0, -3.0]), yaw=0.0)
+    f.run(0.2)
+    assert f.ap.set_mode(f.t, "OFFBOARD") == CommandResult.ACCEPTED
+    f.run(1.0)
+    n = len(f.modes)
+    f.sp = None
+    f.run(7.0)
+    assert [m for _, m in f.modes[n:]] == expect and f.ap.failsafe == "offboard signal lost"
+
+
+@pytest.mark.parametrize("mode, override, taken", [
+    ("AUTO.LOITER", 1, True),   # PX4 default: sticks take over auto modes
+    ("OFFBOARD", 1, False),     # ...but not offboard
+    ("OFFBOARD", 3, True),      # unless COM_RC_OVERRIDE bit 1 says so
+])
+def test_stick_override(mode, override, taken):
+    f = Flight(COM_RC_OVERRIDE=override)
+    f.take_off()
+    f.sticks = (0, 0, 500, 0)
+    f.sp = PositionSetpoint(position=np.array([0.0, 0.0, -3.0]), yaw=0.0)
+    f.run(0.2)
+    assert f.ap.set_mode(f.t, mode) == CommandResult.ACCEPTED
+    f.run(2.0)
+    assert f.ap.mode == mode  # centred, still sticks: no takeover
+    f.sticks = (0, 300, 500, 0)  # roll stick to 30 %
+    f.run(1.0)
+    assert (f.ap.mode == "POSCTL") == taken
+    assert ("Pilot took over using sticks" in f.texts) == taken
+
+
+def test_no_stick_override_during_a_failsafe_hold_delay():
+    f = Flight(GF_MAX_HOR_DIST=3.0, GF_ACTION=3)
+    f.take_off()
+    f.sticks = (0, 0, 500, 0)
+    f.sp = PositionSetpoint(position=np.array([6.0, 0.0, -3.0]), yaw=0.0)
+    f.run(0.2)
+    f.ap.set_mode(f.t, "OFFBOARD")
+    f.run(8.0, until=lambda f: f.ap.mode != "OFFBOARD")
+    f.sticks = (0, 500, 500, 0)
+    f.run(1.0)
+    assert f.ap.mode == "AUTO.LOITER"  # PX4: mode switch only (AlwaysModeSwitchOnly)
