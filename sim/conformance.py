@@ -44,7 +44,8 @@ from pymavlink.dialects.v20 import common as M
 from sim.streams import mode_from_px4
 
 __all__ = ["ConformanceResult", "Check", "run_scenario", "compare", "expectations", "table",
-           "FTP_OPCODES", "FTP_ERRORS", "RATES_HZ"]
+           "FTP_OPCODES", "FTP_ERRORS", "RATES_HZ", "PilotConformance", "run_pilot_scenario",
+           "pilot_expectations", "compare_pilot"]
 
 #: Stream rates asked for with SET_MESSAGE_INTERVAL, Hz.
 RATES_HZ = (50, 100, 250)
@@ -702,6 +703,141 @@ def _fmt(v) -> str:
 def failures(r: ConformanceResult) -> list[str]:
     """Names and values of the expectations `r` misses (empty: conformant)."""
     return [f"{c.name}: {_fmt(c.a)}" for c in expectations(r) if not c.ok]
+
+
+# --- the pilot's scenario ----------------------------------------------------------------------
+@dataclass
+class PilotConformance:
+    """What a pilot on the GCS link (sim/pilot.py) saw while this module's client flew OFFBOARD
+    on the offboard link: ACKs (MAV_RESULT), modes after each step, and whether the mode held.
+    Times in s, wall clock at the client."""
+
+    label: str
+    ack_posctl_no_joystick: int | None = None
+    mode_after_refusal: str = ""
+    ack_posctl: int | None = None
+    posctl_s: float | None = None            # ACK -> HEARTBEAT shows POSCTL
+    posctl_held: list[str] = field(default_factory=list)  # other modes seen while holding
+    ack_hold: int | None = None
+    hold_held: list[str] = field(default_factory=list)
+    stick_override_mode: str = ""            # the mode after a stick moved in Hold
+    texts: list[str] = field(default_factory=list)
+    errors: list[str] = field(default_factory=list)
+
+
+def run_pilot_scenario(app_url: str, pilot, label: str = "", hold_s: float = 10.0,
+                       ready_timeout: float = 60.0) -> PilotConformance:
+    """Take off (the pilot), fly OFFBOARD (this module's client, streaming a hold setpoint),
+    then the pilot: POSCTL without a joystick, with one (held hold_s), Hold (held hold_s), a
+    stick moved in Hold, and Land with the joystick still live (a silent one would start PX4's
+    manual-control-loss failsafe). `pilot` is a started sim.pilot.Pilot on the same vehicle."""
+    import concurrent.futures
+
+    r = PilotConformance(label or app_url)
+    c = _Client(app_url, ConformanceResult(label=r.label, url=app_url))
+    pool = concurrent.futures.ThreadPoolExecutor(1)
+    t_texts = time.monotonic()
+
+    def pilot_call(fn, *args):
+        """Run a blocking pilot call while the client keeps streaming setpoints."""
+        fut = pool.submit(fn, *args)
+        c.pump(10.0, fut.done)
+        return fut.result() if fut.done() else None
+
+    def held(mode: str) -> list[str]:
+        seen: list[str] = []
+        end = time.monotonic() + hold_s
+        while time.monotonic() < end:
+            c.pump(0.2)
+            if pilot.mode != mode:
+                seen.append(str(pilot.mode))
+        return seen
+
+    try:
+        if not (c.pump(ready_timeout, lambda: bool(c.target) and c.pos is not None)
+                and pilot.wait_heartbeat(5.0)):
+            raise _Abort("no vehicle")
+        c.pump(ready_timeout, lambda: c.sys_status is not None and bool(
+            c.sys_status.onboard_control_sensors_health & M.MAV_SYS_STATUS_PREARM_CHECK))
+        if pilot_call(pilot.arm) != M.MAV_RESULT_ACCEPTED:
+            raise _Abort("the pilot's arm was refused")
+        pilot_call(pilot.takeoff, 2.5)
+        if not c.pump(30.0, lambda: c.mode == "AUTO.TAKEOFF") or not c.pump(
+                30.0, lambda: c.mode == "AUTO.LOITER"):
+            raise _Abort(f"takeoff: not holding (mode {c.mode})")
+        c.pump(1.0)
+        c.send_hold_setpoint()
+        if c.set_mode(6) != M.MAV_RESULT_ACCEPTED:
+            raise _Abort("offboard refused")
+        c.stream_setpoint = c.send_hold_setpoint
+        c.pump(2.0)
+        r.ack_posctl_no_joystick = pilot_call(pilot.set_mode, "POSCTL")
+        c.pump(1.5)
+        r.mode_after_refusal = str(pilot.mode)
+        pilot.joystick(True)
+        c.pump(1.0)
+        t0 = time.monotonic()
+        r.ack_posctl = pilot_call(pilot.set_mode, "POSCTL")
+        if c.pump(3.0, lambda: pilot.mode == "POSCTL"):
+            r.posctl_s = round(time.monotonic() - t0, 2)
+        r.posctl_held = held("POSCTL")
+        r.ack_hold = pilot_call(pilot.set_mode, "AUTO.LOITER")
+        c.pump(3.0, lambda: pilot.mode == "AUTO.LOITER")
+        r.hold_held = held("AUTO.LOITER")
+        pilot.sticks(y=300)
+        c.pump(3.0, lambda: pilot.mode == "POSCTL")
+        r.stick_override_mode = str(pilot.mode)
+        pilot.sticks()
+        c.pump(1.0)
+        c.stream_setpoint = None
+        pilot_call(pilot.set_mode, "AUTO.LAND")
+        if not c.pump(40.0, lambda: not pilot.armed):
+            r.errors.append("land: still armed after 40 s")
+    except _Abort as e:
+        r.errors.append(str(e))
+    finally:
+        pilot.joystick(False)
+        pool.shutdown(wait=True)
+        c.close()
+        r.texts = pilot.texts_since(t_texts)
+    return r
+
+
+def pilot_expectations(r: PilotConformance) -> list[Check]:
+    """What PX4 SITL does (measured, tests/e2e/test_px4_pilot.py); both vehicles are held to it."""
+    acc = M.MAV_RESULT_ACCEPTED
+    rows = [
+        ("no errors", r.errors, not r.errors, ""),
+        ("POSCTL, no joystick", result_name(r.ack_posctl_no_joystick),
+         r.ack_posctl_no_joystick == M.MAV_RESULT_TEMPORARILY_REJECTED, "refused"),
+        ("mode after the refusal", r.mode_after_refusal, r.mode_after_refusal == "OFFBOARD", ""),
+        ("refusal text", "Switching to Position is currently not available" in " ".join(
+            r.texts), "Switching to Position is currently not available" in " ".join(r.texts),
+         ""),
+        ("POSCTL, 20 Hz joystick", result_name(r.ack_posctl), r.ack_posctl == acc,
+         "mid-offboard, the app streaming"),
+        ("POSCTL shown", r.posctl_s, r.posctl_s is not None and r.posctl_s <= 2.5,
+         "within one 1 Hz HEARTBEAT"),
+        ("POSCTL held", r.posctl_held, r.posctl_held == [], "while the app streams"),
+        ("Hold", result_name(r.ack_hold), r.ack_hold == acc, ""),
+        ("Hold held", r.hold_held, r.hold_held == [], ""),
+        ("stick moved in Hold", r.stick_override_mode, r.stick_override_mode == "POSCTL",
+         "COM_RC_OVERRIDE bit 0"),
+    ]
+    return [Check(n, v, None, "expect", ok, note) for n, v, ok, note in rows]
+
+
+def compare_pilot(a: PilotConformance, b: PilotConformance) -> list[Check]:
+    """The pilot's rows side by side: exact for ACKs and modes, documented for the time."""
+    rows = []
+    for ca, cb in zip(pilot_expectations(a), pilot_expectations(b), strict=True):
+        if ca.name == "POSCTL shown":
+            rows.append(Check(ca.name, ca.a, cb.a, "documented", None,
+                              "PX4 shows it at its next 1 Hz HEARTBEAT, the bundled vehicle at "
+                              "once"))
+        elif ca.name != "no errors":
+            rows.append(Check(ca.name, ca.a, cb.a, "exact", ca.a == cb.a, ca.note))
+    return rows
 
 
 # --- command line -----------------------------------------------------------------------------
