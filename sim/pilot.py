@@ -21,19 +21,38 @@ fixed, and a second binder fails): `for_px4` binds a port of its own per instanc
 (PILOT_PORT_BASE + N), the same every time, so a second Pilot in the same PX4 run gets the
 stream the first one fixed. Messages are kept only from `target_system`.
 
-Measured on PX4 SITL (instance 1, 2026-12-20, /tmp run of tests/e2e/test_px4_pilot.py's steps):
+Measured on PX4 SITL (PX4 main 02e73e3b6f48, 2026-12-20; tests/e2e/test_px4_pilot.py):
 - MANUAL_CONTROL at 20 Hz, DO_SET_MODE POSCTL mid-offboard: ACK 0, HEARTBEAT POSCTL 0.3 s later,
-  held for 10 s and more.
-- No joystick: DO_SET_MODE POSCTL gets ACK 1 (TEMPORARILY_REJECTED), STATUSTEXT "Switching to
-  Position is currently not available", the vehicle stays in OFFBOARD.
-- Joystick stopped while in POSCTL: about 1.4 s later AUTO.LOITER with "Failsafe activated:
-  entering Hold for 5 seconds", then "Failsafe activated" and RTL ("RTL: start return at ...").
+  held 10 s while the app keeps streaming setpoints; centred sticks hold (< 1 m), x = 600 moved
+  it 2.9 m north in 3 s. Hold (AUTO.LOITER) needs no joystick.
+- No joystick: POSCTL gets ACK 1 (TEMPORARILY_REJECTED) and "Switching to Position is currently
+  not available"; the vehicle stays in OFFBOARD.
+- A stick moving in Hold switches to POSCTL, "Pilot took over using sticks" (COM_RC_OVERRIDE
+  1: auto modes only, not offboard); a Hold sent within ~0.3 s of centring a stick comes back
+  as POSCTL.
+- The joystick going silent (COM_RCL_EXCEPT 0: in any mode, Hold and OFFBOARD included): ~1.4 s
+  later "Failsafe activated: entering Hold for 5 seconds" (AUTO.LOITER), then "Failsafe
+  activated" and AUTO.RTL ("RTL: start return at 493 m (3 m above destination)").
+- Geofence (GF_MAX_HOR_DIST 5, GF_ACTION 3): "Geofence: exceeding maximum distance to Home",
+  "Failsafe activated: entering Hold for 5 seconds", AUTO.LOITER, then "Failsafe activated",
+  AUTO.RTL, "RTL: start return at 501 m (10 m above destination)", climb, fly home at that
+  altitude, "RTL: land at destination", "Landing detected", "Disarmed by landing".
+- Battery (SIM_BAT_DRAIN 20-40, SIM_BAT_MIN_PCT 1, COM_LOW_BAT_ACT 2 or 3): "Low battery" at
+  15 %, "Critical battery" at 7 % (not always: it is a health report and was missing once when
+  it followed "Low battery" within 1.6 s), "Failsafe activated: entering Hold for 5 seconds",
+  "Emergency battery level" at 5 %, "Failsafe activated", AUTO.LAND. All texts CRITICAL
+  (severity 2) but "Emergency battery level" (EMERGENCY, 0).
+- After a failsafe landing disarms, PX4 shows the user's intended mode again (OFFBOARD if the
+  app still streams setpoints).
+- PX4 SITL ran 0.6-0.7x real time on this busy host (PX4 boot time against the wall clock):
+  COM_FAIL_ACT_T's 5 s took 7-9 s of wall time. Wait on modes, not on fixed sleeps.
 """
 
 from __future__ import annotations
 
 import math
 import socket
+import struct
 import threading
 import time
 from collections import deque
@@ -128,11 +147,15 @@ class Pilot:
         self._heartbeat_t: float | None = None
         self._home_amsl: float | None = None
         self._acks: deque[tuple[float, int, int]] = deque(maxlen=200)  # (t, command, result)
+        self._params: dict[str, float] = {}  # PARAM_VALUE echoes, decoded
         #: (time.monotonic() s, MAV_SEVERITY, text) of every STATUSTEXT from the vehicle
         self.statustexts: list[tuple[float, int, str]] = []
-        #: (time.monotonic() s, mode) at every mode change seen in HEARTBEAT
+        #: (time.monotonic() s, mode) at every mode change seen in HEARTBEAT (1 Hz on PX4)
         self.mode_changes: list[tuple[float, str | None]] = []
         self.manual_sent = 0
+        #: the longest wall-clock gap between two MANUAL_CONTROL sends, s (a host stall longer
+        #: than the vehicle's COM_RC_LOSS_T is a joystick loss to it)
+        self.manual_max_gap = 0.0
 
     # --- construction ------------------------------------------------------------------------
     @classmethod
@@ -199,6 +222,16 @@ class Pilot:
         with self._cond:
             return self._cond.wait_for(lambda: self._armed == armed, timeout)
 
+    def wait_text(self, text: str, timeout: float, since: float | None = None) -> bool:
+        """True as soon as a STATUSTEXT containing `text` arrived (at or after time.monotonic()
+        `since`, default: any); False after timeout s."""
+        def seen() -> bool:
+            return any(text in x for t, _, x in self.statustexts
+                       if since is None or t >= since)
+
+        with self._cond:
+            return self._cond.wait_for(seen, timeout)
+
     def texts_since(self, t: float) -> list[str]:
         """STATUSTEXT texts received at or after time.monotonic() t."""
         with self._lock:
@@ -240,6 +273,29 @@ class Pilot:
         alt = math.nan if home is None else home + float(altitude_m)
         return self.command(M.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, math.nan, math.nan, math.nan, alt,
                             timeout=timeout)
+
+    def set_param(self, name: str, value: float, integer: bool = False,
+                  timeout: float = 3.0) -> bool:
+        """PARAM_SET (PX4's bytewise encoding for an INT32) until PARAM_VALUE echoes `value`;
+        True if it did within timeout s (parameters such as SIM_BAT_DRAIN, GF_ACTION or
+        COM_LOW_BAT_ACT take effect in flight)."""
+        if integer:
+            raw = struct.unpack("<f", struct.pack("<i", int(value)))[0]
+            ptype, want = M.MAV_PARAM_TYPE_INT32, float(int(value))
+        else:
+            raw, ptype, want = float(value), M.MAV_PARAM_TYPE_REAL32, float(value)
+        end = time.monotonic() + timeout
+        with self._cond:
+            self._params.pop(name, None)
+        while time.monotonic() < end:
+            self._send(M.MAVLink_param_set_message(self.target_system, 1, name.encode(), raw,
+                                                   ptype))
+            with self._cond:
+                self._cond.wait_for(lambda: name in self._params, min(0.5, timeout))
+                got = self._params.get(name)
+            if got is not None and math.isclose(got, want, rel_tol=1e-6, abs_tol=1e-6):
+                return True
+        return False
 
     def command(self, cmd: int, *params: float, timeout: float = 3.0) -> int:
         """COMMAND_LONG to the autopilot, resent every COMMAND_RETRY s until an ACK; returns the
@@ -297,6 +353,7 @@ class Pilot:
     def _manual_loop(self) -> None:
         period = 1.0 / MANUAL_RATE_HZ
         nxt = time.monotonic()
+        last: float | None = None
         while not self._stop.is_set():
             with self._lock:
                 on, s = self._joystick, self._sticks
@@ -304,6 +361,12 @@ class Pilot:
                 self._send(M.MAVLink_manual_control_message(self.target_system, s.x, s.y, s.z,
                                                             s.r, 0))
                 self.manual_sent += 1
+                now = time.monotonic()
+                if last is not None:
+                    self.manual_max_gap = max(self.manual_max_gap, now - last)
+                last = now
+            else:
+                last = None
             nxt += period
             delay = nxt - time.monotonic()
             if delay < -0.5:  # stalled: restart the schedule rather than burst
@@ -348,6 +411,12 @@ class Pilot:
             elif t == "STATUSTEXT":
                 text = m.text if isinstance(m.text, str) else m.text.decode("utf-8", "replace")
                 self.statustexts.append((now, int(m.severity), text.rstrip("\x00")))
+            elif t == "PARAM_VALUE":
+                name = m.param_id if isinstance(m.param_id, str) else m.param_id.decode()
+                v = float(m.param_value)
+                if m.param_type == M.MAV_PARAM_TYPE_INT32:
+                    v = float(struct.unpack("<i", struct.pack("<f", v))[0])
+                self._params[name.rstrip("\x00")] = v
             elif t == "GLOBAL_POSITION_INT":
                 self._home_amsl = (m.alt - m.relative_alt) / 1000.0
             else:
