@@ -222,8 +222,15 @@ class EhgoController:
         self._reset_rotational()
         self._t_last = None
 
-    def update(self, meas: Measurement, ref: Reference) -> Command:
-        """One control period: Measurement (position m, euler rad) and Reference -> Command."""
+    def update(self, meas: Measurement, ref: Reference,
+               applied: tuple[float, tuple[float, float, float]] | None = None) -> Command:
+        """One control period: Measurement (position m, euler rad) and Reference -> Command.
+
+        applied: the input the vehicle really gets over this period, (u1 N, tau (3,) N m),
+        when it is not this controller's own (a shadow that is never flown, offboard.shadow);
+        the observer is stepped with it instead of the computed command, so sigma books only
+        what the model does not explain, not the difference between our command and the
+        vehicle's. None (flying): the computed (clamped) command, as (26) assumes."""
         if self.substeps is None:  # a `time: continuous` file used discretely: check once now
             self._size_steps()
         h = sample_interval(meas.t, self._t_last, self.dt, self.max_step)
@@ -237,7 +244,11 @@ class EhgoController:
         u1, phv, thv, psi_r, a, B, ang = self._laws(y, q1, q2, s, ref)
         tau = self._clamp(self._torque_discrete(a, B, ang, h))
         cmd = self._command(u1, tau, phv, thv, psi_r, q1, q2, s, self._rot_state())
-        obs.step(h, y, yd, u1, tau)
+        if applied is None:
+            obs.step(h, y, yd, u1, tau)
+        else:
+            t0, t1, t2 = applied[1]  # applied: what the rotors gave, not clamped to our limit
+            obs.step(h, y, yd, float(applied[0]), (float(t0), float(t1), float(t2)))
         return cmd
 
     # ------------------------------------------------------------ continuous form

@@ -389,6 +389,22 @@ class MavsdkLink:
         self.request_message_rate(ESTIMATOR_STATUS_ID, ESTIMATOR_STATUS_HZ)
         self.request_message_rate(HEARTBEAT_ID, HEARTBEAT_HZ)
 
+    def on_message(self, name: str, cb) -> None:
+        """Call cb(fields: dict) on MAVSDK's receive thread for every `name` message (MAVLink
+        name, e.g. "SERVO_OUTPUT_RAW") from the autopilot (our system, component 1); for
+        messages MAVSDK has no telemetry stream for. A malformed one is dropped."""
+
+        def hook(m, _ud=None) -> None:
+            if m.system_id != self._target or m.component_id != 1:
+                return
+            try:
+                fields = json.loads(m.fields_json)
+            except ValueError:
+                return
+            cb(fields)
+
+        self._handles.append(self._direct.subscribe_message(name, hook))
+
     def request_message_rate(self, msg_id: int, hz: float, copies: int = 3) -> None:
         """MAV_CMD_SET_MESSAGE_INTERVAL for msg_id at hz, fire and forget (sent `copies` times:
         a lossy link may eat one; an autopilot without the message ignores it)."""

@@ -1,0 +1,236 @@
+"""Shadow mode: PX4 flies, one of our controllers computes beside it, and both are logged.
+
+`offboard fly --shadow [CONTROLLER]`: the vehicle is flown by PX4's own position controller
+(px4-native, position setpoints) while an EHGO controller (default EHGO-RLS-DI) is stepped on
+the same measurement and reference every tracking cycle (offboard.runtime ControlLoop's
+`shadow=` hook). Its commands are never sent; they are logged beside what PX4 applied, so a
+user can check the controller, the airframe file and the gains on the vehicle before giving
+the controller authority.
+
+Why the shadow needs PX4's applied input. The EHGO (3)/(26) steps its observer with the input
+it assumes was applied (u1, tau) and books everything else as disturbance sigma; the laws
+(12), (8)-(9) then cancel sigma. A shadow whose own command is never applied books the
+difference between its command and the vehicle's as sigma, and its next command adds the
+difference again: an integrator with nothing to stop it (the shadow's thrust runs to its
+limits within seconds of a steady position error, tests/unit/test_shadow.py). So each cycle
+its observer is fed what the vehicle really got (EhgoController.update(..., applied=)):
+
+  source MOTORS (AppliedSource 0): SERVO_OUTPUT_RAW, PX4's actuator_outputs (motor commands
+      after its control allocator, saturation included), asked for at 250 Hz (PX4 SITL sends
+      ~250 Hz; its onboard default is 10 Hz). PWM -> motor command u_i in [0, 1] over
+      PX4_PWM_RANGE, rotor force f_i = rotor_max_thrust u_i (thrust linear in the command, as
+      PX4 SIH and THR_MDL_FAC = 0), and (u1, tau) = Mixer.rotors_to_wrench(f) with the
+      airframe's mixer (28), whose rotor order and signs are PX4's quad X (and SIH's).
+      The motor command, not the lagged rotor thrust: the flying controller feeds its own
+      command to the observer the same way (the motor lag is left to sigma in both).
+  source SETPOINT (1): no fresh motor outputs. The collective from ATTITUDE_TARGET (PX4's
+      thrust setpoint |thrust_body|, normalized, times 4 rotor_max_thrust: what PX4 asked
+      its allocator for), the torque inferred from the gyro: tau = I w' + w x I w with w'
+      the backward difference of the measured body rates over the cycle. That torque holds
+      whatever moved the vehicle, disturbance torques included, so the shadow's sigma_Theta
+      reads ~0 and its torque command carries no disturbance rejection: the honest reading
+      is "the rotational law's feedback part". No ATTITUDE_TARGET either: NaN thrust fed
+      would poison the observer, so:
+  source OWN (2): nothing fresh from PX4: the shadow's own command (the flying assumption);
+      its columns wind up and mean nothing beyond this cycle (logged as px4_src = 2).
+PX4's side is logged as it comes: px4_thrust / px4_tau_* from the motors (NaN without
+them), px4_thrust_sp, PX4's attitude setpoint (from the ATTITUDE_TARGET quaternion) and
+PX4's body-rate setpoint (vehicle_rates_setpoint, from mc_att_control).
+The shadow's rates setpoint is the one it would send with --output rates (the rate lookahead
+fitted from the autopilot's MC_*RATE_* as for a flight, offboard.fly).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from enum import IntEnum
+
+import numpy as np
+
+from offboard.airframe import Airframe
+from offboard.allocation import Mixer, Normalizer
+from offboard.control.cascade import quat_to_euler
+from offboard.types import Measurement, Reference
+
+#: the controllers a shadow can run: those whose observer takes the applied input
+#: (EhgoController.update(..., applied=)); DOB-CSMC's observer and the PID's integrators would
+#: wind up the same way and have no such input yet
+SHADOW_CONTROLLERS = ("ehgo-rls-di", "ehgo-fl")
+DEFAULT_SHADOW = "ehgo-rls-di"
+#: PWM of a motor at command 0 and 1, us: PX4 SITL's pwm_out_sim (PWM_SIM_PWM_MIN/MAX_MAGIC;
+#: 900 = disarmed). A real vehicle's are its PWM_MAIN_MINn / MAXn (DShot: 0..1999): not read yet
+PX4_PWM_RANGE = (1000.0, 2000.0)
+ATTITUDE_TARGET_ID = 83
+SERVO_OUTPUT_RAW_ID = 36
+#: rate asked for both streams, Hz (PX4 SITL measured: SERVO_OUTPUT_RAW ~250, ATTITUDE_TARGET
+#: ~125: vehicle_attitude_setpoint comes at the position controller's rate)
+STREAM_HZ = 250.0
+#: a PX4 sample older than this (s) is not what the vehicle applies now
+MAX_AGE = 0.1
+
+SHADOW_COLUMNS = ("sh_thrust", "sh_tau_x", "sh_tau_y", "sh_tau_z", "sh_phi_v", "sh_theta_v",
+                  "sh_psi_v", "sh_p_sp", "sh_q_sp", "sh_r_sp", "sh_sp_thrust",
+                  "sh_sigma_x", "sh_sigma_y", "sh_sigma_z")
+PX4_COLUMNS = ("px4_thrust", "px4_tau_x", "px4_tau_y", "px4_tau_z", "px4_thrust_sp",
+               "px4_phi_sp", "px4_theta_sp", "px4_psi_sp", "px4_p_sp", "px4_q_sp", "px4_r_sp",
+               "px4_src")
+
+
+class AppliedSource(IntEnum):
+    """What fed the shadow's observer this cycle (logged as px4_src)."""
+
+    MOTORS = 0  # thrust and torques from PX4's motor outputs through the mixer
+    SETPOINT = 1  # thrust from ATTITUDE_TARGET, torque inferred from the gyro
+    OWN = 2  # nothing fresh from PX4: the shadow's own command (winds up)
+
+
+_NAN3 = (math.nan, math.nan, math.nan)
+
+
+@dataclass(frozen=True)
+class Applied:
+    """PX4's side of one cycle. thrust N and torque (3,) N m fed to the observer (by
+    `source`); motor_thrust / motor_torque: from the motors (NaN without them); thrust_sp N,
+    attitude_sp (phi, theta, psi) rad, rates_sp (p, q, r) rad/s: ATTITUDE_TARGET (NaN
+    without it)."""
+
+    thrust: float
+    torque: tuple[float, float, float]
+    source: AppliedSource
+    motor_thrust: float = math.nan
+    motor_torque: tuple[float, float, float] = _NAN3
+    thrust_sp: float = math.nan
+    attitude_sp: tuple[float, float, float] = _NAN3
+    rates_sp: tuple[float, float, float] = _NAN3
+
+    def row(self) -> tuple[float, ...]:
+        return (self.motor_thrust, *self.motor_torque, self.thrust_sp, *self.attitude_sp,
+                *self.rates_sp, float(self.source))
+
+
+@dataclass(frozen=True)
+class _Stamped:
+    value: tuple
+    t_arrival: float  # perf_counter, s
+
+
+class Px4Outputs:
+    """PX4's motor outputs and attitude target, from its MAVLink streams (see the module
+    docstring); `__call__(meas)` is the shadow's `applied` source."""
+
+    def __init__(self, airframe: Airframe, pwm_range: tuple[float, float] = PX4_PWM_RANGE,
+                 max_age: float = MAX_AGE) -> None:
+        self.mixer = Mixer(airframe)
+        self.norm = Normalizer(airframe)
+        self.f_max = float(airframe.rotor_max_thrust)
+        self.inertia = np.asarray(airframe.inertia, dtype=float)
+        self.pwm_lo, self.pwm_hi = (float(v) for v in pwm_range)
+        self.max_age = max_age
+        self.motors: _Stamped | None = None  # (u_1..u_4 in [0, 1],)
+        self.target: _Stamped | None = None  # (thrust_n, (phi, theta, psi), (p, q, r))
+        self._prev_w: tuple[float, np.ndarray] | None = None  # (t s, body rates rad/s)
+        self.counts = {"motors": 0, "target": 0}
+
+    def attach(self, link, hz: float = STREAM_HZ) -> Px4Outputs:
+        """Ask the autopilot for both streams at hz and listen to them (MAVSDK's thread)."""
+        link.on_message("SERVO_OUTPUT_RAW", self.on_servo_output_raw)
+        link.on_message("ATTITUDE_TARGET", self.on_attitude_target)
+        link.request_message_rate(SERVO_OUTPUT_RAW_ID, hz)
+        link.request_message_rate(ATTITUDE_TARGET_ID, hz)
+        return self
+
+    def on_servo_output_raw(self, f: dict) -> None:
+        if int(f.get("port", 0)) != 0:
+            return  # port 1 holds outputs 9-16
+        try:
+            pwm = [float(f[f"servo{i}_raw"]) for i in range(1, 5)]
+        except (KeyError, TypeError, ValueError):
+            return
+        span = self.pwm_hi - self.pwm_lo
+        # below the range (900 in SITL: disarmed) the motor is stopped: 0
+        u = tuple(min(max((p - self.pwm_lo) / span, 0.0), 1.0) for p in pwm)
+        self.motors = _Stamped(u, time.perf_counter())
+        self.counts["motors"] += 1
+
+    def on_attitude_target(self, f: dict) -> None:
+        try:
+            q = np.array([float(v) for v in f["q"]])
+            rates = (float(f["body_roll_rate"]), float(f["body_pitch_rate"]),
+                     float(f["body_yaw_rate"]))
+            thrust = float(f["thrust"])
+        except (KeyError, TypeError, ValueError):
+            return
+        att = tuple(float(v) for v in quat_to_euler(q)) if np.linalg.norm(q) > 0.5 else _NAN3
+        self.target = _Stamped((thrust, att, rates), time.perf_counter())
+        self.counts["target"] += 1
+
+    def _fresh(self, s: _Stamped | None, now: float) -> bool:
+        return s is not None and now - s.t_arrival <= self.max_age
+
+    def _gyro_torque(self, meas: Measurement) -> tuple[float, float, float] | None:
+        """I w' + w x I w from the measured body rates (backward difference), N m."""
+        if meas.body_rates is None:
+            return None
+        w = np.asarray(meas.body_rates, dtype=float)
+        prev, self._prev_w = self._prev_w, (float(meas.t), w)
+        if prev is None or not 0.0 < meas.t - prev[0] <= self.max_age:
+            return None
+        Iw = self.inertia * w
+        tau = self.inertia * (w - prev[1]) / (meas.t - prev[0]) + np.cross(w, Iw)
+        return (float(tau[0]), float(tau[1]), float(tau[2]))
+
+    def __call__(self, meas: Measurement) -> Applied | None:
+        """PX4's side now; None when nothing fresh came from PX4 (the shadow feeds its own)."""
+        now = time.perf_counter()
+        gyro = self._gyro_torque(meas)  # every cycle, so the difference spans one cycle
+        extra: dict = {}
+        if self._fresh(self.target, now):
+            thr_n, att, rates = self.target.value
+            extra = {"thrust_sp": self.norm.normalized_to_thrust(thr_n), "attitude_sp": att,
+                     "rates_sp": rates}
+        if self._fresh(self.motors, now):
+            u1, tau = self.mixer.rotors_to_wrench(np.array(self.motors.value) * self.f_max)
+            t3 = (float(tau[0]), float(tau[1]), float(tau[2]))
+            return Applied(u1, t3, AppliedSource.MOTORS, u1, t3, **extra)
+        if extra and gyro is not None:
+            return Applied(extra["thrust_sp"], gyro, AppliedSource.SETPOINT, **extra)
+        return None
+
+
+class Shadow:
+    """A controller stepped beside the flying one, never flown (offboard.runtime's `shadow=`
+    hook). controller: an EhgoController; output: the offboard.output converter it would fly
+    with (its setpoint's thrust is logged); applied: meas -> Applied | None, PX4's side."""
+
+    def __init__(self, controller, output, applied: Callable[[Measurement], Applied | None]
+                 ) -> None:
+        self.controller = controller
+        self.output = output
+        self.applied = applied
+        self.columns: tuple[str, ...] = SHADOW_COLUMNS + PX4_COLUMNS
+        self.sources = {s: 0 for s in AppliedSource}  # cycles per source
+
+    def reset(self, meas: Measurement, ref: Reference) -> None:
+        self.controller.reset(meas, ref)
+
+    def step(self, meas: Measurement, ref: Reference) -> tuple[float, ...]:
+        """One cycle: the shadow's command (its observer fed PX4's applied input) and PX4's
+        side, as one row in `columns` order."""
+        a = self.applied(meas)
+        fed = None if a is None else (a.thrust, a.torque)
+        cmd = self.controller.update(meas, ref, applied=fed)
+        sp = self.output.convert(cmd)
+        self.sources[AppliedSource.OWN if a is None else a.source] += 1
+        sig = cmd.estimates.get("sigma_X", _NAN3)
+        px4 = a.row() if a is not None else (*(math.nan,) * 11, float(AppliedSource.OWN))
+        return (float(cmd.thrust), *(float(v) for v in cmd.torque),
+                *(float(v) for v in cmd.attitude), *(float(v) for v in cmd.body_rates),
+                float(sp[3]), *(float(v) for v in sig), *px4)
+
+    def describe(self) -> str:
+        n = sum(self.sources.values()) or 1
+        return "shadow observer fed by: " + ", ".join(
+            f"{s.name.lower()} {100.0 * c / n:.1f} %" for s, c in self.sources.items())
