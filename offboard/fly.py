@@ -66,6 +66,9 @@ class FlyOptions:
     # after the mission: "hold" (default for a pilot start: the pilot lands) or "land"
     # (default for an auto start); None: the start's default
     at_end: str | None = None
+    # shadow mode (offboard.shadow): this controller runs beside PX4's own (px4-native,
+    # position output), never flown, its commands logged; None: no shadow
+    shadow: str | None = None
 
     def end_action(self) -> str:
         if self.at_end is not None:
@@ -167,6 +170,8 @@ def prepare(opts: FlyOptions):
     except ValueError:
         raise ConfigError(f"--start: expected one of {', '.join(s.value for s in Start)}, got "
                           f"{opts.start!r}") from None
+    if opts.shadow is not None:
+        _check_shadow(opts)
     if opts.at_end not in (None, "hold", "land"):
         raise ConfigError(f"--at-end: expected hold or land, got {opts.at_end!r}")
     # PX4's own controller is fed position setpoints; position setpoints only come from it
@@ -176,9 +181,49 @@ def prepare(opts: FlyOptions):
                           "or rates")
     airframe = load_airframe(opts.airframe)
     mission = load_mission(opts.mission)
-    controller = build_controller(opts.controller, airframe, flight_gains(opts), dt=0.004)
+    # a shadow flight's --gains are the shadow's (px4-native has none)
+    gains = None if opts.shadow is not None else flight_gains(opts)
+    controller = build_controller(opts.controller, airframe, gains, dt=0.004)
     limits = load_safety(opts.safety)
     return airframe, mission, controller, limits
+
+
+def _check_shadow(opts: FlyOptions) -> None:
+    """--shadow: PX4 flies (px4-native, position output), the shadow is an EHGO controller."""
+    from offboard.shadow import SHADOW_CONTROLLERS
+
+    if opts.shadow not in SHADOW_CONTROLLERS:
+        raise ConfigError(f"--shadow: expected one of {', '.join(SHADOW_CONTROLLERS)}, got "
+                          f"{opts.shadow!r}")
+    if opts.controller != "px4-native" or opts.output != "position":
+        raise ConfigError(f"--shadow: PX4's own controller flies a shadow flight (--controller "
+                          f"px4-native --output position, the defaults with --shadow), got "
+                          f"--controller {opts.controller} --output {opts.output}")
+
+
+def shadow_gains(opts: FlyOptions) -> str | None:
+    """The shadow's gains: --gains, else the flying default of its controller."""
+    return flight_gains(FlyOptions(url=opts.url, controller=opts.shadow, gains=opts.gains))
+
+
+async def _build_shadow(opts: FlyOptions, link, airframe, ev):
+    """The shadow (offboard.shadow.Shadow) on this link: its controller with the rate
+    lookahead it would fly with, fed PX4's motor outputs and attitude target."""
+    import dataclasses
+
+    from offboard.control import build_controller
+    from offboard.output import RatesOutput
+    from offboard.shadow import Px4Outputs, Shadow
+
+    as_flown = dataclasses.replace(opts, controller=opts.shadow, output="rates",
+                                   gains=shadow_gains(opts), shadow=None)
+    ctl = build_controller(opts.shadow, airframe, as_flown.gains, dt=0.004)
+    ctl = await _fit_rate_lookahead(as_flown, link, airframe, ctl, ev)
+    src = Px4Outputs(airframe).attach(link)
+    ev(f"shadow: {ctl.name} (gains {as_flown.gains}) computes beside PX4, never flown; its "
+       "observer is fed PX4's motor outputs (SERVO_OUTPUT_RAW) and attitude target "
+       "(ATTITUDE_TARGET), asked for at 250 Hz")
+    return Shadow(ctl, RatesOutput(airframe), src)
 
 
 class Interrupted(Exception):
@@ -311,6 +356,7 @@ async def fly(opts: FlyOptions, on_state=None, events: Events | None = None) -> 
         await link.set_rates(TELEMETRY_HZ)
         ev(f"telemetry: attitude + local position requested at {TELEMETRY_HZ:g} Hz")
         controller = await _fit_rate_lookahead(opts, link, airframe, controller, ev)
+        shadow = None if opts.shadow is None else await _build_shadow(opts, link, airframe, ev)
         await waits(link.position_ok, 20.0, "a healthy local position estimate")
         home = np.array(link.posvel.sample.value.position)
         home_z = float(home[2])
@@ -321,17 +367,21 @@ async def fly(opts: FlyOptions, on_state=None, events: Events | None = None) -> 
             await _wait_for_pilot(link, signals, ev)
 
         extra = ["t_vehicle", *out.columns, "period_ms", "compute_ms", "latency_ms", "phase",
-                 "failsafe"]
+                 "failsafe", *(shadow.columns if shadow is not None else ())]
         meta = {"controller": controller.name, "mission": mission.name, "output": out.name,
                 "airframe": airframe.name, "url": opts.url, "start": opts.start.value,
                 "gains": flight_gains(opts) or "default",
                 "rmse_window": "phase == tracking (offboard active, mission time 0..duration)"}
+        if shadow is not None:
+            meta.update(shadow=shadow.controller.name, shadow_gains=shadow_gains(opts))
         with FlightLog(log_path, extra_columns=extra, meta=meta) as log:
             cl = ControlLoop(link, controller, mission, out, limits, home, log=log,
                              on_event=ev, on_state=on_state,
                              inject_nan_at=opts.inject_nan_at, signals=signals,
-                             place_at_start=True, start=opts.start)
+                             place_at_start=True, start=opts.start, shadow=shadow)
             loop_result = await cl.run()
+        if shadow is not None:
+            ev(f"{shadow.describe()}; PX4 messages received: {shadow.applied.counts}")
             end, failsafe = loop_result.end, loop_result.failsafe
             if signals.name and end is not End.TAKEOVER:
                 end = End.INTERRUPTED
@@ -646,11 +696,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="MAVSDK URL: udpin://0.0.0.0:14540, serial:///dev/ttyAMA0:921600, "
                         "tcpout://HOST:PORT")
     p.add_argument("--mission", required=True, help="mission YAML or bundled name")
-    p.add_argument("--controller", default="ehgo-rls-di", choices=CONTROLLERS)
+    p.add_argument("--controller", default=None, choices=CONTROLLERS,
+                   help="default ehgo-rls-di (px4-native with --shadow)")
     # rates by default: PX4 v1.14+ ignores SET_ACTUATOR_CONTROL_TARGET in offboard
-    p.add_argument("--output", default="rates", choices=OUTPUTS,
+    p.add_argument("--output", default=None, choices=OUTPUTS,
                    help="rates (default): body rates + thrust (current PX4); actuator: "
-                        "normalized torques + thrust (bundled vehicle, PX4 <= 1.13)")
+                        "normalized torques + thrust (bundled vehicle, PX4 <= 1.13); "
+                        "position: PX4's own position controller (px4-native, --shadow)")
     p.add_argument("--timeout", type=float, default=10.0, help="connect timeout, s")
     p.add_argument("--rate-lookahead", choices=("autopilot", "gains"), default="autopilot",
                    help="rates output: body-rate lookahead t_r from the autopilot's MC_*RATE_* "
@@ -664,6 +716,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--at-end", choices=("hold", "land"), default=None,
                    help="after the mission: hold (default with --start pilot) or land "
                         "(default with --start auto)")
+    from offboard.shadow import DEFAULT_SHADOW, SHADOW_CONTROLLERS
+
+    p.add_argument("--shadow", nargs="?", const=DEFAULT_SHADOW, default=None,
+                   choices=SHADOW_CONTROLLERS, metavar="CONTROLLER",
+                   help="shadow flight: PX4's own controller flies (px4-native, position "
+                        "output) while CONTROLLER (default ehgo-rls-di) computes beside it on "
+                        "the same telemetry, never flown; both command streams are logged "
+                        "(offboard report --plot draws them)")
     add_common(p)
 
 
@@ -746,12 +806,15 @@ def run_flight(opts: FlyOptions, dashboard: bool):
 
 
 def run(args) -> int:
-    opts = FlyOptions(url=args.connect, mission=args.mission, controller=args.controller,
-                      output=args.output, airframe=args.airframe, gains=args.gains,
+    shadow = args.shadow
+    controller = args.controller or ("px4-native" if shadow else "ehgo-rls-di")
+    output = args.output or ("position" if shadow else "rates")
+    opts = FlyOptions(url=args.connect, mission=args.mission, controller=controller,
+                      output=output, airframe=args.airframe, gains=args.gains,
                       safety=args.safety, log_dir=args.log_dir, connect_timeout=args.timeout,
                       inject_nan_at=args.inject_nan, tlog=not args.no_tlog,
                       rate_lookahead=args.rate_lookahead, start=Start(args.start),
-                      at_end=args.at_end)
+                      at_end=args.at_end, shadow=shadow)
     dash = use_dashboard(args)
     opts.echo_events = not dash
     note = set_rt_priority(args.rt_priority)

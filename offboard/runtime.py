@@ -247,6 +247,7 @@ class ControlLoop:
         #: and reference, never flown; its `columns` are logged beside the flying controller's
         self.shadow = shadow
         self._shadow_row: tuple[float, ...] | None = None
+        self._shadow_off = False  # the shadow raised once: not stepped again
         self.phase = Phase.WAIT_PILOT if self.start is Start.PILOT else Phase.PRESTREAM
         self.failsafe: str | None = None
         self.takeover: Takeover | None = None
@@ -405,8 +406,8 @@ class ControlLoop:
                 self.controller.reset(meas, ref)
             cmd = self.controller.update(meas, ref)
             if self.shadow is not None:
-                self._shadow_row = self.shadow.step(meas, ref) \
-                    if self.phase is Phase.TRACKING else None
+                self._shadow_row = self._step_shadow(meas, ref) \
+                    if self.phase is Phase.TRACKING and not self._shadow_off else None
             if self.inject_nan_at is not None and self.phase is Phase.TRACKING and \
                     self.t_mission >= self.inject_nan_at:
                 cmd.thrust = math.nan
@@ -446,6 +447,17 @@ class ControlLoop:
             # HEARTBEAT (fly waits for it)
             self.on_event(f"offboard stopped: the autopilot accepted {self.stop_what}")
         return self._result(End.FAILSAFE if self.failsafe else End.COMPLETE, meas)
+
+    def _step_shadow(self, meas: Measurement, ref: Reference) -> tuple[float, ...] | None:
+        """The shadow's row; a shadow that fails is switched off (said once): it must never
+        end the flight the vehicle's own controller is flying."""
+        try:
+            return self.shadow.step(meas, ref)
+        except Exception as e:  # noqa: BLE001 - any bug in the shadow, not the flight's
+            self.on_event(f"shadow failed at mission time {self.t_mission:.2f} s ({e!r}): "
+                          "switched off, its columns are NaN from here; the flight goes on")
+            self._shadow_off = True
+            return None
 
     # ------------------------------------------------------------------ phases
     def _app_in_charge(self) -> bool:

@@ -93,6 +93,9 @@ class Snapshot:
     battery: BatteryReading = BatteryReading(16.2, -1.0, 1.0, 4, BatteryWarning.NONE)
     home_ned: np.ndarray = field(default_factory=lambda: np.zeros(3))
     prearm_ok: bool = True  # arming checks pass (SYS_STATUS pre-arm health bit)
+    #: motor commands in [0, 1], PX4's motor order (rotor_thrust / rotor_max_thrust, before the
+    #: motor lag, as PX4's actuator_outputs); None while disarmed
+    motors: np.ndarray | None = None
 
 
 def ned_to_global(p: np.ndarray) -> tuple[int, int, float]:
@@ -238,6 +241,20 @@ def b_attitude_target(s: Snapshot) -> M.MAVLink_message:
         float(s.thrust_sp))
 
 
+#: SERVO_OUTPUT_RAW as PX4 SITL's pwm_out_sim fills it (PWMSim.hpp, measured on PX4 SITL):
+#: a motor command u in [0, 1] as 1000 + 1000 u us, 900 us while disarmed and on the outputs
+#: with no function (5-16)
+PWM_MIN, PWM_MAX, PWM_DISARMED = 1000, 2000, 900
+
+
+def b_servo_output_raw(s: Snapshot) -> M.MAVLink_message:
+    pwm = [PWM_DISARMED] * 16
+    if s.motors is not None:
+        for i, u in enumerate(s.motors[:4]):
+            pwm[i] = int(round(PWM_MIN + (PWM_MAX - PWM_MIN) * min(max(float(u), 0.0), 1.0)))
+    return M.MAVLink_servo_output_raw_message(_usec(s.t) & 0xFFFFFFFF, 0, *pwm)
+
+
 Builder = Callable[[Snapshot], M.MAVLink_message]
 
 BUILDERS: dict[int, Builder] = {
@@ -255,6 +272,7 @@ BUILDERS: dict[int, Builder] = {
     M.MAVLINK_MSG_ID_HOME_POSITION: b_home_position,
     M.MAVLINK_MSG_ID_ALTITUDE: b_altitude,
     M.MAVLINK_MSG_ID_ATTITUDE_TARGET: b_attitude_target,
+    M.MAVLINK_MSG_ID_SERVO_OUTPUT_RAW: b_servo_output_raw,
 }
 
 # Default rates (Hz) per link, close to PX4's "onboard" (14540) and "normal" (14550) modes.
@@ -263,12 +281,12 @@ DEFAULT_RATES = {
                  "LOCAL_POSITION_NED": 30, "ODOMETRY": 30, "HIGHRES_IMU": 50,
                  "GLOBAL_POSITION_INT": 50, "GPS_RAW_INT": 5, "SYS_STATUS": 5,
                  "EXTENDED_SYS_STATE": 5, "BATTERY_STATUS": 0.5, "HOME_POSITION": 0.5,
-                 "ALTITUDE": 10, "ATTITUDE_TARGET": 10},
+                 "ALTITUDE": 10, "ATTITUDE_TARGET": 10, "SERVO_OUTPUT_RAW": 10},
     "gcs": {"HEARTBEAT": 1, "ATTITUDE": 20, "ATTITUDE_QUATERNION": 10,
             "LOCAL_POSITION_NED": 5, "ODOMETRY": 0, "HIGHRES_IMU": 0,
             "GLOBAL_POSITION_INT": 5, "GPS_RAW_INT": 1, "SYS_STATUS": 1,
             "EXTENDED_SYS_STATE": 1, "BATTERY_STATUS": 0.5, "HOME_POSITION": 0.5,
-            "ALTITUDE": 1, "ATTITUDE_TARGET": 2},
+            "ALTITUDE": 1, "ATTITUDE_TARGET": 2, "SERVO_OUTPUT_RAW": 1},
 }
 
 

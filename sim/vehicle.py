@@ -255,6 +255,7 @@ class Vehicle:
         self.home = np.zeros(3)
         self._prev_vel = np.zeros(3)
         self._accel = np.array([0.0, 0.0, -self.airframe.g])
+        self._motors: np.ndarray | None = None  # motor commands 0..1 of the last step
         self.links: list[Link] = []
         self.tables: dict[str, streams.StreamTable] = {}
         self.timing = TimingStats()
@@ -371,7 +372,7 @@ class Vehicle:
             landed_state=self.landed_state(), system_status=self.system_status(),
             thrust_sp=thrust_sp, q_sp=q_sp, rates_sp=rates_sp, home_ned=self.home_ned(),
             prearm_ok=bool(getattr(self.autopilot, "prearm_ok", lambda t: True)(self.t)),
-            battery=self.autopilot.battery_reading)
+            battery=self.autopilot.battery_reading, motors=self._motors)
 
     def _attitude_target(self) -> tuple[float, np.ndarray, np.ndarray]:
         """(thrust 0..1, q, body rates rad/s) the autopilot aims at, for ATTITUDE_TARGET."""
@@ -391,6 +392,9 @@ class Vehicle:
         state = self._vehicle_state(self._meas)
         cmd = self.autopilot.update(self.t, state)
         self._apply(cmd)
+        rt = cmd if isinstance(cmd, np.ndarray) else getattr(cmd, "rotor_thrust", None)
+        self._motors = None if rt is None or not self.autopilot.armed else \
+            np.asarray(rt, float) / self.airframe.rotor_max_thrust  # SERVO_OUTPUT_RAW
         self.timing.steps += 1  # also invalidates the _truth() cache
         self.t = round(self.t + self.dt, 9)
         self._meas = self.plant.measurement(self.t)
