@@ -175,3 +175,44 @@ def step_plot(curves: dict[str, tuple[np.ndarray, np.ndarray]], path: str | Path
     ax.legend(fontsize=8)
     ax.set_title(title or "step response")
     return _save(plt, fig, path)
+
+
+def shadow_figure(data: dict, path: str | Path, title: str = "") -> Path:
+    """A shadow flight (offboard.shadow): the tracking PX4 flew, and the shadow's commands
+    beside PX4's: collective thrust (shadow; PX4's motors and its setpoint), the body-rate
+    setpoints p, q, r (shadow; PX4's mc_att_control), and the torques (shadow; PX4's motors).
+    `data`: read_log() of its flight.csv; the tracking window only."""
+    plt = _pyplot()
+    sel = data["phase"] == "tracking" if "phase" in data else np.asarray(data["t"]) >= 0
+    t = data["t"][sel]
+    fig, axs = plt.subplots(3, 2, figsize=(13, 9), sharex=True)
+    a = axs[0, 0]
+    for i, k in enumerate(_AX):
+        a.plot(t, data[k][sel] - data[k + "r"][sel], color=_COLORS[i], lw=1.0, label=f"e_{k}")
+    a.set_title("(a) tracking error of the flight PX4 flew (m)")
+    a.legend(fontsize=7, ncol=3)
+    a = axs[0, 1]
+    a.plot(t, data["px4_thrust"][sel], color="k", lw=1.0, label="PX4 applied (motors)")
+    a.plot(t, data["px4_thrust_sp"][sel], color="grey", ls=":", lw=1.0, label="PX4 setpoint")
+    a.plot(t, data["sh_thrust"][sel], color="tab:red", lw=1.0, label="shadow")
+    _limits(a, np.concatenate([data["px4_thrust"][sel], data["sh_thrust"][sel]]), 0.2)
+    a.set_title("(b) collective thrust u1 (N)")
+    a.legend(fontsize=7)
+    for j, (k, name) in enumerate((("p", "roll"), ("q", "pitch"), ("r", "yaw"))):
+        a = axs.ravel()[2 + j]
+        a.plot(t, data[f"px4_{k}_sp"][sel], color="k", lw=0.9, label="PX4 setpoint")
+        a.plot(t, data[f"sh_{k}_sp"][sel], color="tab:red", lw=0.9, label="shadow")
+        a.set_title(f"({'cde'[j]}) {name}-rate setpoint {k} (rad/s)")
+        a.legend(fontsize=7)
+    a = axs[2, 1]
+    for i, k in enumerate(("tau_x", "tau_y", "tau_z")):
+        a.plot(t, data["px4_" + k][sel], color=_COLORS[i], lw=0.9, label=f"PX4 {k}")
+        a.plot(t, data["sh_" + k][sel], color=_COLORS[i], ls="--", lw=0.9, label=f"shadow {k}")
+    a.set_title("(f) torques (N m): PX4 applied solid, shadow dashed")
+    a.legend(fontsize=7, ncol=3)
+    for a in axs.ravel():
+        a.grid(alpha=0.3)
+    for a in axs[-1]:
+        a.set_xlabel("mission time (s)")
+    fig.suptitle(title or "shadow flight: the shadow's commands beside PX4's")
+    return _save(plt, fig, path)

@@ -234,3 +234,74 @@ class Shadow:
         n = sum(self.sources.values()) or 1
         return "shadow observer fed by: " + ", ".join(
             f"{s.name.lower()} {100.0 * c / n:.1f} %" for s, c in self.sources.items())
+
+
+# ---------------------------------------------------------------------- the log, afterwards
+def is_shadow_log(data: dict) -> bool:
+    return "sh_thrust" in data and "px4_thrust" in data
+
+
+def _blocks(seg: np.ndarray) -> list[tuple[int, int]]:
+    """Contiguous runs [i0, i1) of equal segment names."""
+    if seg.size == 0:
+        return []
+    cut = np.flatnonzero(seg[1:] != seg[:-1]) + 1
+    edges = [0, *cut.tolist(), seg.size]
+    return list(zip(edges[:-1], edges[1:], strict=True))
+
+
+def compare_log(data: dict) -> dict:
+    """The shadow beside PX4 over the tracking window, per mission segment (contiguous runs of
+    the segment column): mean thrust N (shadow, PX4's motors, PX4's setpoint) and the shadow's
+    difference to PX4's motors in %, rms body-rate setpoints rad/s (shadow, PX4) and rms of
+    their difference; and what fed the shadow's observer (share of cycles per AppliedSource)."""
+    tr = data["phase"] == "tracking" if "phase" in data else np.asarray(data["t"]) >= 0
+    idx = np.flatnonzero(tr)
+    src = data["px4_src"][idx]
+    out: dict = {"sources": {s.name.lower(): round(float(np.mean(src == s)), 4) if idx.size
+                             else 0.0 for s in AppliedSource}, "segments": []}
+
+    def mean(c, sel):
+        v = data[c][sel]
+        v = v[np.isfinite(v)]
+        return round(float(v.mean()), 4) if v.size else math.nan
+
+    def rms(v):
+        v = v[np.isfinite(v)]
+        return round(float(np.sqrt(np.mean(v * v))), 4) if v.size else math.nan
+
+    for i0, i1 in _blocks(data["segment"][idx]):
+        sel = idx[i0:i1]
+        th_s, th_p = mean("sh_thrust", sel), mean("px4_thrust", sel)
+        row = {"segment": str(data["segment"][sel[0]]), "t0": round(float(data["t"][sel[0]]), 2),
+               "t1": round(float(data["t"][sel[-1]]), 2), "cycles": int(sel.size),
+               "thrust_shadow": th_s, "thrust_px4": th_p,
+               "thrust_px4_sp": mean("px4_thrust_sp", sel),
+               "thrust_diff_pct": round(100.0 * (th_s - th_p) / th_p, 2) if th_p else math.nan}
+        for a in "pqr":
+            s, p = data[f"sh_{a}_sp"][sel], data[f"px4_{a}_sp"][sel]
+            row[f"{a}_rms_shadow"], row[f"{a}_rms_px4"] = rms(s), rms(p)
+            row[f"{a}_rms_diff"] = rms(s - p)
+        out["segments"].append(row)
+    return out
+
+
+def print_comparison(cmp: dict, console=None) -> None:
+    """compare_log() as one table."""
+    from rich.console import Console
+    from rich.table import Table
+
+    con = console or Console()
+    t = Table(title="shadow vs PX4 (tracking window)")
+    for c in ("segment", "t s", "thrust N shadow / PX4 (diff)", "p rad/s shadow / PX4 (rms diff)",
+              "q", "r"):
+        t.add_column(c, justify="right" if c != "segment" else "left")
+    for r in cmp["segments"]:
+        t.add_row(r["segment"], f"{r['t0']:.1f}-{r['t1']:.1f}",
+                  f"{r['thrust_shadow']:.3f} / {r['thrust_px4']:.3f} "
+                  f"({r['thrust_diff_pct']:+.1f} %)",
+                  *(f"{r[a + '_rms_shadow']:.3f} / {r[a + '_rms_px4']:.3f} "
+                    f"({r[a + '_rms_diff']:.3f})" for a in "pqr"))
+    con.print(t)
+    con.print("shadow observer fed by: " + ", ".join(
+        f"{k} {100 * v:.1f} %" for k, v in cmp["sources"].items()))
