@@ -180,12 +180,14 @@ def step_plot(curves: dict[str, tuple[np.ndarray, np.ndarray]], path: str | Path
 def shadow_figure(data: dict, path: str | Path, title: str = "") -> Path:
     """A shadow flight (offboard.shadow): the tracking PX4 flew, and the shadow's commands
     beside PX4's: collective thrust (shadow; PX4's motors and its setpoint), the body-rate
-    setpoints p, q, r (shadow; PX4's mc_att_control), and the torques (shadow; PX4's motors).
+    setpoints p, q, r (shadow; PX4's mc_att_control), the torques (shadow; PX4's motors), the
+    roll/pitch attitude setpoints (shadow's phi_v, theta_v of (12); PX4's), and the shadow's
+    sigma_X.
     `data`: read_log() of its flight.csv; the tracking window only."""
     plt = _pyplot()
     sel = data["phase"] == "tracking" if "phase" in data else np.asarray(data["t"]) >= 0
     t = data["t"][sel]
-    fig, axs = plt.subplots(3, 2, figsize=(13, 9), sharex=True)
+    fig, axs = plt.subplots(4, 2, figsize=(13, 11.5), sharex=True)
     a = axs[0, 0]
     for i, k in enumerate(_AX):
         a.plot(t, data[k][sel] - data[k + "r"][sel], color=_COLORS[i], lw=1.0, label=f"e_{k}")
@@ -209,6 +211,17 @@ def shadow_figure(data: dict, path: str | Path, title: str = "") -> Path:
         a.plot(t, data["px4_" + k][sel], color=_COLORS[i], lw=0.9, label=f"PX4 {k}")
         a.plot(t, data["sh_" + k][sel], color=_COLORS[i], ls="--", lw=0.9, label=f"shadow {k}")
     a.set_title("(f) torques (N m): PX4 applied solid, shadow dashed")
+    a.legend(fontsize=7, ncol=3)
+    a = axs[3, 0]
+    for i, (k, s) in enumerate((("phi", "phi_v"), ("theta", "theta_v"))):
+        a.plot(t, data[f"px4_{k}_sp"][sel], color=_COLORS[i], lw=0.9, label=f"PX4 {k}_sp")
+        a.plot(t, data[f"sh_{s}"][sel], color=_COLORS[i], ls="--", lw=0.9, label=f"shadow {s}")
+    a.set_title("(g) attitude setpoints (rad): PX4 solid, shadow dashed")
+    a.legend(fontsize=7, ncol=2)
+    a = axs[3, 1]
+    for i, k in enumerate(_AX):
+        a.plot(t, data[f"sh_sigma_{k}"][sel], color=_COLORS[i], lw=0.9, label=f"sigma_{k}")
+    a.set_title("(h) shadow sigma_X (m/s^2): bounded, not wound up")
     a.legend(fontsize=7, ncol=3)
     for a in axs.ravel():
         a.grid(alpha=0.3)

@@ -254,7 +254,8 @@ def compare_log(data: dict) -> dict:
     """The shadow beside PX4 over the tracking window, per mission segment (contiguous runs of
     the segment column): mean thrust N (shadow, PX4's motors, PX4's setpoint) and the shadow's
     difference to PX4's motors in %, rms body-rate setpoints rad/s (shadow, PX4) and rms of
-    their difference; and what fed the shadow's observer (share of cycles per AppliedSource)."""
+    their difference, rms difference of the roll / pitch attitude setpoints rad; and what fed
+    the shadow's observer (share of cycles per AppliedSource)."""
     tr = data["phase"] == "tracking" if "phase" in data else np.asarray(data["t"]) >= 0
     idx = np.flatnonzero(tr)
     src = data["px4_src"][idx]
@@ -282,6 +283,8 @@ def compare_log(data: dict) -> dict:
             s, p = data[f"sh_{a}_sp"][sel], data[f"px4_{a}_sp"][sel]
             row[f"{a}_rms_shadow"], row[f"{a}_rms_px4"] = rms(s), rms(p)
             row[f"{a}_rms_diff"] = rms(s - p)
+        for a, v in (("phi", "phi_v"), ("theta", "theta_v")):  # the outer loops' attitude
+            row[f"{a}_sp_rms_diff"] = rms(data[f"sh_{v}"][sel] - data[f"px4_{a}_sp"][sel])
         out["segments"].append(row)
     return out
 
@@ -294,14 +297,15 @@ def print_comparison(cmp: dict, console=None) -> None:
     con = console or Console()
     t = Table(title="shadow vs PX4 (tracking window)")
     for c in ("segment", "t s", "thrust N shadow / PX4 (diff)", "p rad/s shadow / PX4 (rms diff)",
-              "q", "r"):
+              "q", "r", "phi, theta sp rms diff rad"):
         t.add_column(c, justify="right" if c != "segment" else "left")
     for r in cmp["segments"]:
         t.add_row(r["segment"], f"{r['t0']:.1f}-{r['t1']:.1f}",
                   f"{r['thrust_shadow']:.3f} / {r['thrust_px4']:.3f} "
                   f"({r['thrust_diff_pct']:+.1f} %)",
                   *(f"{r[a + '_rms_shadow']:.3f} / {r[a + '_rms_px4']:.3f} "
-                    f"({r[a + '_rms_diff']:.3f})" for a in "pqr"))
+                    f"({r[a + '_rms_diff']:.3f})" for a in "pqr"),
+                  f"{r['phi_sp_rms_diff']:.3f}, {r['theta_sp_rms_diff']:.3f}")
     con.print(t)
     con.print("shadow observer fed by: " + ", ".join(
         f"{k} {100 * v:.1f} %" for k, v in cmp["sources"].items()))
