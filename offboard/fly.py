@@ -213,16 +213,17 @@ async def _build_shadow(opts: FlyOptions, link, airframe, ev):
 
     from offboard.control import build_controller
     from offboard.output import RatesOutput
-    from offboard.shadow import Px4Outputs, Shadow
+    from offboard.shadow import Px4Outputs, Shadow, motor_outputs
 
     as_flown = dataclasses.replace(opts, controller=opts.shadow, output="rates",
                                    gains=shadow_gains(opts), shadow=None)
     ctl = build_controller(opts.shadow, airframe, as_flown.gains, dt=0.004)
     ctl = await _fit_rate_lookahead(as_flown, link, airframe, ctl, ev)
-    src = Px4Outputs(airframe).attach(link)
+    channels, ranges, note = await motor_outputs(link)
+    src = Px4Outputs(airframe, channels, ranges).attach(link)
     ev(f"shadow: {ctl.name} (gains {as_flown.gains}) computes beside PX4, never flown; its "
        "observer is fed PX4's motor outputs (SERVO_OUTPUT_RAW) and attitude target "
-       "(ATTITUDE_TARGET), asked for at 250 Hz")
+       f"(ATTITUDE_TARGET), asked for at 250 Hz; {note}")
     return Shadow(ctl, RatesOutput(airframe), src)
 
 

@@ -60,9 +60,13 @@ from offboard.types import Measurement, Reference
 #: wind up the same way and have no such input yet
 SHADOW_CONTROLLERS = ("ehgo-rls-di", "ehgo-fl")
 DEFAULT_SHADOW = "ehgo-rls-di"
-#: PWM of a motor at command 0 and 1, us: PX4 SITL's pwm_out_sim (PWM_SIM_PWM_MIN/MAX_MAGIC;
-#: 900 = disarmed). A real vehicle's are its PWM_MAIN_MINn / MAXn (DShot: 0..1999): not read yet
+#: PWM of a motor at command 0 and 1, us, where the autopilot has no PWM_MAIN_MINn / MAXn: PX4
+#: SITL's pwm_out_sim (PWM_SIM_PWM_MIN/MAX_MAGIC, 900 = disarmed; it has only PWM_MAIN_FUNCn),
+#: and PX4's defaults of PWM_MAIN_MINn / MAXn. DShot outputs (DSHOT_*) are not handled
 PX4_PWM_RANGE = (1000.0, 2000.0)
+#: PX4 output function of motor 1 (PWM_MAIN_FUNCn = 101..104 for motors 1..4)
+MOTOR1_FUNCTION = 101
+N_CHANNELS = 8  # PWM_MAIN channels searched for the motors
 ATTITUDE_TARGET_ID = 83
 SERVO_OUTPUT_RAW_ID = 36
 #: rate asked for both streams, Hz (PX4 SITL measured: SERVO_OUTPUT_RAW ~250, ATTITUDE_TARGET
@@ -121,13 +125,17 @@ class Px4Outputs:
     """PX4's motor outputs and attitude target, from its MAVLink streams (see the module
     docstring); `__call__(meas)` is the shadow's `applied` source."""
 
-    def __init__(self, airframe: Airframe, pwm_range: tuple[float, float] = PX4_PWM_RANGE,
+    def __init__(self, airframe: Airframe, channels: tuple[int, ...] = (1, 2, 3, 4),
+                 ranges: tuple[tuple[float, float], ...] = (PX4_PWM_RANGE,) * 4,
                  max_age: float = MAX_AGE) -> None:
+        """channels: the SERVO_OUTPUT_RAW channel (1-16) of motors 1..4; ranges: their PWM
+        (us) at command 0 and 1 (see motor_outputs())."""
         self.mixer = Mixer(airframe)
         self.norm = Normalizer(airframe)
         self.f_max = float(airframe.rotor_max_thrust)
         self.inertia = np.asarray(airframe.inertia, dtype=float)
-        self.pwm_lo, self.pwm_hi = (float(v) for v in pwm_range)
+        self.keys = tuple(f"servo{c}_raw" for c in channels)
+        self.ranges = tuple((float(lo), float(hi) - float(lo)) for lo, hi in ranges)
         self.max_age = max_age
         self.motors: _Stamped | None = None  # (u_1..u_4 in [0, 1],)
         self.target: _Stamped | None = None  # (thrust_n, (phi, theta, psi), (p, q, r))
@@ -146,12 +154,12 @@ class Px4Outputs:
         if int(f.get("port", 0)) != 0:
             return  # port 1 holds outputs 9-16
         try:
-            pwm = [float(f[f"servo{i}_raw"]) for i in range(1, 5)]
+            pwm = [float(f[k]) for k in self.keys]
         except (KeyError, TypeError, ValueError):
             return
-        span = self.pwm_hi - self.pwm_lo
         # below the range (900 in SITL: disarmed) the motor is stopped: 0
-        u = tuple(min(max((p - self.pwm_lo) / span, 0.0), 1.0) for p in pwm)
+        u = tuple(min(max((p - lo) / span, 0.0), 1.0)
+                  for p, (lo, span) in zip(pwm, self.ranges, strict=True))
         self.motors = _Stamped(u, time.perf_counter())
         self.counts["motors"] += 1
 
@@ -198,6 +206,30 @@ class Px4Outputs:
         if extra and gyro is not None:
             return Applied(extra["thrust_sp"], gyro, AppliedSource.SETPOINT, **extra)
         return None
+
+
+async def motor_outputs(link) -> tuple[tuple[int, ...], tuple[tuple[float, float], ...], str]:
+    """Where the motors are in SERVO_OUTPUT_RAW and their PWM range, from the autopilot's
+    PWM_MAIN_FUNCn (101..104: motors 1..4) and PWM_MAIN_MINn / MAXn; channels 1-4 and
+    PX4_PWM_RANGE where those are missing. Returns (channels, ranges, a one-line note)."""
+    names = [f"PWM_MAIN_FUNC{i}" for i in range(1, N_CHANNELS + 1)]
+    funcs = await link.get_params(names)
+    chan = {int(v) - MOTOR1_FUNCTION: int(n.removeprefix("PWM_MAIN_FUNC"))
+            for n, v in funcs.items() if MOTOR1_FUNCTION <= int(v) < MOTOR1_FUNCTION + 4}
+    if sorted(chan) != [0, 1, 2, 3]:
+        channels, note = (1, 2, 3, 4), "motors 1-4 on outputs 1-4 (no PWM_MAIN_FUNCn says)"
+    else:
+        channels = tuple(chan[k] for k in range(4))
+        note = f"motors 1-4 on outputs {channels} (PWM_MAIN_FUNCn)"
+    lim = await link.get_params([f"PWM_MAIN_{k}{c}" for c in channels for k in ("MIN", "MAX")])
+    if all(f"PWM_MAIN_MIN{c}" in lim and f"PWM_MAIN_MAX{c}" in lim for c in channels):
+        ranges = tuple((lim[f"PWM_MAIN_MIN{c}"], lim[f"PWM_MAIN_MAX{c}"]) for c in channels)
+        note += f", PWM {ranges} us (PWM_MAIN_MIN/MAXn)"
+    else:
+        ranges = (PX4_PWM_RANGE,) * 4
+        note += (f", PWM {PX4_PWM_RANGE[0]:g}-{PX4_PWM_RANGE[1]:g} us (no PWM_MAIN_MIN/MAXn: "
+                 "PX4 SITL's pwm_out_sim)")
+    return channels, ranges, note
 
 
 class Shadow:

@@ -39,11 +39,16 @@ def _fly(seconds: float = 20.0):
                  lambda meas: applied["now"])
     own = Shadow(build_controller("ehgo-rls-di", af, "px4_sih", dt=DT), RatesOutput(af),
                  lambda meas: None)
+    # without motor outputs: PX4's thrust setpoint and the torque the gyro shows
+    target = Px4Outputs(af)
+    gyro = Shadow(build_controller("ehgo-rls-di", af, "px4_sih", dt=DT), RatesOutput(af),
+                  target)
     meas = plant.measurement(0.0)
     flying.reset(meas, ref_fly)
     fed.reset(meas, ref)
     own.reset(meas, ref)
-    rows_fed, rows_own, u_fly = [], [], []
+    gyro.reset(meas, ref)
+    rows_fed, rows_own, rows_gyro, u_fly = [], [], [], []
     for k in range(int(seconds / DT)):
         t = k * DT
         meas = plant.measurement(t)
@@ -52,13 +57,17 @@ def _fly(seconds: float = 20.0):
         applied["now"] = Applied(cmd.thrust, tau, AppliedSource.MOTORS, cmd.thrust, tau)
         rows_fed.append(fed.step(meas, ref))
         rows_own.append(own.step(meas, ref))
+        target.on_attitude_target({"q": [1.0, 0.0, 0.0, 0.0], "body_roll_rate": 0.0,
+                                   "body_pitch_rate": 0.0, "body_yaw_rate": 0.0,
+                                   "thrust": cmd.thrust / (4 * af.rotor_max_thrust)})
+        rows_gyro.append(gyro.step(meas, ref))
         u_fly.append(cmd.thrust)
         plant.step(t, DT, thrust=cmd.thrust, torque=cmd.torque, max_substep=0.001)
-    return af, np.array(rows_fed), np.array(rows_own), np.array(u_fly)
+    return af, np.array(rows_fed), np.array(rows_own), np.array(u_fly), np.array(rows_gyro)
 
 
 def test_shadow_fed_applied_input_does_not_wind_up():
-    af, fed, own, u_fly = _fly()
+    af, fed, own, u_fly, gyro = _fly()
     cols = Shadow(None, None, None).columns
     th, sz = cols.index("sh_thrust"), cols.index("sh_sigma_z")
     hover = af.mass * af.g
@@ -79,6 +88,12 @@ def test_shadow_fed_applied_input_does_not_wind_up():
     assert np.mean(own[late, sz]) < -5.0
     assert np.mean(own[late, ty]) > 0.99 * 1.962 > 2 * np.mean(fed[late, ty])
     assert np.mean(own[late, tv]) > 0.78 > 2 * np.mean(fed[late, tv])
+    # the fallback without motor outputs (thrust setpoint, gyro torque) does not wind up either:
+    # same thrust and attitude setpoint as fed the motors (measured 7.789 N, 0.313 rad)
+    src = cols.index("px4_src")
+    assert np.all(gyro[1:, src] == AppliedSource.SETPOINT)
+    assert abs(np.mean(gyro[late, th]) - want) < 0.05 * want, np.mean(gyro[late, th])
+    assert abs(np.mean(gyro[late, tv]) - np.mean(fed[late, tv])) < 0.02
 
 
 def test_px4_outputs_motors_through_the_mixer():
