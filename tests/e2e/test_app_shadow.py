@@ -104,15 +104,17 @@ def test_shadow_flight_on_px4_sitl(px4, tmp_path):
     tr = d["phase"] == "tracking"
     # PX4's applied thrust from its motors through the px4_sih mixer is PX4's own thrust
     # setpoint (measured within 0.1 %) and the airframe's weight in the holds (m g = 9.81 N;
-    # measured 9.99 and 9.85 N): the airframe file agrees with the vehicle
+    # measured 9.77-9.99 N in three flights): the airframe file agrees with the vehicle
     ok = tr & np.isfinite(d["px4_thrust"]) & np.isfinite(d["px4_thrust_sp"])
     assert abs(np.mean(d["px4_thrust"][ok] - d["px4_thrust_sp"][ok])) < 0.01 * 9.81
     for s in holds:
         assert abs(s["thrust_px4"] - 9.81) < 0.05 * 9.81, cmp
-        # the shadow's thrust is PX4's hover thrust plus its own feedback on the 0.1-0.3 m and
-        # 0.1-0.3 m/s PX4 wanders off the held point (measured +19.4 % and +7.5 % under a load
-        # average of 6): within 30 %; fed its own command it runs to the 2.8 N min-lift floor
-        # or the 20 N limit (tests/unit/test_shadow.py)
+        # the shadow's thrust is PX4's hover thrust plus its own feedback on the 0.1-0.5 m and
+        # 0.1-0.3 m/s PX4 wanders off the held point (its stiffer gains tilt 0.1-0.45 rad rms
+        # more than PX4, and 1 / cos(tilt) more thrust; measured in the two holds of three
+        # flights, load average 5-9: +19.4 / +7.5, +13.1 / -1.7, +16.7 / +7.1 %): within 30 %;
+        # fed its own command it runs to the 2.8 N min-lift floor or the 20 N limit
+        # (tests/unit/test_shadow.py)
         assert abs(s["thrust_diff_pct"]) < 30.0, cmp
     # the shadow's disturbance estimate stays noise around zero (measured |mean| <= 0.1,
     # |max| 1.4 m/s^2 in x while moving); wound up it sits at several m/s^2 (offline: -7)
