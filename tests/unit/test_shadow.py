@@ -9,9 +9,11 @@ assumption)."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
+import pytest
 
 from offboard.airframe import load_airframe
 from offboard.allocation import Mixer
@@ -125,3 +127,23 @@ def test_px4_outputs_motors_through_the_mixer():
     assert math.isnan(b.motor_thrust)
     src.target = None
     assert src(meas) is None  # nothing from PX4: the shadow feeds its own command
+
+
+def test_bundled_vehicle_servo_output_raw_as_px4_sitl():
+    """sim/streams.py: motor commands as PX4 SITL's pwm_out_sim sends them (1000 + 1000 u us,
+    900 disarmed and on outputs 5-16), read back by Px4Outputs to the same wrench."""
+    from sim import streams
+
+    snap = streams.Snapshot(
+        t=1.0, position=np.zeros(3), velocity=np.zeros(3), quaternion=np.array([1.0, 0, 0, 0]),
+        euler=np.zeros(3), body_rates=np.zeros(3), accel=np.zeros(3), armed=True,
+        mode="OFFBOARD", landed_state=2, system_status=4,
+        motors=np.array([0.515, 0.476, 0.467, 0.521]))
+    m = streams.b_servo_output_raw(snap)
+    assert (m.servo1_raw, m.servo2_raw, m.servo3_raw, m.servo4_raw) == (1515, 1476, 1467, 1521)
+    assert m.servo5_raw == m.servo16_raw == 900 and m.port == 0
+    src = Px4Outputs(load_airframe("px4_sih"))
+    src.on_servo_output_raw(m.to_dict())
+    assert src.motors.value == pytest.approx((0.515, 0.476, 0.467, 0.521))
+    disarmed = streams.b_servo_output_raw(dataclasses.replace(snap, motors=None))
+    assert disarmed.servo1_raw == 900
