@@ -143,3 +143,33 @@ def test_shadow_cli_refusal_is_one_line(tmp_path):
     assert out.returncode == 2
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and "--shadow: PX4's own controller flies" in lines[0], out.stderr
+
+
+@pytest.mark.slow
+def test_a_failing_shadow_never_ends_the_flight(tmp_path, monkeypatch):
+    """A shadow that raises is switched off with an event; PX4's flight goes on to the end."""
+    from app_support import short_line_mission
+
+    from offboard.shadow import Shadow
+
+    real, calls = Shadow.step, {"n": 0}
+
+    def step(self, meas, ref):
+        calls["n"] += 1
+        if calls["n"] > 200:
+            raise ZeroDivisionError("injected")
+        return real(self, meas, ref)
+
+    monkeypatch.setattr(Shadow, "step", step)
+    with vehicle() as ep:
+        res = fly_against(ep, tmp_path, mission=str(short_line_mission(tmp_path)),
+                          controller="px4-native", output="position", shadow="ehgo-rls-di")
+    assert res.end == "complete" and res.failsafe is None, res.failsafe
+    events = (tmp_path / "run" / "events.txt").read_text()
+    assert events.count("shadow failed at mission time") == 1, events
+    assert "ZeroDivisionError('injected')" in events
+    d = assert_log_intact(res.log)
+    tr = np.flatnonzero(d["phase"] == "tracking")
+    assert np.all(np.isfinite(d["sh_thrust"][tr[:150]]))
+    assert np.all(np.isnan(d["sh_thrust"][tr[250:]]))
+    assert calls["n"] == 201  # never stepped again
