@@ -381,11 +381,11 @@ async def fly(opts: FlyOptions, on_state=None, events: Events | None = None) -> 
                              inject_nan_at=opts.inject_nan_at, signals=signals,
                              place_at_start=True, start=opts.start, shadow=shadow)
             loop_result = await cl.run()
-        if shadow is not None:
-            ev(f"{shadow.describe()}; PX4 messages received: {shadow.applied.counts}")
             end, failsafe = loop_result.end, loop_result.failsafe
             if signals.name and end is not End.TAKEOVER:
                 end = End.INTERRUPTED
+        if shadow is not None:
+            ev(f"{shadow.describe()}; PX4 messages received: {shadow.applied.counts}")
         await _after_loop(link, opts, limits, end, ev, home_z)
     except Interrupted as e:
         # Ctrl-C / SIGTERM before offboard: land and disarm what the app itself took off
