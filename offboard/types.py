@@ -42,10 +42,22 @@ class Measurement:
             self.body_rates = _vec3(self.body_rates)
 
 
+@dataclass(frozen=True)
+class Excitation:
+    """An identification input added to the controller's command: body_rates (p, q, r) rad/s
+    added to the body-rate setpoint (as the torque I omega / t_r it asks of the autopilot's
+    rate loop, so the actuator output carries it too), thrust a fraction of the commanded
+    collective thrust added to it (0.2: 20 % more)."""
+
+    body_rates: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    thrust: float = 0.0
+
+
 @dataclass
 class Reference:
     """Desired trajectory at one instant. position m, velocity m/s, acceleration m/s^2 (NED);
-    yaw rad, yaw_rate rad/s, yaw_accel rad/s^2."""
+    yaw rad, yaw_rate rad/s, yaw_accel rad/s^2. excitation: None, or an Excitation an
+    identification segment superposes on the controller's command (offboard.control.base)."""
 
     position: np.ndarray
     velocity: np.ndarray = field(default_factory=lambda: np.zeros(3))
@@ -53,6 +65,7 @@ class Reference:
     yaw: float = 0.0
     yaw_rate: float = 0.0
     yaw_accel: float = 0.0
+    excitation: Excitation | None = None
 
     def __post_init__(self) -> None:
         self.position = _vec3(self.position)

@@ -34,7 +34,7 @@ from offboard.control.gains import Gains, check_discrete
 from offboard.control.timing import MAX_STEP_PERIODS, sample_interval
 from offboard.control.translational import invert
 from offboard.model import b_d, body_rates, euler_rates, f_theta1, rate_setpoint
-from offboard.types import Command, Measurement, Reference
+from offboard.types import Command, Excitation, Measurement, Reference
 
 _TWO_PI = 2.0 * math.pi
 
@@ -200,6 +200,18 @@ class EhgoController:
             est.update(self._extra_estimates(flat[27:]))
         return Command(float(u1), flat[18:21], flat[21:24], flat[24:27], est)
 
+    def _excite(self, u1: float, tau, exc: Excitation) -> tuple[float, tuple[float, ...]]:
+        """An identification segment's excitation added to the command (u1 N, tau N m): the
+        body-rate offset as the torque I dw / t_r, which the rates output turns back into
+        exactly dw on omega_sp (and the actuator output sends as torque), the thrust offset
+        as a fraction of u1. The observer is stepped with the excited command, so it does not
+        book the excitation as disturbance. An axis with t_r = 0 has no torque equivalent
+        and is not excited."""
+        tr = self.gains.rate_lookahead
+        out = tuple(t + (i * w / r if r > 0 else 0.0)
+                    for t, i, w, r in zip(tau, self.inertia, exc.body_rates, tr, strict=True))
+        return u1 * (1.0 + exc.thrust), out
+
     # ------------------------------------------------------------ Controller API
     def reset(self, meas: Measurement, ref: Reference) -> None:
         """Initialise the observer (from gains.initial if the file has it, e.g. Section 5,
@@ -236,6 +248,8 @@ class EhgoController:
         q1, q2, s = obs.q1, obs.q2, obs.s
         u1, phv, thv, psi_r, a, B, ang = self._laws(y, q1, q2, s, ref)
         tau = self._clamp(self._torque_discrete(a, B, ang, h))
+        if ref.excitation is not None:
+            u1, tau = self._excite(u1, tau, ref.excitation)
         cmd = self._command(u1, tau, phv, thv, psi_r, q1, q2, s, self._rot_state())
         obs.step(h, y, yd, u1, tau)
         return cmd

@@ -31,6 +31,11 @@ Segment keys (all positions in the mission frame, m; angles rad, a number or "pi
   figure_eight: length, width (default length / 2), period, heading (axis from north, 0),
             center (default: the start, which is then the crossing point at phase 0), phase,
             clock, yaw (angle | tangent)
+  excite:   axis (roll | pitch | yaw | thrust), amplitude (rad/s of body rate, or a fraction of
+            the thrust), width (s, each half of a doublet, 0.15), count (doublets, 3), gap (s of
+            rest after each, 1.0), position (default: where the previous segment ended); no
+            duration (it is count (2 width + gap)). Holds position while it excites
+            (offboard.mission.segments.Excite; flown for offboard identify).
   sinusoid: amplitude, frequency (rad/s, default 1), phase (per axis; 3 numbers or one),
             offset (default: placed so that the segment starts at the previous end), clock
 `clock: mission` evaluates the formula with mission time t instead of the segment's own time
@@ -50,7 +55,9 @@ from typing import Any
 
 from offboard.config import MISSIONS_DIR, ConfigError, Section, resolve
 from offboard.mission.segments import (
+    EXCITE_AXES,
     Circle,
+    Excite,
     FigureEight,
     Hold,
     Line,
@@ -61,7 +68,8 @@ from offboard.mission.segments import (
 )
 from offboard.mission.sequencer import BuildContext, Mission, MissionSpec
 
-SEGMENT_TYPES = ("takeoff", "hold", "line", "circle", "figure_eight", "sinusoid", "land")
+SEGMENT_TYPES = ("takeoff", "hold", "line", "circle", "figure_eight", "sinusoid", "land",
+                 "excite")
 _ALIASES = {"figure-eight": "figure_eight", "figure8": "figure_eight"}
 FRAMES = ("relative", "absolute")
 JOINS = ("smooth", "exact")
@@ -151,6 +159,22 @@ class HoldSpec(_Spec):
     def build(self, ctx: BuildContext) -> Segment:
         pos = self.position if self.position is not None else ctx.start.position
         return Hold(self.name, self.duration, pos, _fixed_yaw(self.yaw, ctx).value)
+
+
+@dataclass(frozen=True)
+class ExciteSpec(_Spec):
+    position: Vec3 | None
+    yaw: YawLaw | None
+    axis: str
+    amplitude: float
+    width: float
+    count: int
+    gap: float
+
+    def build(self, ctx: BuildContext) -> Segment:
+        pos = self.position if self.position is not None else ctx.start.position
+        return Excite(self.name, pos, _fixed_yaw(self.yaw, ctx).value, self.axis,
+                      self.amplitude, self.width, self.count, self.gap)
 
 
 @dataclass(frozen=True)
@@ -272,7 +296,11 @@ def _parse_segment(s: Section) -> _Spec:
     name = s.string("name", t)
     blend = s.number("blend", None, positive=True) if s.has("blend") else s.raw("blend", None)
     movable = t in ("line", "takeoff", "land")
-    if movable:
+    if t == "excite":  # its length follows from count, width and gap
+        s.check("duration", not s.has("duration"), "expected none: an excite segment lasts "
+                "count (2 width + gap)")
+        duration = None
+    elif movable:
         duration = s.number("duration", positive=True) if s.has("duration") else None
         s.raw("duration", None)
     else:
@@ -295,6 +323,15 @@ def _parse_segment(s: Section) -> _Spec:
                         speed=s.number("speed", defaults[0], positive=True),
                         accel=s.number("accel", defaults[1], positive=True),
                         yaw=_yaw_law(s, ()))
+    elif t == "excite":
+        axis = s.string("axis", choices=EXCITE_AXES)
+        amp = s.number("amplitude", positive=True)
+        s.check("amplitude", axis != "thrust" or amp < 0.5,
+                f"expected a thrust fraction < 0.5, got {amp}")
+        spec = ExciteSpec(**common, position=_vec(s, "position"), yaw=_yaw_law(s, ()),
+                          axis=axis, amplitude=amp, width=s.number("width", 0.15, positive=True),
+                          count=int(s.number("count", 3, integer=True, min=1)),
+                          gap=s.number("gap", 1.0, min=0.0))
     elif t == "circle":
         spec = CircleSpec(
             **common, radius=s.number("radius", positive=True),

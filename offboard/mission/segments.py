@@ -24,7 +24,8 @@ ZERO: Vec3 = (0.0, 0.0, 0.0)
 @dataclass(frozen=True)
 class Sample:
     """One reference instant. position m, velocity m/s, acceleration m/s^2 (NED);
-    yaw rad (not wrapped here; the sequencer wraps it), yaw_rate rad/s, yaw_accel rad/s^2."""
+    yaw rad (not wrapped here; the sequencer wraps it), yaw_rate rad/s, yaw_accel rad/s^2;
+    excitation: (p, q, r rad/s, thrust fraction) an Excite segment adds to the command, or None."""
 
     position: Vec3
     velocity: Vec3 = ZERO
@@ -32,6 +33,7 @@ class Sample:
     yaw: float = 0.0
     yaw_rate: float = 0.0
     yaw_accel: float = 0.0
+    excitation: tuple[float, float, float, float] | None = None
 
 
 def wrap_pi(a: float) -> float:
@@ -102,6 +104,45 @@ class Hold(Segment):
 
     def sample(self, tau: float) -> Sample:
         return self._sample
+
+
+#: the axes an Excite segment can excite: body rates p, q, r and the collective thrust
+EXCITE_AXES = ("roll", "pitch", "yaw", "thrust")
+
+
+class Excite(Segment):
+    """Hold `position` at a fixed yaw while `count` doublets excite one axis (system
+    identification, offboard.identify): +amplitude for `width` s, -amplitude for `width` s,
+    then `gap` s of rest, repeated. amplitude is rad/s of body rate for roll/pitch/yaw and a
+    fraction of the commanded thrust for thrust. A doublet has no net rate integral, so the
+    attitude returns to level by itself; its spectrum peaks near 0.37 / width Hz."""
+
+    kind = "excite"
+
+    def __init__(self, name: str, position: Vec3, yaw: float, axis: str, amplitude: float,
+                 width: float, count: int, gap: float) -> None:
+        super().__init__(name, count * (2.0 * width + gap))
+        self._hold = Sample(tuple(float(c) for c in position), ZERO, ZERO, float(yaw))
+        self.axis, self.amplitude, self.width, self.gap = axis, amplitude, width, gap
+        self._k = EXCITE_AXES.index(axis)
+
+    def value(self, tau: float) -> float:
+        """The excitation at local time tau s (rad/s or thrust fraction)."""
+        phase = tau % (2.0 * self.width + self.gap)
+        if phase < self.width:
+            return self.amplitude
+        if phase < 2.0 * self.width:
+            return -self.amplitude
+        return 0.0
+
+    def sample(self, tau: float) -> Sample:
+        e = [0.0, 0.0, 0.0, 0.0]
+        e[self._k] = self.value(tau)
+        h = self._hold
+        return Sample(h.position, ZERO, ZERO, h.yaw, 0.0, 0.0, (e[0], e[1], e[2], e[3]))
+
+    def describe(self) -> str:
+        return f"excite {self.axis} {self.amplitude:g} x{int(round(self.duration / (2 * self.width + self.gap)))} {self.duration:g}s"
 
 
 def _ramp(tau: float, v: float, ta: float) -> tuple[float, float, float]:
@@ -346,7 +387,7 @@ class Blend:
         yaw = smp.yaw + y0 * h0[0] + y1 * h1[0] + y2 * h2[0]
         yr = smp.yaw_rate + y0 * h0[1] + y1 * h1[1] + y2 * h2[1]
         ya = smp.yaw_accel + y0 * h0[2] + y1 * h1[2] + y2 * h2[2]
-        return Sample(out[0], out[1], out[2], yaw, yr, ya)
+        return Sample(out[0], out[1], out[2], yaw, yr, ya, smp.excitation)
 
 
 def mismatch(prev: Sample, nxt: Sample) -> tuple[Vec3, Vec3, Vec3, tuple[float, float, float]]:
