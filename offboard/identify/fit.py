@@ -1,0 +1,255 @@
+"""Least-squares fits of a quadrotor's actuation from logged signals (pure numpy, no I/O).
+
+Rate axis (roll, pitch or yaw), on a uniform grid of step h:
+
+    w'(t) = a m(t) - b w(t) + c,     tau m'(t) = u(t - d) - m(t)
+
+u: the autopilot's normalised torque setpoint (PX4 vehicle_torque_setpoint, [-1, 1]); w: the
+measured body rate, rad/s; a: the torque authority over inertia, rad/s^2 per unit of u; b:
+angular damping, 1/s (SIH_KDW / I); c: a bias, rad/s^2; tau: the motor time constant, s; d: the
+dead time from command to rotor, s (it also holds the gyro filter's lag: it is the delay a
+controller sees). For given (tau, d) the model is linear in (a, b, c): ordinary least squares.
+(tau, d) are found on a grid (2 ms in d, 2.5 ms in tau) by the smallest residual, then refined by
+a parabola through the neighbours. w' is the central difference of w; both sides are smoothed
+by the same zero-phase Gaussian (sigma `smooth`), which a linear model commutes with, so the
+smoothing removes gyro noise without biasing a.
+
+Collective thrust (body z, specific force f_z m/s^2 from the accelerometer, < 0 in hover):
+
+    -f_z(t) = (F/m) sum_i [(1 - k) s_i + k s_i^2] + (D/m) v_z(t)
+
+s_i: rotor i's lagged command (the motor signal, in [0, 1], through the same tau and d); F: the
+rotor's maximum thrust, N; k: the curvature of PX4's thrust model (THR_MDL_FAC: relative thrust
+= k s^2 + (1 - k) s); D: linear drag along body z, N s/m; v_z: body-z velocity, m/s. Linear in
+beta = ((F/m)(1 - k), (F/m) k, D/m). The hover thrust (PX4's normalised collective that holds
+m g) is g / (4 F/m) for a thrust model PX4 linearises with k.
+
+Uncertainty: the residuals are coloured (the closed loop and the filters), so the formula
+standard errors of OLS are too small. Every number carries a delete-one-block jackknife
+standard error over `blocks` contiguous blocks of the window (the grid search is repeated per
+block, cheaply: each block's normal-equation sums are kept and subtracted).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+G = 9.81  # m/s^2, the project's g (offboard.airframe)
+AXES = ("roll", "pitch", "yaw")
+
+
+class NotExcited(ValueError):
+    """The window does not carry the excitation a fit needs; the message is one line naming
+    what is missing."""
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """value and its standard error (jackknife), in the quantity's unit."""
+
+    value: float
+    sigma: float
+
+    def rel(self) -> float:
+        """sigma / |value| (inf for value 0)."""
+        return self.sigma / abs(self.value) if self.value else math.inf
+
+    def __format__(self, spec: str) -> str:
+        return f"{format(self.value, spec)} +- {format(self.sigma, spec)}"
+
+
+@dataclass(frozen=True)
+class AxisFit:
+    """One rate axis: authority a rad/s^2 per unit normalised torque, damping b 1/s, motor
+    time constant tau s, delay d s, r2 of the smoothed w' fit, peak rate excitation rad/s,
+    samples used."""
+
+    axis: str
+    authority: Estimate
+    damping: Estimate
+    tau: Estimate
+    delay: Estimate
+    r2: float
+    peak_rate: float
+    samples: int
+
+
+@dataclass(frozen=True)
+class ThrustFit:
+    """Collective thrust: thrust_to_mass F/m per rotor, m/s^2 at full command; curvature k
+    (THR_MDL_FAC); drag D/m 1/s; hover thrust (normalised); r2; collective spread (std of the
+    mean rotor command)."""
+
+    thrust_to_mass: Estimate
+    curvature: Estimate
+    drag: Estimate
+    hover: Estimate
+    r2: float
+    spread: float
+    samples: int
+
+
+def gaussian_smooth(x: np.ndarray, sigma: float, h: float) -> np.ndarray:
+    """Zero-phase Gaussian smoothing of x (sampled every h s) with standard deviation sigma s;
+    edges are renormalised."""
+    if sigma <= 0:
+        return x.copy()
+    n = int(math.ceil(3 * sigma / h))
+    k = np.exp(-0.5 * (np.arange(-n, n + 1) * h / sigma) ** 2)
+    num = np.convolve(x, k, mode="same")
+    den = np.convolve(np.ones_like(x), k, mode="same")
+    return num / den
+
+
+def first_order_lag(u: np.ndarray, tau: float, h: float) -> np.ndarray:
+    """tau m' = u - m on a grid of step h (exact for u held over each step), m(0) = u(0)."""
+    if tau <= 0:
+        return u.copy()
+    alpha = math.exp(-h / tau)
+    out = np.empty_like(u)
+    m = float(u[0])
+    beta = 1.0 - alpha
+    for i, v in enumerate(u.tolist()):
+        m = alpha * m + beta * v
+        out[i] = m
+    return out
+
+
+def _shift(x: np.ndarray, n: int) -> np.ndarray:
+    """x delayed by n samples (the first n repeat x[0])."""
+    if n <= 0:
+        return x
+    return np.concatenate([np.full(n, x[0]), x[:-n]])
+
+
+def _block_sums(X: np.ndarray, y: np.ndarray, blocks: int) -> tuple[np.ndarray, np.ndarray,
+                                                                    np.ndarray]:
+    """Per block: X^T X (K, p, p), X^T y (K, p), y^T y (K,)."""
+    n = (len(y) // blocks) * blocks
+    Xb = X[:n].reshape(blocks, -1, X.shape[1])
+    yb = y[:n].reshape(blocks, -1)
+    return (np.einsum("kni,knj->kij", Xb, Xb), np.einsum("kni,kn->ki", Xb, yb),
+            np.einsum("kn,kn->k", yb, yb))
+
+
+def _solve(XtX: np.ndarray, Xty: np.ndarray, yty: float) -> tuple[np.ndarray, float]:
+    beta = np.linalg.solve(XtX, Xty)
+    return beta, float(yty - Xty @ beta)
+
+
+def _parabola_min(x: np.ndarray, s: np.ndarray, i: int) -> float:
+    """The abscissa of the minimum of a parabola through (x, s) at i-1, i, i+1 (x[i] at an
+    edge)."""
+    if i <= 0 or i >= len(x) - 1:
+        return float(x[i])
+    s0, s1, s2 = s[i - 1], s[i], s[i + 1]
+    den = s0 - 2 * s1 + s2
+    if den <= 0:
+        return float(x[i])
+    return float(x[i] + 0.5 * (x[1] - x[0]) * (s0 - s2) / den)
+
+
+def _jackknife(full: float, loo: np.ndarray) -> Estimate:
+    k = len(loo)
+    return Estimate(float(full), float(math.sqrt((k - 1) / k * np.sum((loo - loo.mean()) ** 2))))
+
+
+def fit_rate_axis(axis: str, h: float, u: np.ndarray, w: np.ndarray, *,
+                  min_rate: float = 0.5, smooth: float = 0.008, blocks: int = 8,
+                  taus: np.ndarray | None = None, max_delay: float = 0.04) -> AxisFit:
+    """Fit the rate-axis model (module docstring) to u (normalised torque setpoint) and w (body
+    rate rad/s), both on one uniform grid of step h s. Raises NotExcited when the rate never
+    leaves min_rate rad/s of its median or the torque setpoint does not move."""
+    w = np.asarray(w, float)
+    u = np.asarray(u, float)
+    peak = float(np.percentile(np.abs(w - np.median(w)), 99.5))
+    if peak < min_rate:
+        raise NotExcited(f"{axis}: no rate excitation above {min_rate:g} rad/s in the window "
+                         f"(99.5th percentile {peak:.2f} rad/s): fly the identification mission")
+    if float(np.std(u)) < 1e-3:
+        raise NotExcited(f"{axis}: the torque setpoint does not move in the window")
+    wd = np.gradient(w, h)
+    y = gaussian_smooth(wd, smooth, h)
+    ws = gaussian_smooth(w, smooth, h)
+    one = np.ones_like(w)
+    taus = np.arange(0.0, 0.2001, 0.0025) if taus is None else taus
+    delays = np.arange(0, int(round(max_delay / h)) + 1)
+    trim = len(delays) + 5  # the first samples have no delayed input
+    sl = slice(trim, len(y) - 5)
+    sse = np.full((len(taus), len(delays)), np.inf)
+    sse_b = np.full((blocks, len(taus), len(delays)), np.inf)
+    sums = {}
+    for i, tau in enumerate(taus):
+        m = gaussian_smooth(first_order_lag(u, float(tau), h), smooth, h)
+        for j, n in enumerate(delays):
+            X = np.column_stack([_shift(m, int(n)), -ws, one])[sl]
+            A, b, c = _block_sums(X, y[sl], blocks)
+            At, bt, ct = A.sum(0), b.sum(0), c.sum()
+            _, sse[i, j] = _solve(At, bt, ct)
+            for k in range(blocks):
+                _, sse_b[k, i, j] = _solve(At - A[k], bt - b[k], ct - c[k])
+            sums[i, j] = (A, b, c)
+
+    def best(s: np.ndarray, A, b, c) -> tuple[float, float, np.ndarray]:
+        i, j = np.unravel_index(int(np.argmin(s)), s.shape)
+        tau = _parabola_min(taus, s[:, j], i)
+        d = _parabola_min(delays * h, s[i, :], j)
+        beta, _ = _solve(A, b, c)
+        return tau, d, beta
+
+    i, j = np.unravel_index(int(np.argmin(sse)), sse.shape)
+    A, b, c = sums[i, j]
+    tau, d, beta = best(sse, A.sum(0), b.sum(0), c.sum())
+    loo = []
+    for k in range(blocks):
+        ik, jk = np.unravel_index(int(np.argmin(sse_b[k])), sse_b[k].shape)
+        Ak, bk, ck = sums[ik, jk]
+        loo.append(best(sse_b[k], Ak.sum(0) - Ak[k], bk.sum(0) - bk[k], ck.sum() - ck[k]))
+    loo_tau = np.array([v[0] for v in loo])
+    loo_d = np.array([v[1] for v in loo])
+    loo_beta = np.array([v[2] for v in loo])
+    yy = y[sl]
+    r2 = 1.0 - float(sse[i, j]) / float(np.sum((yy - yy.mean()) ** 2))
+    return AxisFit(axis, _jackknife(beta[0], loo_beta[:, 0]), _jackknife(beta[1], loo_beta[:, 1]),
+                   _jackknife(tau, loo_tau), _jackknife(d, loo_d), r2, peak, len(yy))
+
+
+def fit_thrust(h: float, motors: np.ndarray, fz: np.ndarray, vz: np.ndarray, tau: float,
+               delay: float, *, min_spread: float = 0.02, smooth: float = 0.02,
+               blocks: int = 8) -> ThrustFit:
+    """Fit the thrust model (module docstring). motors (N, 4): rotor signals in [0, 1]; fz (N,):
+    body-z specific force m/s^2 (accelerometer, about -g in hover); vz (N,): body-z velocity
+    m/s; all on one grid of step h s; tau, delay s from the rate fits. Raises NotExcited when
+    the mean rotor command barely moves (its std below min_spread)."""
+    motors = np.asarray(motors, float)
+    spread = float(np.std(motors.mean(axis=1)))
+    if spread < min_spread:
+        raise NotExcited(f"thrust: no thrust excitation in the window (collective std "
+                         f"{spread:.3f} < {min_spread:g}): fly the identification mission's "
+                         f"thrust steps")
+    n = int(round(delay / h))
+    lagged = np.column_stack([_shift(first_order_lag(motors[:, i], tau, h), n)
+                              for i in range(motors.shape[1])])
+    x1 = gaussian_smooth(lagged.sum(axis=1), smooth, h)
+    x2 = gaussian_smooth((lagged ** 2).sum(axis=1), smooth, h)
+    y = gaussian_smooth(-np.asarray(fz, float), smooth, h)
+    v = gaussian_smooth(np.asarray(vz, float), smooth, h)
+    sl = slice(n + 5, len(y) - 5)
+    X = np.column_stack([x1, x2, v])[sl]
+    A, b, c = _block_sums(X, y[sl], blocks)
+
+    def derived(beta: np.ndarray) -> np.ndarray:
+        fm = beta[0] + beta[1]
+        return np.array([fm, beta[1] / fm, beta[2], G / (4.0 * fm)])
+
+    beta, sse = _solve(A.sum(0), b.sum(0), c.sum())
+    full = derived(beta)
+    loo = np.array([derived(_solve(A.sum(0) - A[k], b.sum(0) - b[k], c.sum() - c[k])[0])
+                    for k in range(blocks)])
+    yy = y[sl]
+    r2 = 1.0 - sse / float(np.sum((yy - yy.mean()) ** 2))
+    est = [_jackknife(full[i], loo[:, i]) for i in range(4)]
+    return ThrustFit(est[0], est[1], est[2], est[3], r2, spread, len(yy))

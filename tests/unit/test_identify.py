@@ -1,0 +1,86 @@
+"""offboard.identify on synthetic flights with known answers: a rate axis flown in closed loop
+(PX4-like P+D rate loop, doublets on the rate setpoint, first-order motors, a dead time, gyro
+noise) and the collective thrust (curved thrust model, steps, accelerometer noise). The fits
+must recover what the simulation used, and refuse a window without excitation."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from offboard.identify.fit import NotExcited, first_order_lag, fit_rate_axis, fit_thrust
+
+H = 0.002  # s, the fit grid
+
+
+def _doublets(t: np.ndarray, amp: float, width: float, period: float) -> np.ndarray:
+    ph = t % period
+    return np.where(ph < width, amp, np.where(ph < 2 * width, -amp, 0.0))
+
+
+def _rate_flight(a=85.0, b=0.3, tau=0.08, delay=0.010, noise=0.03, amp=1.5, seed=1, T=20.0):
+    """A rate axis in closed loop at 500 Hz: u = P (w_sp - w) - D w', w' = a m - b w."""
+    rng = np.random.default_rng(seed)
+    n = int(T / H)
+    t = np.arange(n) * H
+    wsp = _doublets(t, amp, 0.15, 1.3)
+    u = np.zeros(n)
+    w = np.zeros(n)
+    m = 0.0
+    nd = int(round(delay / H))
+    wm = 0.0
+    for k in range(1, n):
+        ud = u[k - 1 - nd] if k - 1 - nd >= 0 else 0.0
+        m += (1 - np.exp(-H / tau)) * (ud - m)
+        w[k] = w[k - 1] + H * (a * m - b * w[k - 1])
+        wm_prev, wm = wm, w[k] + noise * rng.standard_normal()
+        u[k] = np.clip(0.15 * (wsp[k] - wm) - 0.003 * (wm - wm_prev) / H, -1, 1)
+    return u, w + noise * rng.standard_normal(n)
+
+
+def test_rate_axis_recovers_authority_motor_lag_and_delay():
+    u, w = _rate_flight()
+    f = fit_rate_axis("roll", H, u, w)
+    assert f.authority.value == pytest.approx(85.0, rel=0.05)
+    assert f.tau.value == pytest.approx(0.08, rel=0.10)
+    assert f.delay.value == pytest.approx(0.010, abs=0.003)
+    assert 0 < f.authority.rel() < 0.05 and f.r2 > 0.8
+
+
+def test_rate_axis_refuses_without_excitation():
+    u, w = _rate_flight(amp=0.05)
+    with pytest.raises(NotExcited, match=r"^pitch: no rate excitation above 0.5 rad/s"):
+        fit_rate_axis("pitch", H, u, w)
+
+
+def _thrust_flight(fm=15.0, k=0.3, dm=0.4, tau=0.05, delay=0.01, noise=0.5, seed=2, T=20.0,
+                   step=0.1):
+    rng = np.random.default_rng(seed)
+    n = int(T / H)
+    t = np.arange(n) * H
+    hover = 0.55
+    base = hover + _doublets(t, step, 0.3, 1.6)
+    diff = 0.05 * np.sin(2 * np.pi * 1.7 * t)  # roll/pitch differential spreads the rotors
+    motors = np.column_stack([base + diff, base - diff, base + diff, base - diff])
+    nd = int(round(delay / H))
+    lag = np.column_stack([first_order_lag(motors[:, i], tau, H) for i in range(4)])
+    lag = np.vstack([np.repeat(lag[:1], nd, 0), lag[:-nd]])
+    vz = np.cumsum(rng.standard_normal(n)) * 0.002
+    thrust = fm * ((1 - k) * lag.sum(1) + k * (lag ** 2).sum(1))
+    fz = -(thrust + dm * vz) + noise * rng.standard_normal(n)
+    return motors, fz, vz
+
+
+def test_thrust_recovers_max_thrust_curvature_and_hover():
+    motors, fz, vz = _thrust_flight()
+    f = fit_thrust(H, motors, fz, vz, tau=0.05, delay=0.01)
+    assert f.thrust_to_mass.value == pytest.approx(15.0, rel=0.03)
+    assert f.curvature.value == pytest.approx(0.3, abs=0.05)
+    assert f.hover.value == pytest.approx(9.81 / 60.0, rel=0.03)
+
+
+def test_thrust_refuses_a_steady_hover():
+    motors, fz, vz = _thrust_flight(step=0.0)
+    motors[:] = motors.mean(axis=1, keepdims=True)  # no differential either
+    with pytest.raises(NotExcited, match=r"^thrust: no thrust excitation in the window"):
+        fit_thrust(H, motors, fz, vz, tau=0.05, delay=0.01)
