@@ -25,7 +25,10 @@ class Airframe:
     drag_linear N/(m/s) and drag_quadratic N/(m/s)^2 per body axis, for air-relative velocity;
     pwm: (G1, G2, G3, G4) of the PWM polynomial M = G1 f^3 + G2 f^2 + G3 f + G4, or None;
     px4_params: PX4 parameter defaults of this airframe (as a PX4 airframe file sets them),
-    used by the bundled vehicle over config/sim/px4_params.yaml."""
+    used by the bundled vehicle over config/sim/px4_params.yaml;
+    delay: dead time from the autopilot's torque command to the rotors' response, s (beyond
+    the motor lag; 0 when unknown; `offboard identify` measures it, `offboard gains design`
+    reads it)."""
 
     name: str
     mass: float
@@ -41,6 +44,7 @@ class Airframe:
     pwm: tuple[float, float, float, float] | None
     source: str = ""
     px4_params: dict = field(default_factory=dict)
+    delay: float = 0.0
 
     @property
     def max_total_thrust(self) -> float:
@@ -80,8 +84,10 @@ def load_airframe(path: str | Path = "paper_hw") -> Airframe:
         dr.check(k, bool(np.all(v >= 0)), "expected coefficients >= 0")
     dr.done()
     source = s.string("source", "")
+    delay = s.number("delay", 0.0, min=0.0, max=0.5)
     px4 = s.section("px4_params", {})
     params = {k: px4.number(k) for k in px4.data}
     px4.done()
     s.done()
-    return Airframe(name, mass, inertia, g, d, c, fmax, fmin, tau, lin, quad, pwm, source, params)
+    return Airframe(name, mass, inertia, g, d, c, fmax, fmin, tau, lin, quad, pwm, source, params,
+                    delay)

@@ -26,6 +26,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "campaign": ("offboard.campaign", "fly a mission through the link fault injector, per fault"),
     "sweep": ("offboard.sweep.cli", "robustness maps: a grid of scenarios x controllers, on Dask"),
     "tune": ("offboard.tune", "gains search for EHGO-RLS-DI over a sweep grid, on Dask"),
+    "identify": ("offboard.identify.cli", "identify an airframe from a PX4 ULog of a flight"),
 }
 
 

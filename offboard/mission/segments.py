@@ -142,7 +142,8 @@ class Excite(Segment):
         return Sample(h.position, ZERO, ZERO, h.yaw, 0.0, 0.0, (e[0], e[1], e[2], e[3]))
 
     def describe(self) -> str:
-        return f"excite {self.axis} {self.amplitude:g} x{int(round(self.duration / (2 * self.width + self.gap)))} {self.duration:g}s"
+        n = int(round(self.duration / (2.0 * self.width + self.gap)))
+        return f"excite {self.axis} {self.amplitude:g} x{n} {self.duration:g}s"
 
 
 def _ramp(tau: float, v: float, ta: float) -> tuple[float, float, float]:
