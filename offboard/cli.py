@@ -27,6 +27,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "sweep": ("offboard.sweep.cli", "robustness maps: a grid of scenarios x controllers, on Dask"),
     "tune": ("offboard.tune", "gains search for EHGO-RLS-DI over a sweep grid, on Dask"),
     "identify": ("offboard.identify.cli", "identify an airframe from a PX4 ULog of a flight"),
+    "gains": ("offboard.gains_design", "design EHGO-RLS-DI gains from an airframe (gains design)"),
 }
 
 

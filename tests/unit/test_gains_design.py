@@ -1,0 +1,48 @@
+"""offboard gains design: the px4_sih derivation as code reproduces the hand-made file on its own
+airframe, and moves the poles the way the rule says on a slower, heavier vehicle."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from offboard.airframe import load_airframe
+from offboard.control.gains import load_gains
+from offboard.gains_design import design
+
+
+def _compare(a, b) -> list[str]:
+    """Names of the Gains fields that differ (numbers to 1e-6 relative)."""
+    out = []
+    for f in dataclasses.fields(a):
+        if f.name in ("name", "file", "source", "notes"):
+            continue
+        x, y = getattr(a, f.name), getattr(b, f.name)
+        if dataclasses.is_dataclass(x):
+            out += [f"{f.name}.{n}" for n in _compare(x, y)]
+        elif isinstance(x, (tuple, np.ndarray, float, int)) and not isinstance(x, bool):
+            if not np.allclose(np.asarray(x, float), np.asarray(y, float), rtol=1e-6, atol=0):
+                out.append(f.name)
+        elif x != y:
+            out.append(f.name)
+    return out
+
+
+def test_design_on_px4_sih_reproduces_the_hand_made_gains(tmp_path):
+    out = tmp_path / "d.yaml"
+    out.write_text(design(load_airframe("px4_sih"), "d").yaml("px4_sih"))
+    assert _compare(load_gains(out), load_gains("px4_sih")) == []
+
+
+def test_design_slows_down_for_a_heavy_laggy_vehicle(tmp_path):
+    heavy = dataclasses.replace(load_airframe("px4_sih"), mass=2.4, rotor_max_thrust=9.0,
+                                motor_time_constant=0.08, delay=0.005)
+    d = design(heavy, "heavy")
+    assert d.lam < 1.0 and d.yaw_pole < 2.5  # less margin through 80 ms motors
+    assert d.max_tilt < 0.785 and d.s_t < d.lam  # T/W 1.53: thrust, not attitude, limits x/y/z
+    assert d.obs_q == pytest.approx(0.25 / 0.08)
+    out = tmp_path / "h.yaml"
+    out.write_text(d.yaml("heavy"))
+    assert load_gains(out).kx1[0] == pytest.approx(8 * d.s_t ** 2)
