@@ -10,6 +10,11 @@ not observable from a flight (nor needed: the controller, the rates lookahead an
 clamp use the ratio). Izz is the user's (--izz) or Ixx + Iyy (a flat frame's value, the
 perpendicular-axis theorem), and c = a_yaw Izz / (4 F). Without --arm, d = 0.2 m is assumed
 and only I / d is meaningful (again all the controller uses).
+
+A flight.csv flown with the actuator output (offboard.identify.flightlog) measures authority per
+unit of the app's own normalisation (offboard.allocation.Normalizer: the torque at hover, every
+rotor moved by delta = min(f_h, F - f_h) from f_h = m g / 4): there
+    Ixx = 4 d delta / a_roll,  Iyy = 4 d delta / a_pitch,  c = a_yaw Izz / (4 delta).
 """
 
 from __future__ import annotations
@@ -17,6 +22,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from offboard.identify.fit import G
 from offboard.identify.ulog import Identification
 
 DEFAULT_ARM = 0.2  # m, assumed when the user gives none (then only I / d is identified)
@@ -74,25 +80,28 @@ def build_airframe(ident: Identification, name: str, mass: float, arm: float | N
     assert th is not None and len(ident.axes) == 3, "build_airframe needs every fit"
     d = arm if arm is not None else DEFAULT_ARM
     F = mass * th.thrust_to_mass.value
-    scale = 2.0 * math.sqrt(2.0) * d * F
+    bundled = ident.params.get("normalization") == "bundled"
+    f_h = mass * G / 4.0
+    per = min(f_h, F - f_h) if bundled else F  # rotor thrust N per unit of normalised torque
+    scale = 4.0 * d * per if bundled else 2.0 * math.sqrt(2.0) * d * F
     ax = ident.axes
     ixx, iyy = scale / ax["roll"].authority.value, scale / ax["pitch"].authority.value
     iz = izz if izz is not None else ixx + iyy
-    c = ax["yaw"].authority.value * iz / (4.0 * F)
+    c = ax["yaw"].authority.value * iz / (4.0 * per)
     tau, tau_sd = ident.motor_tau
     delay, delay_sd = ident.delay
     drag = max(0.0, th.drag.value * mass)
     t0, t1 = ident.window
     h = [
         f"Identified by `offboard identify` from {ident.log}",
-        f"window {t0:.2f}-{t1:.2f} s boot time ({t1 - t0:.1f} s); models and fits: "
+        f"window {t0:.2f}-{t1:.2f} s vehicle time ({t1 - t0:.1f} s); models and fits: "
         "offboard/identify/fit.py; errors are delete-one-block jackknife (8 blocks).",
         "",
         "Measured (value +- standard error, relative error, r^2 of the fit):",
     ]
     for a in ("roll", "pitch", "yaw"):
         f = ax[a]
-        h.append(f"  {a:5s} authority a = {f.authority:.4g} rad/s^2 per unit PX4 torque "
+        h.append(f"  {a:5s} authority a = {f.authority:.4g} rad/s^2 per unit normalised torque "
                  f"({_pct(f.authority)}, r^2 {f.r2:.2f}, peak rate {f.peak_rate:.2f} rad/s); "
                  f"motor lag {f.tau:.4f} s, delay {f.delay:.4f} s")
     h += [
@@ -111,8 +120,12 @@ def build_airframe(ident: Identification, name: str, mass: float, arm: float | N
            f"{d:g} m assumed (no --arm: only I / arm is identified)")
         + "; Izz " + (f"{iz:.4g} kg m^2 (--izz)" if izz is not None else
                       "= Ixx + Iyy (assumed; only 4 c F / Izz is identified)"),
-        f"Derived: max_thrust F = m (F/m) = {F:.4g} N; Ixx, Iyy = 2 sqrt(2) d F / a = "
-        f"{ixx:.4g}, {iyy:.4g} kg m^2; yaw_coefficient c = a_yaw Izz / (4 F) = {c:.4g} m",
+        f"Derived: max_thrust F = m (F/m) = {F:.4g} N; "
+        + (f"(app normalisation, delta = min(m g / 4, F - m g / 4) = {per:.4g} N) Ixx, Iyy = "
+           f"4 d delta / a = {ixx:.4g}, {iyy:.4g} kg m^2; yaw_coefficient c = a_yaw Izz / "
+           f"(4 delta) = {c:.4g} m" if bundled else
+           f"(PX4 normalisation) Ixx, Iyy = 2 sqrt(2) d F / a = {ixx:.4g}, {iyy:.4g} kg m^2; "
+           f"yaw_coefficient c = a_yaw Izz / (4 F) = {c:.4g} m"),
     ]
     if th.curvature.value > 3 * th.curvature.sigma and th.curvature.value > 0.05:
         h.append(f"Note: the thrust curve is curved (THR_MDL_FAC {th.curvature.value:.2f}); "

@@ -14,6 +14,7 @@ from offboard.airframe import AIRFRAME_DIR, load_airframe
 from offboard.cli import UserError
 from offboard.identify.airframe import build_airframe
 from offboard.identify.fit import NotExcited
+from offboard.identify.flightlog import identify_csv
 from offboard.identify.ulog import identify_ulog
 
 
@@ -30,7 +31,8 @@ def _window(text: str | None) -> tuple[float, float] | None:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("log", metavar="LOG", help="PX4 ULog (.ulg) of the identification flight")
+    p.add_argument("log", metavar="LOG", help="PX4 ULog (.ulg) of the identification flight, "
+                   "or the app's flight.csv of one flown with --output actuator")
     p.add_argument("--mass", type=float, required=True, metavar="KG",
                    help="the vehicle's take-off mass, kg (weigh it)")
     p.add_argument("--name", default="identified",
@@ -53,7 +55,13 @@ def run(args: argparse.Namespace) -> int:
     if not log.is_file():
         raise UserError(f"{log}: no such file")
     try:
-        ident = identify_ulog(log, _window(args.window))
+        if log.suffix == ".csv":
+            if args.window is not None:
+                raise UserError("--window: only for a ULog (a flight.csv is fitted over its "
+                                "tracking phase)")
+            ident = identify_csv(log)
+        else:
+            ident = identify_ulog(log, _window(args.window))
     except NotExcited as e:
         raise UserError(f"{log}: {e}") from None
     if ident.refused:
