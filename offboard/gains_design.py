@@ -16,11 +16,12 @@ gain_margin_db of L(s) = (k2 s + k1) e^(-s T) / (s^2 prod(1 + tau_i s)).
    tolerance (diverged at 32 ms offline; +111 % under a lossy link on PX4 SITL).
 3. Yaw (px4_sih 3): (s + p)^2 with p the largest multiple of 0.5 rad/s that keeps >= 12 dB of
    gain margin through (tau, tau_y) at T = 10 ms + d.
-4. Translational (px4_sih 4): (s + 2 s_t)(s + 4 s_t) on x, y, z; s_t = min(lam, sqrt(a / a0)),
-   a = g min(tan(max_tilt), 0.8 T/W - 1) the acceleration the vehicle can give sideways at the
-   tilt limit and upward with 20 % in reserve, a0 = a of PX4's SIH quad (6.19 m/s^2), whose
-   (s + 2)(s + 4) was chosen by hand; bandwidth ~ sqrt(acceleration) for errors of the same size,
-   and never faster than the attitude loop allows (lam).
+4. Translational (px4_sih 4): (s + 2 s_i)(s + 4 s_i) per axis, s_i = min(lam, sqrt(a_i / a0_i))
+   with a_i the acceleration the vehicle can give on that axis: x, y g tan(max_tilt) (sideways at
+   the tilt limit), z g (0.8 T/W - 1) (upward with 20 % in reserve); a0_i the same for PX4's SIH
+   quad (9.81 and 6.19 m/s^2), whose (s + 2)(s + 4) was chosen by hand (sweeps and flights):
+   bandwidth ~ sqrt(acceleration) for errors of the same size, never faster than the attitude
+   loop allows (lam).
 5. Observers (px4_sih 1): translational (s + 2 p_fast)^3, twice the fastest translational pole;
    rotational (s + 10 q)(s + q), q = 0.25 / tau: the disturbance estimate a quarter of the motor
    bandwidth (px4_sih: 5 1/s at 50 ms), the rate estimate ten times faster.
@@ -56,8 +57,9 @@ PX4_RATE_DEFAULTS = {"MC_ROLLRATE_P": 0.15, "MC_ROLLRATE_D": 0.003, "MC_ROLLRATE
                      "MC_YAW_TQ_CUTOFF": 2.0}  # PX4 main's defaults (config/sim/px4_params.yaml)
 
 
-def _accel(tw: float, tilt: float, g: float) -> float:
-    return g * min(math.tan(tilt), RESERVE * tw - 1.0)
+def _accel(tw: float, tilt: float, g: float) -> tuple[float, float]:
+    """(sideways at the tilt limit, upward with RESERVE of full thrust) m/s^2."""
+    return g * math.tan(tilt), g * (RESERVE * tw - 1.0)
 
 
 @dataclass(frozen=True)
@@ -68,7 +70,7 @@ class Design:
     max_tilt: float
     lam: float
     yaw_pole: float
-    s_t: float
+    s_t: tuple[float, float, float]
     obs_t: float
     obs_q: float
     t_r: tuple[float, float, float]
@@ -78,7 +80,9 @@ class Design:
         e1, e3 = EPS1, EPS3
         k1r, k2r = 2.0 * self.lam ** 2, 4.0 * self.lam
         p = self.yaw_pole
-        a, b = 2 * self.s_t, 4 * self.s_t
+        k1 = ", ".join(f"{8 * v * v:.6g}" for v in self.s_t)
+        k2 = ", ".join(f"{6 * v:.6g}" for v in self.s_t)
+        polys = ", ".join(f"(s + {2 * v:.4g})(s + {4 * v:.4g})" for v in self.s_t[1:])
         o = self.obs_t
         q = self.obs_q
         head = "\n".join(f"# {x}" if x else "#" for x in self.lines)
@@ -93,8 +97,8 @@ observer:
 # (s + {o:g})^3, eps3 {e3:g}
   rotational: [{11 * q * e3:.6g}, {10 * q * q * e3 ** 2:.6g}]   # (s + {10 * q:.4g})(s + {q:.4g})
 translational:
-  k1: [{a * b:.6g}, {a * b:.6g}, {a * b:.6g}]   # (s + {a:.4g})(s + {b:.4g}), 1/s^2
-  k2: [{a + b:.6g}, {a + b:.6g}, {a + b:.6g}]   # 1/s
+  k1: [{k1}]   # x, y / z: {polys}, 1/s^2
+  k2: [{k2}]   # 1/s
   max_tilt: {self.max_tilt:.4g}
 rotational:
   k1: {k1r:.6g}                 # paper's (10) time-scaled by {self.lam:g}
@@ -141,8 +145,10 @@ def design(af: Airframe, name: str) -> Design:
     a = _accel(tw, max_tilt, g)
     sih = load_airframe("px4_sih")
     a0 = _accel(sih.max_total_thrust / (sih.mass * sih.g), TILT_MAX, sih.g)
-    s_t = min(lam, math.floor(100 * math.sqrt(max(a, 0.0) / a0)) / 100)
-    obs_t = 2 * 4 * s_t
+    s_xy, s_z = (min(lam, math.floor(100 * math.sqrt(max(v, 0.0) / v0)) / 100)
+                 for v, v0 in zip(a, a0, strict=True))
+    s_t = (s_xy, s_xy, s_z)
+    obs_t = 2 * 4 * max(s_t)
     obs_q = OBS_SIGMA / tau if tau > 0 else 5.0
     att = [(k1 * lam ** 2, k2 * lam)] * 2 + [(p * p, 2 * p)]
     fit = fit_lookahead(PX4_RATE_DEFAULTS, af, att, RP_LATENCY + d, RP_MARGIN_DB)
@@ -158,8 +164,10 @@ def design(af: Airframe, name: str) -> Design:
         f"through {tau:.4g} s at {1e3 * (RP_LATENCY + d):.1f} ms",
         f"3. yaw: (s + {p:g})^2: gain margin {yaw_db:.1f} dB (>= 12) through ({tau:.4g}, "
         f"{tau_y:.4f}) s at {1e3 * (YAW_LATENCY + d):.1f} ms",
-        f"4. x/y/z: a = g min(tan(tilt), 0.8 T/W - 1) = {a:.3f} m/s^2 (PX4 SIH quad {a0:.3f}); "
-        f"s_t = min(lam, sqrt(a / a0)) = {s_t:g}: (s + {2 * s_t:.4g})(s + {4 * s_t:.4g})",
+        f"4. x, y: a = g tan(tilt) = {a[0]:.3f} m/s^2 (PX4 SIH quad {a0[0]:.3f}), s = "
+        f"min(lam, sqrt(a / a0)) = {s_xy:g}: (s + {2 * s_xy:.4g})(s + {4 * s_xy:.4g}); z: a = "
+        f"g (0.8 T/W - 1) = {a[1]:.3f} ({a0[1]:.3f}), s = {s_z:g}: (s + {2 * s_z:.4g})"
+        f"(s + {4 * s_z:.4g})",
         f"5. observers: (s + {obs_t:.4g})^3 translational; (s + {10 * obs_q:.4g})"
         f"(s + {obs_q:.4g}) rotational (q = 0.25 / tau)",
         f"6. rate_lookahead from PX4's default rate gains: {fit.describe()}",

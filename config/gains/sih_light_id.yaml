@@ -3,7 +3,7 @@
 # 1. max_tilt = min(45 deg, acos(1 / (0.8 T/W)) = 61.9 deg) = 45.0 deg
 # 2. roll/pitch: paper's (10) x lam = 1: gain margin 6.3 dB (>= 6) through 0.03046 s at 21.5 ms
 # 3. yaw: (s + 3)^2: gain margin 12.5 dB (>= 12) through (0.03046, 0.0796) s at 11.5 ms
-# 4. x/y/z: a = g min(tan(tilt), 0.8 T/W - 1) = 9.802 m/s^2 (PX4 SIH quad 6.190); s_t = min(lam, sqrt(a / a0)) = 1: (s + 2)(s + 4)
+# 4. x, y: a = g tan(tilt) = 9.802 m/s^2 (PX4 SIH quad 9.802), s = min(lam, sqrt(a / a0)) = 1: (s + 2)(s + 4); z: a = g (0.8 T/W - 1) = 11.033 (6.190), s = 1: (s + 2)(s + 4)
 # 5. observers: (s + 8)^3 translational; (s + 82.07)(s + 8.207) rotational (q = 0.25 / tau)
 # 6. rate_lookahead from PX4's default rate gains: (0.0608, 0.0593, 0.287) s from MC_*RATE_P/D/K; gain margin (6.31, 6.31, 10.4) dB through lags roll/pitch (0.0305) s, yaw (0.0305, 0.0796) s and 0.0215 s latency; all >= 6 dB, kept: t_r (0.0608, 0.0593, 0.287) s
 extends: paper_hw
@@ -15,7 +15,7 @@ observer:
   translational: [0.0288, 0.00027648, 8.84736e-07]  # (s + 8)^3, eps3 0.0012
   rotational: [0.108339, 0.000970025]   # (s + 82.07)(s + 8.207)
 translational:
-  k1: [8, 8, 8]   # (s + 2)(s + 4), 1/s^2
+  k1: [8, 8, 8]   # x, y / z: (s + 2)(s + 4), (s + 2)(s + 4), 1/s^2
   k2: [6, 6, 6]   # 1/s
   max_tilt: 0.785
 rotational:

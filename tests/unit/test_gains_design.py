@@ -41,8 +41,9 @@ def test_design_slows_down_for_a_heavy_laggy_vehicle(tmp_path):
                                 motor_time_constant=0.08, delay=0.005)
     d = design(heavy, "heavy")
     assert d.lam < 1.0 and d.yaw_pole < 2.5  # less margin through 80 ms motors
-    assert d.max_tilt < 0.785 and d.s_t < d.lam  # T/W 1.53: thrust, not attitude, limits x/y/z
+    # T/W 1.53: the tilt limit and the climb margin, not the attitude loop, limit x/y and z
+    assert d.max_tilt < 0.785 and d.s_t[2] < d.s_t[0] <= d.lam
     assert d.obs_q == pytest.approx(0.25 / 0.08)
     out = tmp_path / "h.yaml"
     out.write_text(d.yaml("heavy"))
-    assert load_gains(out).kx1[0] == pytest.approx(8 * d.s_t ** 2)
+    assert load_gains(out).kx1 == pytest.approx([8 * v ** 2 for v in d.s_t])
