@@ -1,0 +1,88 @@
+"""Identification end to end: fly missions/identify.yaml with the app, then `offboard identify`
+on what the flight logged, and compare every identified quantity with the simulator's truth
+(within 10 %, the issue's bar).
+
+Bundled vehicle: px4_sih's airframe (not the bundled default paper_hw) at rotor level with motor
+lag (config/sim/rotors.yaml), actuator output, lockstep; the app flies with paper_hw's files (it
+does not know the vehicle). PX4 SITL: SIH changed at boot to a light, agile quad, logged with
+SDLOG_PROFILE 9 (system identification), rates output."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+
+import pytest
+from app_support import fly_against, vehicle
+
+from offboard.airframe import load_airframe
+from offboard.px4_sitl import find_px4_sitl
+
+pytestmark = pytest.mark.slow
+
+LIGHT = {"SIH_MASS": 0.6, "SIH_IXX": 0.008, "SIH_IYY": 0.008, "SIH_IZZ": 0.014, "SIH_T_MAX": 4.0,
+         "SIH_Q_MAX": 0.06, "SIH_L_ROLL": 0.12, "SIH_L_PITCH": 0.12, "SIH_T_TAU": 0.03}
+
+
+def _identify(log, out, mass, arm, izz) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "offboard", "identify", str(log), "--mass",
+                           str(mass), "--arm", str(arm), "--izz", str(izz), "--name", "t",
+                           "--out", str(out)], capture_output=True, text=True, timeout=120)
+
+
+def _check(got, want: dict[str, float]) -> None:
+    bad = {k: (round(got[k], 5), v) for k, v in want.items() if abs(got[k] / v - 1) > 0.10}
+    assert not bad, bad
+
+
+@pytest.mark.timeout(200)
+def test_identify_bundled_vehicle_from_flight_csv(tmp_path):
+    with vehicle(airframe="px4_sih", sim_config="rotors") as ep:
+        res = fly_against(ep, tmp_path, mission="identify", controller="ehgo-rls-di",
+                          output="actuator")
+    assert res.end == "complete", res.events[-3:]
+    r = _identify(res.log, tmp_path / "t.yaml", 1.0, 0.2, 0.03)
+    assert r.returncode == 0, r.stderr
+    af = load_airframe(tmp_path / "t.yaml")
+    true = load_airframe("px4_sih")
+    _check({"ixx": af.inertia[0], "iyy": af.inertia[1], "c": af.yaw_coefficient,
+            "f": af.rotor_max_thrust, "tau": af.motor_time_constant, "hover": af.hover_thrust},
+           {"ixx": 0.025, "iyy": 0.025, "c": 0.02, "f": 5.0, "tau": 0.05,
+            "hover": true.hover_thrust})
+    # the same log cut before the first doublet has no excitation: one line naming it, exit 2
+    text = open(res.log).read()
+    cut = tmp_path / "hover.csv"
+    cut.write_text(text[:text.index(",roll,")].rsplit("\n", 1)[0] + "\n")
+    r = _identify(cut, tmp_path / "none.yaml", 1.0, 0.2, 0.03)
+    assert r.returncode == 2 and not (tmp_path / "none.yaml").exists()
+    assert "roll: no rate excitation above 0.5 rad/s" in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1, r.stderr
+
+
+@pytest.mark.timeout(420)
+@pytest.mark.skipif(find_px4_sitl() is None, reason="no PX4 SITL")
+def test_identify_px4_sitl_light_quad(tmp_path):
+    from offboard.px4_sitl import load_sitl_params, px4_sitl
+
+    params = {**load_sitl_params(), **LIGHT, "SDLOG_PROFILE": 9}
+    with px4_sitl(instances=range(5, 8), params=params, ulog_dest=tmp_path,
+                  keep_workdir=False) as px4:
+        r = subprocess.run([sys.executable, "-m", "offboard", "fly", "--connect",
+                            px4.offboard_url, "--mission", "identify", "--airframe", "px4_sih",
+                            "--gains", "px4_sih", "--output", "rates", "--log",
+                            str(tmp_path / "run"), "--no-dashboard", "--no-tlog"],
+                           capture_output=True, text=True, timeout=300)
+        assert r.returncode == 0, r.stderr[-1500:]
+    assert px4.ulog_ok and px4.saved_ulogs
+    ulog = [p for p in px4.saved_ulogs if p.suffix == ".ulg"][-1]
+    r = _identify(ulog, tmp_path / "t.yaml", 0.6, 0.12, 0.014)
+    assert r.returncode == 0, r.stderr
+    af = load_airframe(tmp_path / "t.yaml")
+    m, g = LIGHT["SIH_MASS"], 9.81
+    _check({"ixx": af.inertia[0], "iyy": af.inertia[1], "c": af.yaw_coefficient,
+            "f": af.rotor_max_thrust, "tau": af.motor_time_constant, "hover": af.hover_thrust},
+           {"ixx": LIGHT["SIH_IXX"], "iyy": LIGHT["SIH_IYY"],
+            "c": LIGHT["SIH_Q_MAX"] / LIGHT["SIH_T_MAX"], "f": LIGHT["SIH_T_MAX"],
+            "tau": LIGHT["SIH_T_TAU"], "hover": m * g / (4 * LIGHT["SIH_T_MAX"])})
+    assert not math.isnan(af.delay) and af.delay < 0.02
