@@ -4,18 +4,21 @@ rule behind config/gains/px4_sih.yaml (its header is the hand derivation) turned
 Inputs, all from the airframe file: thrust to weight T/W = 4 F / (m g); motor lag tau s; the
 measured delay d s (offboard identify; 0 when not measured); the PX4 rate loop's defaults
 (MC_*RATE_P/D/K, MC_YAW_TQ_CUTOFF: config/sim/px4_params.yaml) for the lookahead and the yaw
-torque filter lag tau_y = 1 / (2 pi MC_YAW_TQ_CUTOFF). Margins are offboard.lookahead's
+torque filter lag tau_y = 1 / (2 pi MC_YAW_TQ_CUTOFF). The latencies below (20 ms, 10 ms) are
+px4_sih's calibration on PX4's SIH quad, whose own dead time is already in them: `offboard
+identify` measures 4.0 +- 0.7 ms there (DELAY_REF), so only a measured delay beyond it counts,
+d+ = max(0, d - DELAY_REF). Margins are offboard.lookahead's
 gain_margin_db of L(s) = (k2 s + k1) e^(-s T) / (s^2 prod(1 + tau_i s)).
 
 1. Tilt (px4_sih 4): max_tilt = min(PX4's MPC_TILTMAX_AIR 45 deg, acos(1 / (0.8 T/W))): at the
    limit, 80 % of full thrust still holds altitude (20 % kept for attitude and climb).
 2. Roll/pitch (px4_sih 5): the paper's (10), s^2 + 22.2 s + 61.7, time-scaled by lam (k1 lam^2,
    k2 lam) with lam the largest multiple of 0.05 <= 1 that keeps >= 6 dB of gain margin through
-   the motor lag at T = 20 ms + d (the rates lookahead's own rule and latency). Never faster
+   the motor lag at T = 20 ms + d+ (the rates lookahead's own rule and latency). Never faster
    than the paper's (lam <= 1): px4_sih's (s + 8)^2 tracked 1-2 % better and lost its delay
    tolerance (diverged at 32 ms offline; +111 % under a lossy link on PX4 SITL).
 3. Yaw (px4_sih 3): (s + p)^2 with p the largest multiple of 0.5 rad/s that keeps >= 12 dB of
-   gain margin through (tau, tau_y) at T = 10 ms + d.
+   gain margin through (tau, tau_y) at T = 10 ms + d+.
 4. Translational (px4_sih 4): (s + 2 s_i)(s + 4 s_i) per axis, s_i = min(lam, sqrt(a_i / a0_i))
    with a_i the acceleration the vehicle can give on that axis: x, y g tan(max_tilt) (sideways at
    the tilt limit), z g (0.8 T/W - 1) (upward with 20 % in reserve); a0_i the same for PX4's SIH
@@ -26,7 +29,7 @@ gain_margin_db of L(s) = (k2 s + k1) e^(-s T) / (s^2 prod(1 + tau_i s)).
    rotational (s + 10 q)(s + q), q = 0.25 / tau: the disturbance estimate a quarter of the motor
    bandwidth (px4_sih: 5 1/s at 50 ms), the rate estimate ten times faster.
 6. rate_lookahead (px4_sih 2): offboard.lookahead.fit_lookahead with PX4's default rate gains on
-   this airframe, 6 dB at 20 ms + d (`offboard fly` refits it from the vehicle's own gains).
+   this airframe, 6 dB at 20 ms + d+ (`offboard fly` refits it from the vehicle's own gains).
 Everything else (eps1-3, P0, the DI form, saturation) is px4_sih's, i.e. the paper's.
 On px4_sih's own airframe this gives exactly config/gains/px4_sih.yaml (tests/unit/
 test_gains_design.py checks it).
@@ -50,6 +53,7 @@ TILT_MAX = 0.785  # rad, PX4's MPC_TILTMAX_AIR default (45 deg)
 RESERVE = 0.8  # share of full thrust the tilt and climb limits may use
 RP_MARGIN_DB, RP_LATENCY = 6.0, 0.02
 YAW_MARGIN_DB, YAW_LATENCY = 12.0, 0.01
+DELAY_REF = 0.004  # s, the delay offboard identify measures on PX4's default SIH quad
 OBS_SIGMA = 0.25  # sigma pole q = OBS_SIGMA / tau
 PX4_RATE_DEFAULTS = {"MC_ROLLRATE_P": 0.15, "MC_ROLLRATE_D": 0.003, "MC_ROLLRATE_K": 1.0,
                      "MC_PITCHRATE_P": 0.15, "MC_PITCHRATE_D": 0.003, "MC_PITCHRATE_K": 1.0,
@@ -131,7 +135,7 @@ def design(af: Airframe, name: str) -> Design:
     """Gains for airframe af by the module's rule."""
     g = float(af.g)
     tw = af.max_total_thrust / (af.mass * g)
-    tau, d = float(af.motor_time_constant), float(af.delay)
+    tau, d = float(af.motor_time_constant), max(0.0, float(af.delay) - DELAY_REF)
     tau_y = 1.0 / (2.0 * math.pi * PX4_RATE_DEFAULTS["MC_YAW_TQ_CUTOFF"])
     tilt_thrust = math.acos(min(1.0, 1.0 / (RESERVE * tw)))
     max_tilt = min(TILT_MAX, tilt_thrust)
@@ -157,7 +161,8 @@ def design(af: Airframe, name: str) -> Design:
         f"Designed by `offboard gains design --airframe {af.name}` (rule: offboard/"
         "gains_design.py, the derivation of config/gains/px4_sih.yaml as code).",
         f"Airframe: m {af.mass:g} kg, 4 F = {af.max_total_thrust:.4g} N: T/W {tw:.3f}; motor lag "
-        f"{tau:.4g} s; measured delay {d:.4g} s; yaw torque filter {tau_y:.4f} s (2 Hz).",
+        f"{tau:.4g} s; measured delay {af.delay:.4g} s, {1e3 * d:.1f} ms beyond SIH's "
+        f"{1e3 * DELAY_REF:g} ms; yaw torque filter {tau_y:.4f} s (2 Hz).",
         f"1. max_tilt = min(45 deg, acos(1 / (0.8 T/W)) = {math.degrees(tilt_thrust):.1f} deg)"
         f" = {math.degrees(max_tilt):.1f} deg",
         f"2. roll/pitch: paper's (10) x lam = {lam:g}: gain margin {rp_db:.1f} dB (>= 6) "

@@ -1,11 +1,11 @@
 # Designed by `offboard gains design --airframe sih_light_id` (rule: offboard/gains_design.py, the derivation of config/gains/px4_sih.yaml as code).
-# Airframe: m 0.6 kg, 4 F = 15.63 N: T/W 2.656; motor lag 0.03046 s; measured delay 0.0015 s; yaw torque filter 0.0796 s (2 Hz).
+# Airframe: m 0.6 kg, 4 F = 15.61 N: T/W 2.652; motor lag 0.0289 s; measured delay 0.0015 s, 0.0 ms beyond SIH's 4 ms; yaw torque filter 0.0796 s (2 Hz).
 # 1. max_tilt = min(45 deg, acos(1 / (0.8 T/W)) = 61.9 deg) = 45.0 deg
-# 2. roll/pitch: paper's (10) x lam = 1: gain margin 6.3 dB (>= 6) through 0.03046 s at 21.5 ms
-# 3. yaw: (s + 3)^2: gain margin 12.5 dB (>= 12) through (0.03046, 0.0796) s at 11.5 ms
-# 4. x, y: a = g tan(tilt) = 9.802 m/s^2 (PX4 SIH quad 9.802), s = min(lam, sqrt(a / a0)) = 1: (s + 2)(s + 4); z: a = g (0.8 T/W - 1) = 11.033 (6.190), s = 1: (s + 2)(s + 4)
-# 5. observers: (s + 8)^3 translational; (s + 82.07)(s + 8.207) rotational (q = 0.25 / tau)
-# 6. rate_lookahead from PX4's default rate gains: (0.0608, 0.0593, 0.287) s from MC_*RATE_P/D/K; gain margin (6.31, 6.31, 10.4) dB through lags roll/pitch (0.0305) s, yaw (0.0305, 0.0796) s and 0.0215 s latency; all >= 6 dB, kept: t_r (0.0608, 0.0593, 0.287) s
+# 2. roll/pitch: paper's (10) x lam = 1: gain margin 7.0 dB (>= 6) through 0.0289 s at 20.0 ms
+# 3. yaw: (s + 3)^2: gain margin 13.2 dB (>= 12) through (0.0289, 0.0796) s at 10.0 ms
+# 4. x, y: a = g tan(tilt) = 9.802 m/s^2 (PX4 SIH quad 9.802), s = min(lam, sqrt(a / a0)) = 1: (s + 2)(s + 4); z: a = g (0.8 T/W - 1) = 11.001 (6.190), s = 1: (s + 2)(s + 4)
+# 5. observers: (s + 8)^3 translational; (s + 86.51)(s + 8.651) rotational (q = 0.25 / tau)
+# 6. rate_lookahead from PX4's default rate gains: (0.0582, 0.0587, 0.289) s from MC_*RATE_P/D/K; gain margin (6.98, 6.98, 10.9) dB through lags roll/pitch (0.0289) s, yaw (0.0289, 0.0796) s and 0.02 s latency; all >= 6 dB, kept: t_r (0.0582, 0.0587, 0.289) s
 extends: paper_hw
 name: sih_light_id
 source: "offboard gains design --airframe sih_light_id (rule and numbers above)"
@@ -13,7 +13,7 @@ observer:
   order: {translational: 3, rotational: 2}
   output: {translational: position, rotational: velocity}
   translational: [0.0288, 0.00027648, 8.84736e-07]  # (s + 8)^3, eps3 0.0012
-  rotational: [0.108339, 0.000970025]   # (s + 82.07)(s + 8.207)
+  rotational: [0.114187, 0.00107757]   # (s + 86.51)(s + 8.651)
 translational:
   k1: [8, 8, 8]   # x, y / z: (s + 2)(s + 4), (s + 2)(s + 4), 1/s^2
   k2: [6, 6, 6]   # 1/s
@@ -22,6 +22,6 @@ rotational:
   k1: 2                 # paper's (10) time-scaled by 1
   k2: 4
   yaw: {k1: 0.2916, k2: 1.08}   # (s + 3)^2
-rate_lookahead: [0.061, 0.059, 0.287]
+rate_lookahead: [0.058, 0.059, 0.289]
 saturation:
   torque: airframe

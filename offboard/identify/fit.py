@@ -159,9 +159,11 @@ def _jackknife(full: float, loo: np.ndarray) -> Estimate:
 
 def fit_rate_axis(axis: str, h: float, u: np.ndarray, w: np.ndarray, *,
                   min_rate: float = 0.5, smooth: float = 0.008, blocks: int = 8,
-                  taus: np.ndarray | None = None, max_delay: float = 0.04) -> AxisFit:
+                  taus: np.ndarray | None = None, max_delay: float = 0.04,
+                  delay: float | None = None) -> AxisFit:
     """Fit the rate-axis model (module docstring) to u (normalised torque setpoint) and w (body
-    rate rad/s), both on one uniform grid of step h s. Raises NotExcited when the rate never
+    rate rad/s), both on one uniform grid of step h s. delay: s, fixed (to the nearest grid
+    step) instead of fitted, e.g. the axes' common delay. Raises NotExcited when the rate never
     leaves min_rate rad/s of its median or the torque setpoint does not move."""
     w = np.asarray(w, float)
     u = np.asarray(u, float)
@@ -177,7 +179,9 @@ def fit_rate_axis(axis: str, h: float, u: np.ndarray, w: np.ndarray, *,
     one = np.ones_like(w)
     taus = np.arange(0.0, 0.2001, 0.0025) if taus is None else taus
     delays = np.arange(0, int(round(max_delay / h)) + 1)
-    trim = len(delays) + 5  # the first samples have no delayed input
+    trim = len(delays) + 5
+    if delay is not None:
+        delays = np.array([int(round(delay / h))])  # the first samples have no delayed input
     sl = slice(trim, len(y) - 5)
     sse = np.full((len(taus), len(delays)), np.inf)
     sse_b = np.full((blocks, len(taus), len(delays)), np.inf)
@@ -215,6 +219,32 @@ def fit_rate_axis(axis: str, h: float, u: np.ndarray, w: np.ndarray, *,
     r2 = 1.0 - float(sse[i, j]) / float(np.sum((yy - yy.mean()) ** 2))
     return AxisFit(axis, _jackknife(beta[0], loo_beta[:, 0]), _jackknife(beta[1], loo_beta[:, 1]),
                    _jackknife(tau, loo_tau), _jackknife(d, loo_d), r2, peak, len(yy))
+
+
+def fit_axes(h: float, torque: np.ndarray, rates: np.ndarray, smooth: float = 0.008
+             ) -> tuple[dict[str, AxisFit], dict[str, str]]:
+    """Fit roll, pitch, yaw (torque (N, 3) normalised, rates (N, 3) rad/s on one grid of step h
+    s) in two passes: each axis alone, then each again with the axes' common delay (1/sigma^2
+    weighted) held fixed. The rotors and the gyro are one chain, so the delay is one number;
+    alone, a noisy axis trades delay for motor lag (default SIH: roll 40 ms + 4.5 ms, yaw 48 ms
+    + 2.9 ms, true 50 ms), and the common delay pins the split. Returns (fits, refusals)."""
+    fits: dict[str, AxisFit] = {}
+    refused: dict[str, str] = {}
+    for i, ax in enumerate(AXES):
+        try:
+            fits[ax] = fit_rate_axis(ax, h, torque[:, i], rates[:, i], smooth=smooth)
+        except NotExcited as e:
+            refused[ax] = str(e)
+    if len(fits) < 2:
+        return fits, refused
+    w = np.array([1.0 / max(f.delay.sigma, 1e-4) ** 2 for f in fits.values()])
+    d = float(np.sum(w * [f.delay.value for f in fits.values()]) / np.sum(w))
+    for i, ax in enumerate(AXES):
+        if ax in fits:
+            f = fit_rate_axis(ax, h, torque[:, i], rates[:, i], smooth=smooth, delay=d)
+            fits[ax] = AxisFit(ax, f.authority, f.damping, f.tau, fits[ax].delay, f.r2,
+                               f.peak_rate, f.samples)
+    return fits, refused
 
 
 def fit_thrust(h: float, motors: np.ndarray, fz: np.ndarray, vz: np.ndarray, tau: float,

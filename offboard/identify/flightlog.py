@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from offboard.identify.fit import AXES, G, NotExcited, fit_rate_axis, fit_thrust, gaussian_smooth
+from offboard.identify.fit import AXES, G, NotExcited, fit_axes, fit_thrust, gaussian_smooth
 from offboard.identify.ulog import Identification
 from offboard.log import read_log, read_meta
 
@@ -54,12 +54,8 @@ def identify_csv(path: str | Path, trim: float = 1.0) -> Identification:
     dphi, dth, dpsi = (np.gradient(a, H) for a in (phi, theta, psi))
     sp, cp, st, ct = np.sin(phi), np.cos(phi), np.sin(theta), np.cos(theta)
     w = np.column_stack([dphi - st * dpsi, cp * dth + sp * ct * dpsi, -sp * dth + cp * ct * dpsi])
-    axes, refused = {}, {}
-    for i, ax in enumerate(AXES):
-        try:
-            axes[ax] = fit_rate_axis(ax, H, at(f"sp_{ax}", hold=True), w[:, i], smooth=SMOOTH)
-        except NotExcited as e:
-            refused[ax] = str(e)
+    torque = np.column_stack([at(f"sp_{ax}", hold=True) for ax in AXES])
+    axes, refused = fit_axes(H, torque, w, smooth=SMOOTH)
     thrust = None
     try:
         if not axes:

@@ -38,7 +38,7 @@ from offboard.identify.fit import (
     AxisFit,
     NotExcited,
     ThrustFit,
-    fit_rate_axis,
+    fit_axes,
     fit_thrust,
 )
 from offboard.ulog import load, topic
@@ -178,13 +178,9 @@ def identify_ulog(path: str | Path, window: tuple[float, float] | None = None,
             _rate_check("vehicle_torque_setpoint", ts["t"], t0, t1)
             torque = np.column_stack([_grid(ts["t"], ts[f"xyz[{i}]"].astype(float), tg, True)
                                       for i in range(3)])
-        for i, ax in enumerate(AXES):
-            u = torque[:, i]
-            w = _grid(av["t_sample"], av[f"xyz[{i}]"].astype(float), tg, False)
-            try:
-                axes[ax] = fit_rate_axis(ax, H, u, w)
-            except NotExcited as e:
-                refused[ax] = str(e)
+        w = np.column_stack([_grid(av["t_sample"], av[f"xyz[{i}]"].astype(float), tg, False)
+                             for i in range(3)])
+        axes, refused = fit_axes(H, torque, w)
     except NotExcited as e:
         for ax in AXES:
             refused[ax] = str(e)

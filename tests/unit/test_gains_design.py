@@ -47,3 +47,23 @@ def test_design_slows_down_for_a_heavy_laggy_vehicle(tmp_path):
     out = tmp_path / "h.yaml"
     out.write_text(d.yaml("heavy"))
     assert load_gains(out).kx1 == pytest.approx([8 * v ** 2 for v in d.s_t])
+
+
+def test_design_from_the_identified_default_sih_is_within_15_percent_of_px4_sih(tmp_path):
+    """config/airframes/sih_default_id.yaml: `offboard identify` of PX4's default SIH quad
+    (motor lag 46 ms against 50, delay 4 ms). Every designed number within 15 % of the hand-made
+    px4_sih gains (the issue's bar): gains and, for the observers, their poles (the design
+    variable; the rotational sigma pole 5.4 against 5 1/s moves its alpha_2 by 18 %)."""
+    out = tmp_path / "d.yaml"
+    out.write_text(design(load_airframe("sih_default_id"), "d").yaml("sih_default_id"))
+    a, b = load_gains(out), load_gains("px4_sih")
+    pairs = {"kx1": (a.kx1, b.kx1), "kx2": (a.kx2, b.kx2), "tilt": (a.max_tilt, b.max_tilt),
+             "k_theta": ((a.k_theta1, a.k_theta2), (b.k_theta1, b.k_theta2)),
+             "k_psi": (a.k_psi, b.k_psi), "lookahead": (a.rate_lookahead, b.rate_lookahead),
+             "obs_t": (np.sort(a.observer.poles("translational").real),
+                       np.sort(b.observer.poles("translational").real)),
+             "obs_r": (np.sort(a.observer.poles("rotational").real),
+                       np.sort(b.observer.poles("rotational").real))}
+    far = {k: (x, y) for k, (x, y) in pairs.items()
+           if not np.allclose(np.asarray(x, float), np.asarray(y, float), rtol=0.15)}
+    assert not far, far

@@ -15,7 +15,7 @@ HOLD = "  - {type: hold, duration: 2}\n"
 @pytest.mark.parametrize("body,message", [
     (HEAD + "segments:\n  - {type: spiral, duration: 3}\n",
      "segments[0].type: expected one of takeoff, hold, line, circle, figure_eight, sinusoid, "
-     "land, got 'spiral'"),
+     "land, excite, got 'spiral'"),
     (HEAD + "segments:\n  - {duration: 3}\n", "segments[0].type: missing required key"),
     (HEAD + "segments:\n" + HOLD + "  - {type: circle, radius: 2, period: 10}\n",
      "segments[1].duration: missing required key"),
@@ -98,3 +98,23 @@ def test_angles_accept_pi_text():
     assert _parse_angle(0.25) == 0.25
     assert _parse_angle("pie") is None and _parse_angle(True) is None
     assert _parse_angle("pi/0") is None
+
+
+def test_excite_segment_carries_its_doublets_into_the_reference(tmp_path):
+    from offboard.mission import load_mission
+
+    f = tmp_path / "x.yaml"
+    f.write_text(HEAD + "segments:\n" + HOLD + "  - {type: excite, axis: pitch, amplitude: 1.2, "
+                 "width: 0.2, count: 2, gap: 0.5}\n")
+    m = load_mission(f).with_origin((0.0, 0.0, -5.0), 0.0)
+    t0 = m.segments[1].t_start
+    assert m.segments[1].t_end - t0 == pytest.approx(2 * (2 * 0.2 + 0.5))
+    assert m.reference(t0 - 0.1).excitation is None
+    assert m.reference(t0 + 0.1).excitation.body_rates == (0.0, 1.2, 0.0)
+    assert m.reference(t0 + 0.3).excitation.body_rates == (0.0, -1.2, 0.0)
+    assert m.reference(t0 + 0.5).excitation.body_rates == (0.0, 0.0, 0.0)
+    ref = m.reference(t0 + 0.1)
+    assert ref.position == pytest.approx(m.reference(t0 - 0.1).position)  # holds position
+    f.write_text(HEAD + "segments:\n  - {type: excite, axis: thrust, amplitude: 0.7}\n")
+    with pytest.raises(ConfigError, match=r"segments\[0\].amplitude: expected a thrust fraction"):
+        load_mission(f)
