@@ -43,6 +43,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from offboard.airframe import Airframe, load_airframe
+from offboard.cli import UserError
 from offboard.control.gains import GAINS_DIR, load_gains
 from offboard.lookahead import fit_lookahead, gain_margin_db
 
@@ -194,6 +195,9 @@ def run(args: argparse.Namespace) -> int:
     name = args.name or af.name
     dz = design(af, name)
     out = Path(args.out) if args.out else GAINS_DIR / f"{name}.yaml"
+    if out.exists() and "Designed by `offboard gains design" not in out.read_text()[:400]:
+        raise UserError(f"{out}: exists and was not written by gains design (a hand-made file?); "
+                        "choose another --name or --out")
     out.write_text(dz.yaml(af.name))
     load_gains(out)  # what we wrote must load
     print("\n".join(dz.lines))

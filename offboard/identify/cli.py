@@ -68,6 +68,9 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(f"{log}: {'; '.join(dict.fromkeys(ident.refused.values()))}")
     af = build_airframe(ident, args.name, args.mass, args.arm, args.izz)
     out = Path(args.out) if args.out else AIRFRAME_DIR / f"{args.name}.yaml"
+    if out.exists() and "Identified by `offboard identify`" not in out.read_text()[:400]:
+        raise UserError(f"{out}: exists and was not written by identify (a hand-made airframe?); "
+                        "choose another --name or --out")
     out.write_text(af.yaml())
     load_airframe(out)  # what we wrote must load
     print("\n".join(af.header))
