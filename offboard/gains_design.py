@@ -26,8 +26,11 @@ gain_margin_db of L(s) = (k2 s + k1) e^(-s T) / (s^2 prod(1 + tau_i s)).
    bandwidth ~ sqrt(acceleration) for errors of the same size, never faster than the attitude
    loop allows (lam).
 5. Observers (px4_sih 1): translational (s + 2 p_fast)^3, twice the fastest translational pole;
-   rotational (s + 10 q)(s + q), q = 0.25 / tau: the disturbance estimate a quarter of the motor
-   bandwidth (px4_sih: 5 1/s at 50 ms), the rate estimate ten times faster.
+   rotational (s + 10 q)(s + q), q = min(5, 0.25 / tau): the disturbance estimate a quarter of
+   the motor bandwidth, the rate estimate ten times faster, and never faster than px4_sih's
+   5 1/s: the latency is a lag it cannot model either, and offline (`offboard.simulate`,
+   Scenario(delay_periods=8), 32 ms) the light SIH quad's design flew the smooth mission to
+   0.253 with q = 5 and diverged with 0.25 / 29 ms = 8.6 1/s (px4_sih's gains there: 0.296).
 6. rate_lookahead (px4_sih 2): offboard.lookahead.fit_lookahead with PX4's default rate gains on
    this airframe, 6 dB at 20 ms + d+ (`offboard fly` refits it from the vehicle's own gains).
 Everything else (eps1-3, P0, the DI form, saturation) is px4_sih's, i.e. the paper's.
@@ -55,7 +58,8 @@ RESERVE = 0.8  # share of full thrust the tilt and climb limits may use
 RP_MARGIN_DB, RP_LATENCY = 6.0, 0.02
 YAW_MARGIN_DB, YAW_LATENCY = 12.0, 0.01
 DELAY_REF = 0.004  # s, the delay offboard identify measures on PX4's default SIH quad
-OBS_SIGMA = 0.25  # sigma pole q = OBS_SIGMA / tau
+OBS_SIGMA = 0.25  # sigma pole q = min(OBS_SIGMA_MAX, OBS_SIGMA / tau)
+OBS_SIGMA_MAX = 5.0  # 1/s, px4_sih's
 PX4_RATE_DEFAULTS = {"MC_ROLLRATE_P": 0.15, "MC_ROLLRATE_D": 0.003, "MC_ROLLRATE_K": 1.0,
                      "MC_PITCHRATE_P": 0.15, "MC_PITCHRATE_D": 0.003, "MC_PITCHRATE_K": 1.0,
                      "MC_YAWRATE_P": 0.2, "MC_YAWRATE_D": 0.0, "MC_YAWRATE_K": 1.0,
@@ -154,7 +158,7 @@ def design(af: Airframe, name: str) -> Design:
                  for v, v0 in zip(a, a0, strict=True))
     s_t = (s_xy, s_xy, s_z)
     obs_t = 2 * 4 * max(s_t)
-    obs_q = OBS_SIGMA / tau if tau > 0 else 5.0
+    obs_q = min(OBS_SIGMA_MAX, OBS_SIGMA / tau) if tau > 0 else OBS_SIGMA_MAX
     att = [(k1 * lam ** 2, k2 * lam)] * 2 + [(p * p, 2 * p)]
     fit = fit_lookahead(PX4_RATE_DEFAULTS, af, att, RP_LATENCY + d, RP_MARGIN_DB)
     t_r = tuple(round(v, 3) for v in fit.t_r)
@@ -175,7 +179,7 @@ def design(af: Airframe, name: str) -> Design:
         f"g (0.8 T/W - 1) = {a[1]:.3f} ({a0[1]:.3f}), s = {s_z:g}: (s + {2 * s_z:.4g})"
         f"(s + {4 * s_z:.4g})",
         f"5. observers: (s + {obs_t:.4g})^3 translational; (s + {10 * obs_q:.4g})"
-        f"(s + {obs_q:.4g}) rotational (q = 0.25 / tau)",
+        f"(s + {obs_q:.4g}) rotational (q = min(5, 0.25 / tau))",
         f"6. rate_lookahead from PX4's default rate gains: {fit.describe()}",
     ]
     return Design(name, max_tilt, lam, p, s_t, obs_t, obs_q, t_r, lines)  # type: ignore[arg-type]

@@ -4,7 +4,7 @@
 # 2. roll/pitch: paper's (10) x lam = 0.9: gain margin 6.1 dB (>= 6) through 0.08241 s at 20.0 ms
 # 3. yaw: (s + 2)^2: gain margin 12.5 dB (>= 12) through (0.08241, 0.0796) s at 10.0 ms
 # 4. x, y: a = g tan(tilt) = 6.900 m/s^2 (PX4 SIH quad 9.802), s = min(lam, sqrt(a / a0)) = 0.83: (s + 1.66)(s + 3.32); z: a = g (0.8 T/W - 1) = 2.183 (6.190), s = 0.59: (s + 1.18)(s + 2.36)
-# 5. observers: (s + 6.64)^3 translational; (s + 30.34)(s + 3.034) rotational (q = 0.25 / tau)
+# 5. observers: (s + 6.64)^3 translational; (s + 30.34)(s + 3.034) rotational (q = min(5, 0.25 / tau))
 # 6. rate_lookahead from PX4's default rate gains: (0.0993, 0.0959, 1.24) s from MC_*RATE_P/D/K; gain margin (6.08, 6.08, 11) dB through lags roll/pitch (0.0824) s, yaw (0.0824, 0.0796) s and 0.02 s latency; all >= 6 dB, kept: t_r (0.0993, 0.0959, 1.24) s
 extends: paper_hw
 name: sih_heavy_id

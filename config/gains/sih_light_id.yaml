@@ -4,7 +4,7 @@
 # 2. roll/pitch: paper's (10) x lam = 1: gain margin 7.0 dB (>= 6) through 0.0289 s at 20.0 ms
 # 3. yaw: (s + 3)^2: gain margin 13.2 dB (>= 12) through (0.0289, 0.0796) s at 10.0 ms
 # 4. x, y: a = g tan(tilt) = 9.802 m/s^2 (PX4 SIH quad 9.802), s = min(lam, sqrt(a / a0)) = 1: (s + 2)(s + 4); z: a = g (0.8 T/W - 1) = 11.001 (6.190), s = 1: (s + 2)(s + 4)
-# 5. observers: (s + 8)^3 translational; (s + 86.51)(s + 8.651) rotational (q = 0.25 / tau)
+# 5. observers: (s + 8)^3 translational; (s + 50)(s + 5) rotational (q = min(5, 0.25 / tau))
 # 6. rate_lookahead from PX4's default rate gains: (0.0582, 0.0587, 0.289) s from MC_*RATE_P/D/K; gain margin (6.98, 6.98, 10.9) dB through lags roll/pitch (0.0289) s, yaw (0.0289, 0.0796) s and 0.02 s latency; all >= 6 dB, kept: t_r (0.0582, 0.0587, 0.289) s
 extends: paper_hw
 name: sih_light_id
@@ -13,7 +13,7 @@ observer:
   order: {translational: 3, rotational: 2}
   output: {translational: position, rotational: velocity}
   translational: [0.0288, 0.00027648, 8.84736e-07]  # (s + 8)^3, eps3 0.0012
-  rotational: [0.114187, 0.00107757]   # (s + 86.51)(s + 8.651)
+  rotational: [0.066, 0.00036]   # (s + 50)(s + 5)
 translational:
   k1: [8, 8, 8]   # x, y / z: (s + 2)(s + 4), (s + 2)(s + 4), 1/s^2
   k2: [6, 6, 6]   # 1/s

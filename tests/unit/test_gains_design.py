@@ -44,6 +44,8 @@ def test_design_slows_down_for_a_heavy_laggy_vehicle(tmp_path):
     # T/W 1.53: the tilt limit and the climb margin, not the attitude loop, limit x/y and z
     assert d.max_tilt < 0.785 and d.s_t[2] < d.s_t[0] <= d.lam
     assert d.obs_q == pytest.approx(0.25 / 0.08)
+    fast = dataclasses.replace(load_airframe("px4_sih"), motor_time_constant=0.02)
+    assert design(fast, "fast").obs_q == 5.0  # never faster than px4_sih's (delay tolerance)
     out = tmp_path / "h.yaml"
     out.write_text(d.yaml("heavy"))
     assert load_gains(out).kx1 == pytest.approx([8 * v ** 2 for v in d.s_t])
@@ -53,7 +55,7 @@ def test_design_from_the_identified_default_sih_is_within_15_percent_of_px4_sih(
     """config/airframes/sih_default_id.yaml: `offboard identify` of PX4's default SIH quad
     (motor lag 46 ms against 50, delay 4 ms). Every designed number within 15 % of the hand-made
     px4_sih gains (the issue's bar): gains and, for the observers, their poles (the design
-    variable; the rotational sigma pole 5.4 against 5 1/s moves its alpha_2 by 18 %)."""
+    variable)."""
     out = tmp_path / "d.yaml"
     out.write_text(design(load_airframe("sih_default_id"), "d").yaml("sih_default_id"))
     a, b = load_gains(out), load_gains("px4_sih")
