@@ -245,6 +245,7 @@ async def _refuse_ignored_output(link, output: str) -> None:
 async def fly(opts: FlyOptions, on_state=None, events: Events | None = None) -> FlightResult:
     """One complete flight. Raises ConfigError / LinkError before takeoff on bad input or
     no vehicle; after takeoff every problem ends in a failsafe and a FlightResult."""
+    from offboard.link.budget import apply_budget
     from offboard.link.mavsdk_link import LinkError, MavsdkLink
     from offboard.log import FlightLog
     from offboard.runtime import ControlLoop, SignalFlag
@@ -272,8 +273,7 @@ async def fly(opts: FlyOptions, on_state=None, events: Events | None = None) -> 
            f"{time.perf_counter() - t_connect:.2f} s")
         if opts.tlog:
             tlog = TlogWriter.attach(link, run_dir / "flight.tlog")
-        await link.set_rates(TELEMETRY_HZ)
-        ev(f"telemetry: attitude + local position requested at {TELEMETRY_HZ:g} Hz")
+        await apply_budget(link, opts.url, opts.output, ev)  # offboard.link.budget (issue 18)
         controller = await _fit_rate_lookahead(opts, link, airframe, controller, ev)
         await waits(link.position_ok, 20.0, "a healthy local position estimate")
         home = np.array(link.posvel.sample.value.position)

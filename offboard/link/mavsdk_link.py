@@ -168,6 +168,7 @@ class MavsdkLink:
         self.out_of_order = 0  # ATTITUDE samples dropped as older than the newest
         self._clock_seen = False  # an ATTITUDE with time_boot_ms > 0 has arrived
         self.probe = None  # offboard.link.probe.LinkProbe once start_probe() was called
+        self.send_filter = None  # offboard.link.budget.SetpointFilter on a budgeted link
         self.status_texts: deque[tuple[float, str, str]] = deque(maxlen=200)
         self.mavsdk_log: deque[tuple[float, str, str]] = deque(maxlen=200)
         self._lock = threading.Lock()
@@ -181,12 +182,14 @@ class MavsdkLink:
     async def connect(cls, url: str, timeout: float = 10.0, quiet: bool = True) -> MavsdkLink:
         """Open `url` (MAVSDK form: udpin://0.0.0.0:14540, serial:///dev/ttyAMA0:921600,
         tcpout://HOST:PORT) and wait up to timeout s for an autopilot. Raises LinkError."""
-        from mavsdk.asyncio import ComponentType, Configuration, Mavsdk, MavsdkConnectionError
+        from mavsdk.asyncio import Mavsdk, MavsdkConnectionError
+
+        from offboard.link.identity import identity_configuration
 
         link = cls()
         link.url = url
         link._install_log_hook(quiet)
-        cfg = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
+        cfg = identity_configuration()  # offboard.link.identity: onboard computer by default
         link.mavsdk = Mavsdk(cfg)
         try:
             await link.mavsdk.add_any_connection(url)
@@ -412,6 +415,8 @@ class MavsdkLink:
             self._off.set_actuator_control(self._ActuatorControl([]))
             self._actuator_primed = True
         c = [float(x) for x in controls[:4]]
+        if self.send_filter is not None and not self.send_filter(tuple(c)):
+            return  # an unchanged re-send the link budget has no room for
         t_us = int((time.perf_counter() - self._t0) * 1e6)
         fields = (f'{{"time_usec": {t_us}, "group_mlx": 0, "target_system": {self._target}, '
                   f'"target_component": 1, "controls": [{c[0]!r}, {c[1]!r}, {c[2]!r}, '
@@ -422,6 +427,8 @@ class MavsdkLink:
     def send_rates(self, body_rates_rad_s, thrust: float) -> None:
         """SET_ATTITUDE_TARGET body rates (rad/s here, deg/s to MAVSDK) + thrust in [0, 1]."""
         p, q, r = (float(x) / DEG for x in body_rates_rad_s)
+        if self.send_filter is not None and not self.send_filter((p, q, r, float(thrust))):
+            return  # an unchanged re-send the link budget has no room for
         self._off.set_attitude_rate(self._AttitudeRate(p, q, r, float(thrust)))
 
     # ------------------------------------------------------------------ autopilot identity

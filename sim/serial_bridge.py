@@ -1,0 +1,404 @@
+"""A serial line for tests: a pseudo-terminal the app opens as `serial:///dev/pts/N:BAUD`,
+carrying at most baud/10 bytes/s each way (8N1: 10 bits a byte), with optional byte errors,
+to a vehicle on the far side:
+
+    app (MAVSDK serial://) <-> /dev/pts/N [bridge] <-> UDP: the bundled vehicle (--udp PORT)
+    app (MAVSDK serial://) <-> /dev/pts/N [bridge] /dev/pts/M <-> PX4 SITL's mavlink module
+                                                                   (--pty; `px4-mavlink start
+                                                                   -d /dev/pts/M -b BAUD`)
+
+It lives in sim/ for the reason sim/linkfault.py does: it is the test vehicle's world (a UART),
+nothing in offboard/ imports it.
+
+A UART, modelled per direction:
+  - bytes leave at baud/10 bytes/s, paced every ~1 ms (a byte takes 10/baud s on the wire);
+  - a writer to a pseudo-terminal is read only while the line's transmit queue (`fifo` bytes)
+    has room, so a writer that sends faster than the line carries fills the kernel's tty buffer
+    and is held back, as on a real UART (PX4 on a serial link sees less free transmit buffer
+    and drops messages itself; MAVSDK's writes wait);
+  - a UDP vehicle cannot be held back: its datagram is queued whole or dropped whole when the
+    queue has no room for it (what PX4 does on a UART with a full transmit buffer), so the
+    downlink lags by at most `fifo` bytes, not without bound;
+  - byte errors: each byte delivered is replaced by a random other value with probability
+    `byte_error` (MAVLink's CRC then drops that frame; seeded);
+  - towards a UDP vehicle the byte stream is cut back into MAVLink frames (v1 0xFE / v2 0xFD,
+    length from the header; bytes that start no frame are skipped), one datagram each, since
+    the bundled vehicle parses each datagram on its own.
+
+    python -m sim.serial_bridge --baud 115200 --udp 14540      # prints the app's device
+    python -m sim.serial_bridge --baud 921600 --pty            # prints both devices
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import os
+import random
+import select
+import signal
+import socket
+import sys
+import threading
+import time
+import tty
+from collections.abc import Iterator
+from dataclasses import asdict, dataclass, field
+
+#: bits per byte on the wire: start + 8 data + stop (8N1)
+BITS_PER_BYTE = 10
+#: pacing tick, s: bytes due in one tick leave together
+TICK = 0.001
+#: the most bytes that leave in one go after a late tick (a stalled host must not turn into a
+#: burst faster than the line): 5 ms worth, at least 64 bytes
+BURST_TICKS = 5
+MAVLINK_V1, MAVLINK_V2 = 0xFE, 0xFD
+MAX_DATAGRAM = 65535
+
+
+@dataclass
+class LineOptions:
+    """baud: bits/s (bytes/s = baud / 10); byte_error: probability per byte (0..1) that it
+    arrives as another value; fifo: bytes a direction queues before holding its writer back or
+    dropping a datagram (4096: a Linux tty's transmit buffer); seed: for the byte errors."""
+
+    baud: int = 921600
+    byte_error: float = 0.0
+    fifo: int = 4096
+    seed: int | None = None
+
+    def validate(self) -> None:
+        """ValueError (one line naming the flag) on a value out of range."""
+        if not 300 <= self.baud <= 10_000_000:
+            raise ValueError(f"--baud: expected 300..10000000, got {self.baud}")
+        if not 0.0 <= self.byte_error <= 1.0:
+            raise ValueError(f"--byte-error: expected 0..1, got {self.byte_error}")
+        if self.fifo < 280:  # one MAVLink 2 frame with signature
+            raise ValueError(f"--fifo: expected >= 280 bytes, got {self.fifo}")
+
+    @property
+    def bytes_per_s(self) -> float:
+        return self.baud / BITS_PER_BYTE
+
+
+@dataclass
+class DirectionStats:
+    """Bytes carried, bytes held back or dropped (datagrams from a UDP vehicle), errors."""
+
+    carried: int = 0
+    dropped: int = 0
+    datagrams_dropped: int = 0
+    byte_errors: int = 0
+    max_queue: int = 0
+    t_first: float | None = None
+    t_last: float | None = None
+
+    def rate(self) -> float:
+        """Mean bytes/s carried between the first and last byte (0 before two ticks)."""
+        if self.t_first is None or self.t_last is None or self.t_last <= self.t_first:
+            return 0.0
+        return self.carried / (self.t_last - self.t_first)
+
+
+class Direction:
+    """One way of the line: a bounded transmit queue drained at baud/10 bytes/s."""
+
+    def __init__(self, opts: LineOptions, rng: random.Random) -> None:
+        self.opts = opts
+        self.rng = rng
+        self.queue = bytearray()
+        self.stats = DirectionStats()
+        self._credit = 0.0
+        self._t = time.perf_counter()
+
+    def room(self) -> int:
+        return max(self.opts.fifo - len(self.queue), 0)
+
+    def put(self, data: bytes) -> None:
+        self.queue += data
+        self.stats.max_queue = max(self.stats.max_queue, len(self.queue))
+
+    def put_datagram(self, data: bytes) -> None:
+        """Whole or not at all (a UDP vehicle cannot be held back)."""
+        if len(data) > self.room():
+            self.stats.dropped += len(data)
+            self.stats.datagrams_dropped += 1
+            return
+        self.put(data)
+
+    def take(self, now: float) -> bytes:
+        """The bytes whose time on the wire has come (with byte errors applied)."""
+        bps = self.opts.bytes_per_s
+        self._credit = min(self._credit + (now - self._t) * bps,
+                           max(BURST_TICKS * TICK * bps, 64.0))
+        self._t = now
+        if not self.queue:
+            self._credit = min(self._credit, 1.0)  # an idle line saves up no burst
+            return b""
+        n = min(int(self._credit), len(self.queue))
+        if n <= 0:
+            return b""
+        self._credit -= n
+        out = bytes(self.queue[:n])
+        del self.queue[:n]
+        if self.opts.byte_error > 0.0:
+            out = self._corrupt(out)
+        s = self.stats
+        s.carried += n
+        s.t_first = now if s.t_first is None else s.t_first
+        s.t_last = now
+        return out
+
+    def _corrupt(self, data: bytes) -> bytes:
+        b = bytearray(data)
+        p = self.opts.byte_error
+        for i in range(len(b)):
+            if self.rng.random() < p:
+                b[i] ^= self.rng.randrange(1, 256)
+                self.stats.byte_errors += 1
+        return bytes(b)
+
+
+def split_frames(buf: bytearray) -> list[bytes]:
+    """Cut complete MAVLink frames off the front of buf (consumed in place); bytes before a
+    frame start are skipped. v1: 0xFE len ... (8 + len bytes); v2: 0xFD len incompat ...
+    (12 + len bytes, + 13 when incompat bit 0 says signed)."""
+    out: list[bytes] = []
+    while buf:
+        if buf[0] not in (MAVLINK_V1, MAVLINK_V2):
+            i = next((k for k, c in enumerate(buf) if c in (MAVLINK_V1, MAVLINK_V2)), len(buf))
+            del buf[:i]
+            continue
+        if len(buf) < 3:
+            break
+        if buf[0] == MAVLINK_V1:
+            n = 8 + buf[1]
+        else:
+            n = 12 + buf[1] + (13 if buf[2] & 0x01 else 0)
+        if len(buf) < n:
+            break
+        out.append(bytes(buf[:n]))
+        del buf[:n]
+    return out
+
+
+class Pty:
+    """A pseudo-terminal pair in raw mode: `path` for the client, the master end here. The
+    slave end stays open here too, so a client that closes and reopens it loses nothing."""
+
+    def __init__(self) -> None:
+        self.master, self._slave = os.openpty()
+        tty.setraw(self._slave)
+        os.set_blocking(self.master, False)
+        self.path = os.ttyname(self._slave)
+
+    def read(self, n: int) -> bytes:
+        try:
+            return os.read(self.master, n)
+        except (BlockingIOError, OSError):
+            return b""
+
+    def write(self, data: bytes) -> int:
+        """Bytes the client's tty buffer took (the rest is lost: nobody reads the client)."""
+        try:
+            return os.write(self.master, data)
+        except (BlockingIOError, OSError):
+            return 0
+
+    def close(self) -> None:
+        for fd in (self.master, self._slave):
+            with contextlib.suppress(OSError):
+                os.close(fd)
+
+
+class UdpVehicle:
+    """The far side as a UDP vehicle: binds `port` (where the vehicle sends, e.g. the bundled
+    vehicle's --port-offboard, or PX4 SITL's 14540+N), learns its address from its first
+    datagram and sends the app's frames back to it, one datagram per MAVLink frame."""
+
+    def __init__(self, port: int, host: str = "127.0.0.1") -> None:
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind((host, port))
+        self.sock.setblocking(False)
+        self.addr: tuple[str, int] | None = None
+        self._rx = bytearray()
+
+    def recv(self) -> list[bytes]:
+        out = []
+        while True:
+            try:
+                data, addr = self.sock.recvfrom(MAX_DATAGRAM)
+            except (BlockingIOError, OSError):
+                return out
+            self.addr = addr
+            out.append(data)
+
+    def send_bytes(self, data: bytes) -> None:
+        self._rx += data
+        for frame in split_frames(self._rx):
+            if self.addr is not None:
+                with contextlib.suppress(OSError):
+                    self.sock.sendto(frame, self.addr)
+
+    def close(self) -> None:
+        self.sock.close()
+
+
+@dataclass
+class BridgeStats:
+    """Per direction: up = app -> vehicle, down = vehicle -> app."""
+
+    baud: int
+    up: DirectionStats = field(default_factory=DirectionStats)
+    down: DirectionStats = field(default_factory=DirectionStats)
+
+    def describe(self) -> str:
+        def one(name: str, s: DirectionStats) -> str:
+            extra = f", {s.datagrams_dropped} datagrams dropped" if s.datagrams_dropped else ""
+            err = f", {s.byte_errors} byte errors" if s.byte_errors else ""
+            return (f"{name} {s.carried} B at {s.rate():.0f} B/s (peak queue {s.max_queue} B"
+                    f"{extra}{err})")
+        return (f"serial bridge {self.baud} baud (line {self.baud / BITS_PER_BYTE:.0f} B/s "
+                f"each way): {one('up', self.up)}; {one('down', self.down)}")
+
+
+class SerialBridge:
+    """The app's pseudo-terminal (`app_path`) and the far side: a UDP vehicle (udp_port) or a
+    second pseudo-terminal for PX4 (`vehicle_path`), run on a thread by start()."""
+
+    def __init__(self, opts: LineOptions, udp_port: int | None = None) -> None:
+        opts.validate()
+        self.opts = opts
+        rng = random.Random(opts.seed)
+        self.up = Direction(opts, rng)
+        self.down = Direction(opts, rng)
+        self.app = Pty()
+        self.udp = UdpVehicle(udp_port) if udp_port is not None else None
+        self.px4 = Pty() if udp_port is None else None
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+
+    @property
+    def app_path(self) -> str:
+        return self.app.path
+
+    @property
+    def vehicle_path(self) -> str | None:
+        return self.px4.path if self.px4 else None
+
+    def app_url(self) -> str:
+        """MAVSDK URL of the app's end: serial:///dev/pts/N:BAUD."""
+        return f"serial://{self.app.path}:{self.opts.baud}"
+
+    @property
+    def stats(self) -> BridgeStats:
+        return BridgeStats(self.opts.baud, self.up.stats, self.down.stats)
+
+    def start(self) -> SerialBridge:
+        self._thread = threading.Thread(target=self._run, name="serial-bridge", daemon=True)
+        self._thread.start()
+        return self
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(2.0)
+        self.app.close()
+        if self.px4:
+            self.px4.close()
+        if self.udp:
+            self.udp.close()
+
+    def _run(self) -> None:
+        far_fd = self.udp.sock.fileno() if self.udp else self.px4.master
+        while not self._stop.is_set():
+            # wake on input, or on the tick while bytes wait for their time on the wire
+            busy = self.up.queue or self.down.queue
+            with contextlib.suppress(InterruptedError, OSError, ValueError):
+                select.select([self.app.master, far_fd], [], [], TICK if busy else 0.05)
+            if self._stop.is_set():
+                return
+            now = time.perf_counter()
+            # app -> line: read only what the line's queue has room for (holds the writer)
+            room = self.up.room()
+            if room:
+                data = self.app.read(room)
+                if data:
+                    self.up.put(data)
+            # vehicle -> line
+            if self.udp:
+                for dg in self.udp.recv():
+                    self.down.put_datagram(dg)
+            else:
+                room = self.down.room()
+                if room:
+                    data = self.px4.read(room)
+                    if data:
+                        self.down.put(data)
+            # line -> each end, at the line's rate
+            out = self.up.take(now)
+            if out:
+                if self.udp:
+                    self.udp.send_bytes(out)
+                else:
+                    self._deliver(self.px4, out, self.up.stats)
+            out = self.down.take(now)
+            if out:
+                self._deliver(self.app, out, self.down.stats)
+
+    @staticmethod
+    def _deliver(end: Pty, data: bytes, stats: DirectionStats) -> None:
+        n = end.write(data)
+        if n < len(data):
+            stats.dropped += len(data) - n
+
+
+@contextlib.contextmanager
+def serial_bridge(baud: int, udp_port: int | None = None, byte_error: float = 0.0,
+                  fifo: int = 4096, seed: int | None = None) -> Iterator[SerialBridge]:
+    """A running bridge for the `with` block (stopped after it, even if the body raised)."""
+    b = SerialBridge(LineOptions(baud, byte_error, fifo, seed), udp_port).start()
+    try:
+        yield b
+    finally:
+        b.stop()
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m sim.serial_bridge", description=__doc__.split(
+        "\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--baud", type=int, default=921600, help="bits/s (default 921600)")
+    far = p.add_mutually_exclusive_group(required=True)
+    far.add_argument("--udp", type=int, metavar="PORT",
+                     help="far side: a UDP vehicle sending to PORT (bundled vehicle "
+                          "--port-offboard, PX4 SITL 14540+N)")
+    far.add_argument("--pty", action="store_true",
+                     help="far side: a second pseudo-terminal (for PX4's mavlink module)")
+    p.add_argument("--byte-error", type=float, default=0.0, help="per-byte error probability")
+    p.add_argument("--fifo", type=int, default=4096, help="transmit queue per direction, bytes")
+    p.add_argument("--seed", type=int, default=None)
+    args = p.parse_args(argv)
+    try:
+        bridge = SerialBridge(LineOptions(args.baud, args.byte_error, args.fifo, args.seed),
+                              args.udp)
+    except (ValueError, OSError) as e:
+        print(f"serial_bridge: {e}", file=sys.stderr)
+        return 2
+    bridge.start()
+    print(f"app: {bridge.app_url()}", flush=True)
+    if bridge.vehicle_path:
+        print(f"vehicle: {bridge.vehicle_path}  (px4-mavlink --instance N start -d "
+              f"{bridge.vehicle_path} -b {args.baud} -m onboard)", flush=True)
+    done = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: done.set())
+    while not done.wait(5.0):
+        pass
+    bridge.stop()
+    print(bridge.stats.describe(), flush=True)
+    print(asdict(bridge.stats), file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
