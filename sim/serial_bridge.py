@@ -33,25 +33,30 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import json
 import os
 import random
 import select
 import signal
 import socket
+import subprocess
 import sys
 import threading
 import time
 import tty
 from collections.abc import Iterator
 from dataclasses import asdict, dataclass, field
+from pathlib import Path
 
 #: bits per byte on the wire: start + 8 data + stop (8N1)
 BITS_PER_BYTE = 10
 #: pacing tick, s: bytes due in one tick leave together
 TICK = 0.001
-#: the most bytes that leave in one go after a late tick (a stalled host must not turn into a
-#: burst faster than the line): 5 ms worth, at least 64 bytes
-BURST_TICKS = 5
+#: the most bytes that leave in one go after a late tick: 50 ms worth, at least 64 bytes. A
+#: UART's hardware keeps sending while the host stalls; a bridge that woke late and sent only
+#: one tick's worth would run slower than the line (seen: 5 ms worth at 115200 under a load of
+#: 6 halved the line and filled its queue)
+BURST_TICKS = 50
 MAVLINK_V1, MAVLINK_V2 = 0xFE, 0xFD
 MAX_DATAGRAM = 65535
 
@@ -353,15 +358,70 @@ class SerialBridge:
             stats.dropped += len(data) - n
 
 
+@dataclass
+class BridgeProcess:
+    """A bridge in its own process (`python -m sim.serial_bridge`): its own GIL, so the app's
+    and the vehicle's load do not slow the line. stats: filled in when it has stopped."""
+
+    baud: int
+    app_path: str
+    vehicle_path: str | None
+    process: subprocess.Popen
+    stats: dict | None = None
+
+    def app_url(self) -> str:
+        return f"serial://{self.app_path}:{self.baud}"
+
+    def describe(self) -> str:
+        if self.stats is None:
+            return f"serial bridge {self.baud} baud: no statistics"
+        return self.stats["describe"]
+
+
 @contextlib.contextmanager
 def serial_bridge(baud: int, udp_port: int | None = None, byte_error: float = 0.0,
-                  fifo: int = 4096, seed: int | None = None) -> Iterator[SerialBridge]:
-    """A running bridge for the `with` block (stopped after it, even if the body raised)."""
-    b = SerialBridge(LineOptions(baud, byte_error, fifo, seed), udp_port).start()
+                  fifo: int = 4096, seed: int | None = None,
+                  timeout: float = 10.0) -> Iterator[BridgeProcess]:
+    """A bridge process for the `with` block (stopped after it, even if the body raised).
+    udp_port None: the far side is a second pseudo-terminal (vehicle_path, for PX4)."""
+    args = [sys.executable, "-m", "sim.serial_bridge", "--baud", str(baud), "--byte-error",
+            str(byte_error), "--fifo", str(fifo), "--json"]
+    args += ["--udp", str(udp_port)] if udp_port is not None else ["--pty"]
+    if seed is not None:
+        args += ["--seed", str(seed)]
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    root = str(Path(__file__).resolve().parent.parent)
+    env["PYTHONPATH"] = root + os.pathsep + env.get("PYTHONPATH", "")
+    proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=env)
     try:
+        ready = _read_json_line(proc, timeout)
+        b = BridgeProcess(baud, ready["app"], ready.get("vehicle"), proc)
         yield b
     finally:
-        b.stop()
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGTERM)
+        try:
+            out, _err = proc.communicate(timeout=5.0)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            out, _err = proc.communicate()
+        for line in out.splitlines():
+            if line.startswith("{") and '"describe"' in line:
+                with contextlib.suppress(ValueError, NameError):
+                    b.stats = json.loads(line)
+
+
+def _read_json_line(proc: subprocess.Popen, timeout: float) -> dict:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        line = proc.stdout.readline()
+        if not line:
+            break
+        if line.startswith("{"):
+            return json.loads(line)
+    err = proc.stderr.read() if proc.poll() is not None else ""
+    raise RuntimeError(f"serial bridge did not start: {err.strip()[-300:]}")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -377,6 +437,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--byte-error", type=float, default=0.0, help="per-byte error probability")
     p.add_argument("--fifo", type=int, default=4096, help="transmit queue per direction, bytes")
     p.add_argument("--seed", type=int, default=None)
+    p.add_argument("--json", action="store_true",
+                   help="machine-readable: the devices as one JSON line at start, the "
+                        "statistics as one at exit")
     args = p.parse_args(argv)
     try:
         bridge = SerialBridge(LineOptions(args.baud, args.byte_error, args.fifo, args.seed),
@@ -384,19 +447,26 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, OSError) as e:
         print(f"serial_bridge: {e}", file=sys.stderr)
         return 2
-    bridge.start()
-    print(f"app: {bridge.app_url()}", flush=True)
-    if bridge.vehicle_path:
-        print(f"vehicle: {bridge.vehicle_path}  (px4-mavlink --instance N start -d "
-              f"{bridge.vehicle_path} -b {args.baud} -m onboard)", flush=True)
     done = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: done.set())
-    while not done.wait(5.0):
+    bridge.start()
+    if args.json:
+        print(json.dumps({"app": bridge.app_path, "vehicle": bridge.vehicle_path}), flush=True)
+    else:
+        print(f"app: {bridge.app_url()}", flush=True)
+        if bridge.vehicle_path:
+            print(f"vehicle: {bridge.vehicle_path}  (px4-mavlink --instance N start -d "
+                  f"{bridge.vehicle_path} -b {args.baud} -m onboard)", flush=True)
+    while not done.wait(1.0):
         pass
     bridge.stop()
-    print(bridge.stats.describe(), flush=True)
-    print(asdict(bridge.stats), file=sys.stderr)
+    st = bridge.stats
+    if args.json:
+        print(json.dumps({"describe": st.describe(), "baud": st.baud, "up": asdict(st.up),
+                          "down": asdict(st.down)}), flush=True)
+    else:
+        print(st.describe(), flush=True)
     return 0
 
 

@@ -13,23 +13,25 @@ serial link the app (1) switches off the streams it does not read, (2) asks for 
 fit PX4's half of the line with margin, (3) measures what arrives, and (4) refuses before
 arming, in one line, when that is below what the controller needs.
 
-The lowest telemetry rate the controller runs correctly at: ATTITUDE at MIN_ATTITUDE_HZ = 84 Hz
-(an interval of at most 12 ms). offboard/control/timing.py integrates each controller step over
-the true interval between samples but caps it at MAX_STEP_PERIODS = 3 nominal 4 ms periods =
-12 ms; a longer interval makes the observer and integrators fall behind by the excess on every
-step, so below 1/12 ms = 83.3 Hz the estimates are wrong on every cycle, not just after a rare
-gap. The 20 ms stale limit (config/app/default.yaml stale.cycles = 5 x 4 ms) is the harder
-floor: at 50 Hz every sample is stale on arrival. 84 Hz sits above the first and leaves the
-stale limit 8 ms of margin for jitter. LOCAL_POSITION_NED may be slower (MIN_POSITION_HZ = 25
-Hz): the runtime holds the newest position between samples and its stale-position check allows
-0.5 s; PX4's own onboard default is 30 Hz, and the translational loop's time scale (observer
-eps1 = 0.18 s) is tens of samples at 25 Hz.
+The lowest telemetry rate the controller runs correctly at: ATTITUDE at MIN_ATTITUDE_HZ =
+83.3 Hz = 250/3, an interval of 12 ms (3 steps of the vehicle's 250 Hz estimator: a stream
+comes in whole steps, so the rates to be had are the rungs 250, 125, 83.3, 62.5 ... Hz).
+offboard/control/timing.py integrates each controller step over the true interval between
+samples but caps it at MAX_STEP_PERIODS = 3 nominal 4 ms periods = 12 ms; a longer interval
+makes the observer and integrators fall behind by the excess on every step, so at the next rung
+down (62.5 Hz, 16 ms) the estimates lose a quarter of every step, not just after a rare gap.
+The 20 ms stale limit (config/app/default.yaml stale.cycles = 5 x 4 ms) is the harder floor:
+at 50 Hz every sample is stale on arrival; at 83.3 Hz it leaves 8 ms for jitter. A measured
+rate counts down to MEASURED_FRACTION of its rung. LOCAL_POSITION_NED may be slower
+(MIN_POSITION_HZ = 25 Hz): the runtime holds the newest position between samples and its
+stale-position check allows 0.5 s; PX4's own onboard default is 30 Hz, and the translational
+loop's time scale (observer eps1 = 0.18 s) spans several samples at 25 Hz.
 
 Uplink: the control loop sends a setpoint per fresh ATTITUDE sample and re-sends the last one
 every 6 ms while none is new; on a budgeted link `SetpointFilter` (installed on the link) drops
 a re-send of an unchanged setpoint sent less than KEEPALIVE s ago, so the uplink is one
-setpoint per telemetry sample plus a keep-alive, and PX4's offboard proof of life (one within
-COM_OF_LOSS_T = 1 s) is kept by a wide margin.
+setpoint per telemetry sample (a KEEPALIVE re-send only while none arrives), and PX4's offboard
+proof of life (one within COM_OF_LOSS_T = 1 s) is kept by a wide margin.
 
 Frame sizes: MAVLink 2, 10 header + 2 CRC bytes around the payload (trailing zeros are cut in
 practice, so the full payload is an upper bound), unsigned.
@@ -50,7 +52,9 @@ from offboard.link.mavsdk_link import LinkError
 MAVLINK2_OVERHEAD = 12  # bytes: 10 header + 2 CRC
 #: full payload lengths (bytes) of the messages in the budget (MAVLink common.xml)
 PAYLOAD = {
-    "HEARTBEAT": 9, "ATTITUDE": 28, "LOCAL_POSITION_NED": 28, "SET_ATTITUDE_TARGET": 51,
+    "HEARTBEAT": 9, "ATTITUDE": 28, "LOCAL_POSITION_NED": 28,
+    # 39 + the thrust_body extension (12), which MAVSDK leaves zero and MAVLink 2 cuts off
+    "SET_ATTITUDE_TARGET": 39,
     "SET_ACTUATOR_CONTROL_TARGET": 43, "SET_POSITION_TARGET_LOCAL_NED": 53,
     "ESTIMATOR_STATUS": 42, "TIMESYNC": 18, "SYS_STATUS": 43, "EXTENDED_SYS_STATE": 2,
     "HOME_POSITION": 60, "GLOBAL_POSITION_INT": 28, "GPS_RAW_INT": 52, "BATTERY_STATUS": 54,
@@ -73,8 +77,16 @@ UNUSED_STREAMS = {
 #: streams kept at a low rate on a budgeted link (MAVSDK reads them): name -> Hz
 KEPT_STREAMS = {"GLOBAL_POSITION_INT": 1.0, "GPS_RAW_INT": 1.0}
 
-MIN_ATTITUDE_HZ = 84.0  # see the module docstring
-MIN_POSITION_HZ = 25.0
+#: the vehicle's estimator publishes at 250 Hz (PX4 vehicle_attitude; the bundled vehicle's
+#: 4 ms step), so a stream it sends has intervals of whole 4 ms steps: the rates that can be
+#: had are 250/n Hz, and one asked between two rungs comes out at the slower one
+SOURCE_HZ = 250.0
+RATE_LADDER = tuple(SOURCE_HZ / n for n in range(1, 11))  # 250, 125, 83.3, ..., 25 Hz
+MIN_ATTITUDE_HZ = SOURCE_HZ / 3  # 83.3 Hz: 12 ms intervals, see the module docstring
+MIN_POSITION_HZ = SOURCE_HZ / 10  # 25 Hz
+#: a measured rate counts as its rung down to this fraction (vCPU stalls, the vehicle's own
+#: scheduling: PX4 SITL streams ~200 of 250 Hz asked over UDP)
+MEASURED_FRACTION = 0.9
 MAX_TELEMETRY_HZ = 250.0  # the control rate: more telemetry than this buys nothing
 #: fraction of the capacity the plan may fill (framing gaps, commands, parameter and mission
 #: traffic, a GCS sharing the line)
@@ -91,8 +103,8 @@ PROBE_HZ = 20.0
 KEEPALIVE = 0.05
 #: s of telemetry measured after asking for the rates
 MEASURE_TIME = 2.0
-#: a measured rate counts as the planned one down to this fraction (PX4 SITL streams 200 of
-#: 250 Hz asked on UDP: its own scheduling)
+#: a measured ATTITUDE rate below this fraction of the plan is the vehicle sending less than
+#: asked (the refusal then names the vehicle's own limit, not the baud)
 DELIVERED_FRACTION = 0.7
 
 SETPOINT_MESSAGE = {"rates": "SET_ATTITUDE_TARGET", "actuator": "SET_ACTUATOR_CONTROL_TARGET",
@@ -161,7 +173,7 @@ class BudgetPlan:
                 f"LOCAL_POSITION_NED {self.position_hz:.0f} Hz, "
                 f"{SETPOINT_MESSAGE[self.output]} {self.setpoint_hz:.0f} Hz; down "
                 f"{self.down_load:.0f} B/s, up {self.up_load:.0f} B/s (margin {MARGIN:.0%}; "
-                f"controller needs ATTITUDE >= {MIN_ATTITUDE_HZ:g} Hz, position >= "
+                f"controller needs ATTITUDE >= {MIN_ATTITUDE_HZ:.1f} Hz, position >= "
                 f"{MIN_POSITION_HZ:g} Hz)")
 
     def refusal(self, measured: tuple[float, float] | None = None) -> str:
@@ -180,7 +192,7 @@ class BudgetPlan:
                 f"ATTITUDE {self.attitude_hz:.0f} Hz + LOCAL_POSITION_NED "
                 f"{self.position_hz:.0f} Hz down and {SETPOINT_MESSAGE[self.output]} "
                 f"{self.setpoint_hz:.0f} Hz up ({self.up_load:.0f} B/s) fit{got}; the "
-                f"controller needs ATTITUDE >= {MIN_ATTITUDE_HZ:g} Hz, LOCAL_POSITION_NED >= "
+                f"controller needs ATTITUDE >= {MIN_ATTITUDE_HZ:.1f} Hz, LOCAL_POSITION_NED >= "
                 f"{MIN_POSITION_HZ:g} Hz: not arming ({hint})")
 
 
@@ -199,16 +211,15 @@ def plan(url: str, output: str = "rates", vehicle_rate: float | None = None) -> 
     a, p = frame("ATTITUDE"), frame("LOCAL_POSITION_NED")
     down_room = MARGIN * share - _fixed_down()
     up_room = MARGIN * line - _fixed_up()
-    # attitude first (it clocks the controller and the setpoints), limited by both directions
-    # (one setpoint per attitude sample, plus the keep-alive); position gets what is left,
-    # at most the attitude rate, with the minimum position rate reserved when that allows
-    att_max_up = up_room / sp - 1.0 / KEEPALIVE
-    att = min(MAX_TELEMETRY_HZ, att_max_up, (down_room - MIN_POSITION_HZ * p) / a)
-    if att < MIN_ATTITUDE_HZ:  # cannot fit both minimums: keep attitude, starve position
-        att = min(MAX_TELEMETRY_HZ, att_max_up, down_room / a)
-    att = max(math.floor(att), 0.0)
-    pos = max(math.floor(min(att, (down_room - att * a) / p)), 0.0)
-    setpoint = att + 1.0 / KEEPALIVE if att > 0 else 0.0
+    # attitude first (it clocks the controller and, one setpoint per sample, the uplink), the
+    # fastest rung that fits both directions with the minimum position rate beside it;
+    # position then the fastest rung, at most the attitude rate, in what is left
+    fits_att = [hz for hz in RATE_LADDER if hz * sp <= up_room
+                and hz * a + MIN_POSITION_HZ * p <= down_room]
+    att = fits_att[0] if fits_att else next(
+        (hz for hz in RATE_LADDER if hz * sp <= up_room and hz * a <= down_room), 0.0)
+    pos = next((hz for hz in RATE_LADDER if hz <= att and att * a + hz * p <= down_room), 0.0)
+    setpoint = att  # the keep-alive only runs while no sample arrives
     down = att * a + pos * p + _fixed_down()
     up = setpoint * sp + _fixed_up()
     return BudgetPlan(LinkKind.SERIAL, baud, line, share, att, pos, setpoint, down, up, output)
@@ -276,6 +287,6 @@ async def apply_budget(link, url: str, output: str = "rates", ev=None,
     att, pos = await measure_rates(link)
     say(f"link budget: measured ATTITUDE {att:.0f} Hz, LOCAL_POSITION_NED {pos:.0f} Hz over "
         f"{MEASURE_TIME:g} s (asked {pl.attitude_hz:.0f} / {pl.position_hz:.0f} Hz)")
-    if att < MIN_ATTITUDE_HZ or pos < MIN_POSITION_HZ:
+    if att < MEASURED_FRACTION * MIN_ATTITUDE_HZ or pos < MEASURED_FRACTION * MIN_POSITION_HZ:
         raise LinkBudgetRefused(pl.refusal((att, pos)))
     return pl
