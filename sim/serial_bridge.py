@@ -12,18 +12,19 @@ nothing in offboard/ imports it.
 
 A UART, modelled per direction:
   - bytes leave at baud/10 bytes/s, paced every ~1 ms (a byte takes 10/baud s on the wire);
-  - a writer to a pseudo-terminal is read only while the line's transmit queue (`fifo` bytes)
-    has room, so a writer that sends faster than the line carries fills the kernel's tty buffer
-    and is held back, as on a real UART (PX4 on a serial link sees less free transmit buffer
-    and drops messages itself; MAVSDK's writes wait);
-  - a UDP vehicle cannot be held back: its datagram is queued whole or dropped whole when the
-    queue has no room for it (what PX4 does on a UART with a full transmit buffer), so the
-    downlink lags by at most `fifo` bytes, not without bound;
+  - each side's transmit buffer holds `fifo` bytes; a MAVLink frame (or a UDP datagram) that
+    does not fit is dropped whole. That is what PX4 does on a flight controller's UART (it
+    asks the driver for the free transmit space, FIONSPACE, and drops a message that does not
+    fit), so a sender faster than the line loses messages and the line lags by at most
+    fifo / (baud/10) s. The writers are not held back on purpose: a pseudo-terminal's kernel
+    buffer is far larger than a UART's, and PX4 on Linux cannot see its fill level (its
+    get_free_tx_buf always answers "room"), so holding PX4 back there queued up to 0.8 s of
+    stale telemetry in the kernel (measured at 115200 baud before this rule);
   - byte errors: each byte delivered is replaced by a random other value with probability
     `byte_error` (MAVLink's CRC then drops that frame; seeded);
-  - towards a UDP vehicle the byte stream is cut back into MAVLink frames (v1 0xFE / v2 0xFD,
-    length from the header; bytes that start no frame are skipped), one datagram each, since
-    the bundled vehicle parses each datagram on its own.
+  - the byte stream from a pseudo-terminal is cut into MAVLink frames (v1 0xFE / v2 0xFD,
+    length from the header; bytes that start no frame are skipped); towards a UDP vehicle
+    each frame is one datagram, since the bundled vehicle parses each datagram on its own.
 
     python -m sim.serial_bridge --baud 115200 --udp 14540      # prints the app's device
     python -m sim.serial_bridge --baud 921600 --pty            # prints both devices
@@ -59,6 +60,12 @@ TICK = 0.001
 BURST_TICKS = 50
 MAVLINK_V1, MAVLINK_V2 = 0xFE, 0xFD
 MAX_DATAGRAM = 65535
+PTY_READ = 65536  # bytes read from a pseudo-terminal at once
+#: SCHED_FIFO priority of a bridge process started by serial_bridge(): on the 2-core test host
+#: at a load of 9-10 a normal-priority bridge was descheduled for tens of ms and then sent its
+#: backlog at once, so the app saw ATTITUDE in bursts (vehicle-time gaps of 20-80 ms between
+#: the samples it used while 126 Hz arrived) and PX4 flights at 115200 baud failed safe
+REALTIME_PRIO = 20
 
 
 @dataclass
@@ -88,7 +95,7 @@ class LineOptions:
 
 @dataclass
 class DirectionStats:
-    """Bytes carried, bytes held back or dropped (datagrams from a UDP vehicle), errors."""
+    """Bytes carried, bytes dropped (and the frames / datagrams they were), byte errors."""
 
     carried: int = 0
     dropped: int = 0
@@ -124,7 +131,7 @@ class Direction:
         self.stats.max_queue = max(self.stats.max_queue, len(self.queue))
 
     def put_datagram(self, data: bytes) -> None:
-        """Whole or not at all (a UDP vehicle cannot be held back)."""
+        """A frame or datagram: queued whole, or dropped whole when it does not fit."""
         if len(data) > self.room():
             self.stats.dropped += len(data)
             self.stats.datagrams_dropped += 1
@@ -259,7 +266,7 @@ class BridgeStats:
 
     def describe(self) -> str:
         def one(name: str, s: DirectionStats) -> str:
-            extra = f", {s.datagrams_dropped} datagrams dropped" if s.datagrams_dropped else ""
+            extra = f", {s.datagrams_dropped} frames dropped" if s.datagrams_dropped else ""
             err = f", {s.byte_errors} byte errors" if s.byte_errors else ""
             return (f"{name} {s.carried} B at {s.rate():.0f} B/s (peak queue {s.max_queue} B"
                     f"{extra}{err})")
@@ -280,6 +287,7 @@ class SerialBridge:
         self.app = Pty()
         self.udp = UdpVehicle(udp_port) if udp_port is not None else None
         self.px4 = Pty() if udp_port is None else None
+        self._app_rx, self._px4_rx = bytearray(), bytearray()  # partial frames
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
 
@@ -324,22 +332,13 @@ class SerialBridge:
             if self._stop.is_set():
                 return
             now = time.perf_counter()
-            # app -> line: read only what the line's queue has room for (holds the writer)
-            room = self.up.room()
-            if room:
-                data = self.app.read(room)
-                if data:
-                    self.up.put(data)
-            # vehicle -> line
+            # each end -> its side of the line: whole frames, or dropped when no room
+            self._frames_in(self.app, self._app_rx, self.up)
             if self.udp:
                 for dg in self.udp.recv():
                     self.down.put_datagram(dg)
             else:
-                room = self.down.room()
-                if room:
-                    data = self.px4.read(room)
-                    if data:
-                        self.down.put(data)
+                self._frames_in(self.px4, self._px4_rx, self.down)
             # line -> each end, at the line's rate
             out = self.up.take(now)
             if out:
@@ -350,6 +349,14 @@ class SerialBridge:
             out = self.down.take(now)
             if out:
                 self._deliver(self.app, out, self.down.stats)
+
+    @staticmethod
+    def _frames_in(end: Pty, rx: bytearray, d: Direction) -> None:
+        data = end.read(PTY_READ)
+        if data:
+            rx += data
+            for f in split_frames(rx):
+                d.put_datagram(f)
 
     @staticmethod
     def _deliver(end: Pty, data: bytes, stats: DirectionStats) -> None:
@@ -380,12 +387,13 @@ class BridgeProcess:
 
 @contextlib.contextmanager
 def serial_bridge(baud: int, udp_port: int | None = None, byte_error: float = 0.0,
-                  fifo: int = 4096, seed: int | None = None,
+                  fifo: int = 4096, seed: int | None = None, realtime: int = REALTIME_PRIO,
                   timeout: float = 10.0) -> Iterator[BridgeProcess]:
     """A bridge process for the `with` block (stopped after it, even if the body raised).
-    udp_port None: the far side is a second pseudo-terminal (vehicle_path, for PX4)."""
+    udp_port None: the far side is a second pseudo-terminal (vehicle_path, for PX4).
+    realtime: SCHED_FIFO priority of the bridge (0: normal; not applied without the right)."""
     args = [sys.executable, "-m", "sim.serial_bridge", "--baud", str(baud), "--byte-error",
-            str(byte_error), "--fifo", str(fifo), "--json"]
+            str(byte_error), "--fifo", str(fifo), "--realtime", str(realtime), "--json"]
     args += ["--udp", str(udp_port)] if udp_port is not None else ["--pty"]
     if seed is not None:
         args += ["--seed", str(seed)]
@@ -437,6 +445,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--byte-error", type=float, default=0.0, help="per-byte error probability")
     p.add_argument("--fifo", type=int, default=4096, help="transmit queue per direction, bytes")
     p.add_argument("--seed", type=int, default=None)
+    p.add_argument("--realtime", type=int, default=0, metavar="PRIO",
+                   help="run with SCHED_FIFO priority PRIO (needs root / CAP_SYS_NICE; 0: "
+                        "normal): a UART is hardware and keeps its pace when the host is "
+                        "loaded, a user-space bridge only at real-time priority")
     p.add_argument("--json", action="store_true",
                    help="machine-readable: the devices as one JSON line at start, the "
                         "statistics as one at exit")
@@ -447,6 +459,12 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, OSError) as e:
         print(f"serial_bridge: {e}", file=sys.stderr)
         return 2
+    if args.realtime:
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(args.realtime))
+        except (PermissionError, OSError) as e:
+            print(f"serial_bridge: --realtime {args.realtime}: not applied ({e.strerror})",
+                  file=sys.stderr)
     done = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: done.set())
@@ -464,7 +482,7 @@ def main(argv: list[str] | None = None) -> int:
     st = bridge.stats
     if args.json:
         print(json.dumps({"describe": st.describe(), "baud": st.baud, "up": asdict(st.up),
-                          "down": asdict(st.down)}), flush=True)
+                          "down": asdict(st.down), "cpu_s": time.process_time()}), flush=True)
     else:
         print(st.describe(), flush=True)
     return 0
@@ -472,3 +490,24 @@ def main(argv: list[str] | None = None) -> int:
 
 if __name__ == "__main__":
     raise SystemExit(main())
+
+
+def px4_mavlink_on(px4_workdir: str | Path, instance: int, device: str, baud: int,
+                   rate: int | None = None, mode: str = "onboard") -> str:
+    """Start a mavlink instance of a running PX4 SITL (instance `instance`, working directory
+    px4_workdir, as made by ../shared/px4-sitl/run) on `device` at `baud`:
+    `px4-mavlink --instance N start -d DEV -b BAUD -m MODE [-r RATE]`, run in PX4's working
+    directory with its bin/ first on PATH. rate: B/s PX4 may send (None: PX4's default,
+    baud/20). Returns PX4's answer (its log line "mode: Onboard, data rate: ... B/s on DEV");
+    RuntimeError if the command failed."""
+    work = Path(px4_workdir)
+    cmd = ["px4-mavlink", "--instance", str(instance), "start", "-d", device, "-b", str(baud),
+           "-m", mode]
+    if rate is not None:
+        cmd += ["-r", str(int(rate))]
+    env = {**os.environ, "PATH": f"{work / 'bin'}{os.pathsep}{os.environ.get('PATH', '')}"}
+    r = subprocess.run(cmd, cwd=work, env=env, capture_output=True, text=True, timeout=20)
+    out = (r.stdout + r.stderr).strip()
+    if r.returncode != 0:
+        raise RuntimeError(f"{' '.join(cmd)}: exit {r.returncode}: {out[-300:]}")
+    return out
