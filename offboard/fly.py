@@ -246,6 +246,7 @@ async def fly(opts: FlyOptions, on_state=None, events: Events | None = None) -> 
     """One complete flight. Raises ConfigError / LinkError before takeoff on bad input or
     no vehicle; after takeoff every problem ends in a failsafe and a FlightResult."""
     from offboard.link.budget import apply_budget
+    from offboard.link.fc_log import download_flight_log
     from offboard.link.mavsdk_link import LinkError, MavsdkLink
     from offboard.log import FlightLog
     from offboard.runtime import ControlLoop, SignalFlag
@@ -327,6 +328,8 @@ async def fly(opts: FlyOptions, on_state=None, events: Events | None = None) -> 
             await _land_and_disarm(link, limits, ev, home_z)
         else:
             ev("failsafe: vehicle left in Hold (land_on_failsafe: false)")
+        if end != "link_lost":
+            await download_flight_log(link, run_dir, ev)  # offboard.link.fc_log (issue 18)
     except Interrupted as e:
         # Ctrl-C / SIGTERM before offboard (arming, takeoff): land and disarm, then exit
         end, failsafe = "interrupted", f"interrupted ({e})"

@@ -196,13 +196,39 @@ def run(args) -> int:
     rmse = log_rmse(data)
     timing = timing_from_log(data)
     plot = str(plot_flight(data, args.plot, meta.get("controller", ""))) if args.plot else None
+    fc = flight_controller_log(p, data)  # the autopilot's ULog beside flight.csv, if any
     if args.json:
         print(json.dumps({"rmse": rmse, "timing": timing, "log": str(p), "plot": plot,
-                          "meta": meta}))
+                          "meta": meta, "ulog": fc}))
         return 0
     ctl = meta.get("controller")
     print_rmse_table(rmse, title=f"RMSe {ctl or ''} ({p})")
     print_timing(timing)
+    if fc is not None:
+        print(fc["describe"])
     if plot:
         print(f"plot: {plot}")
     return 0
+
+
+def flight_controller_log(csv_path: Path, data: dict) -> dict | None:
+    """The flight controller's ULog of this run (offboard.link.fc_log.run_dir_ulog), read:
+    {"path", "complete", "ground_truth": ground_truth_rmse "gt" or None, "describe": one
+    line}. None when the run has no ULog."""
+    from offboard.link.fc_log import run_dir_ulog
+    from offboard.ulog import ground_truth_rmse, ulog_complete
+
+    u = run_dir_ulog(csv_path.parent)
+    if u is None:
+        return None
+    complete = ulog_complete(u)
+    gt = None
+    if complete:
+        try:  # SITL logs have ground truth; a real vehicle's have none
+            gt = ground_truth_rmse(data, u)["gt"]
+        except (KeyError, ValueError, IndexError):
+            gt = None
+    line = f"flight controller log: {u} ({'complete' if complete else 'INCOMPLETE'})"
+    if gt is not None:
+        line += ("; ground truth RMSe " + " ".join(f"{k} {v:.4f}" for k, v in gt.items()))
+    return {"path": str(u), "complete": complete, "ground_truth": gt, "describe": line}
