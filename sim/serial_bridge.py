@@ -256,6 +256,31 @@ class UdpVehicle:
         self.sock.close()
 
 
+class _SharedClient:
+    """A UDP client on the companion's side (mavlink-router's UDP endpoint in normal mode):
+    frames are sent to 127.0.0.1:port, where the client listens (udpin), from a socket whose
+    address the client answers to."""
+
+    def __init__(self, port: int) -> None:
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind(("127.0.0.1", 0))
+        self.sock.setblocking(False)
+        self.addr = ("127.0.0.1", port)
+
+    def send(self, frame: bytes) -> None:
+        with contextlib.suppress(OSError):
+            self.sock.sendto(frame, self.addr)
+
+    def recv(self) -> list[bytes]:
+        out = []
+        while True:
+            try:
+                data, _ = self.sock.recvfrom(MAX_DATAGRAM)
+            except (BlockingIOError, OSError):
+                return out
+            out.append(data)
+
+
 @dataclass
 class BridgeStats:
     """Per direction: up = app -> vehicle, down = vehicle -> app."""
@@ -278,7 +303,8 @@ class SerialBridge:
     """The app's pseudo-terminal (`app_path`) and the far side: a UDP vehicle (udp_port) or a
     second pseudo-terminal for PX4 (`vehicle_path`), run on a thread by start()."""
 
-    def __init__(self, opts: LineOptions, udp_port: int | None = None) -> None:
+    def __init__(self, opts: LineOptions, udp_port: int | None = None,
+                 share_port: int | None = None) -> None:
         opts.validate()
         self.opts = opts
         rng = random.Random(opts.seed)
@@ -288,6 +314,10 @@ class SerialBridge:
         self.udp = UdpVehicle(udp_port) if udp_port is not None else None
         self.px4 = Pty() if udp_port is None else None
         self._app_rx, self._px4_rx = bytearray(), bytearray()  # partial frames
+        # a second client on the companion's side of the line, as QGC through mavlink-router:
+        # it gets every frame the vehicle and the app send, and its frames go to both
+        self.share = _SharedClient(share_port) if share_port is not None else None
+        self._share_rx = bytearray()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
 
@@ -323,17 +353,25 @@ class SerialBridge:
             self.udp.close()
 
     def _run(self) -> None:
-        far_fd = self.udp.sock.fileno() if self.udp else self.px4.master
+        fds = [self.app.master, self.udp.sock.fileno() if self.udp else self.px4.master]
+        if self.share:
+            fds.append(self.share.sock.fileno())
         while not self._stop.is_set():
             # wake on input, or on the tick while bytes wait for their time on the wire
             busy = self.up.queue or self.down.queue
             with contextlib.suppress(InterruptedError, OSError, ValueError):
-                select.select([self.app.master, far_fd], [], [], TICK if busy else 0.05)
+                select.select(fds, [], [], TICK if busy else 0.05)
             if self._stop.is_set():
                 return
             now = time.perf_counter()
             # each end -> its side of the line: whole frames, or dropped when no room
-            self._frames_in(self.app, self._app_rx, self.up)
+            for f in self._frames_in(self.app, self._app_rx, self.up):
+                if self.share:
+                    self.share.send(f)
+            if self.share:
+                for dg in self.share.recv():
+                    self.up.put_datagram(dg)
+                    self.app.write(dg)
             if self.udp:
                 for dg in self.udp.recv():
                     self.down.put_datagram(dg)
@@ -349,14 +387,21 @@ class SerialBridge:
             out = self.down.take(now)
             if out:
                 self._deliver(self.app, out, self.down.stats)
+                if self.share:
+                    self._share_rx += out
+                    for f in split_frames(self._share_rx):
+                        self.share.send(f)
 
     @staticmethod
-    def _frames_in(end: Pty, rx: bytearray, d: Direction) -> None:
+    def _frames_in(end: Pty, rx: bytearray, d: Direction) -> list[bytes]:
         data = end.read(PTY_READ)
-        if data:
-            rx += data
-            for f in split_frames(rx):
-                d.put_datagram(f)
+        if not data:
+            return []
+        rx += data
+        frames = split_frames(rx)
+        for f in frames:
+            d.put_datagram(f)
+        return frames
 
     @staticmethod
     def _deliver(end: Pty, data: bytes, stats: DirectionStats) -> None:
@@ -388,6 +433,7 @@ class BridgeProcess:
 @contextlib.contextmanager
 def serial_bridge(baud: int, udp_port: int | None = None, byte_error: float = 0.0,
                   fifo: int = 4096, seed: int | None = None, realtime: int = REALTIME_PRIO,
+                  share_port: int | None = None,
                   timeout: float = 10.0) -> Iterator[BridgeProcess]:
     """A bridge process for the `with` block (stopped after it, even if the body raised).
     udp_port None: the far side is a second pseudo-terminal (vehicle_path, for PX4).
@@ -397,6 +443,8 @@ def serial_bridge(baud: int, udp_port: int | None = None, byte_error: float = 0.
     args += ["--udp", str(udp_port)] if udp_port is not None else ["--pty"]
     if seed is not None:
         args += ["--seed", str(seed)]
+    if share_port is not None:
+        args += ["--share", str(share_port)]
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
     root = str(Path(__file__).resolve().parent.parent)
     env["PYTHONPATH"] = root + os.pathsep + env.get("PYTHONPATH", "")
@@ -442,6 +490,10 @@ def main(argv: list[str] | None = None) -> int:
                           "--port-offboard, PX4 SITL 14540+N)")
     far.add_argument("--pty", action="store_true",
                      help="far side: a second pseudo-terminal (for PX4's mavlink module)")
+    p.add_argument("--share", type=int, default=None, metavar="PORT",
+                   help="a second client on the app's side of the line (QGC through "
+                        "mavlink-router): every frame is also sent to UDP PORT, and what it "
+                        "sends goes to the vehicle and the app")
     p.add_argument("--byte-error", type=float, default=0.0, help="per-byte error probability")
     p.add_argument("--fifo", type=int, default=4096, help="transmit queue per direction, bytes")
     p.add_argument("--seed", type=int, default=None)
@@ -455,7 +507,7 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     try:
         bridge = SerialBridge(LineOptions(args.baud, args.byte_error, args.fifo, args.seed),
-                              args.udp)
+                              args.udp, args.share)
     except (ValueError, OSError) as e:
         print(f"serial_bridge: {e}", file=sys.stderr)
         return 2
