@@ -9,8 +9,9 @@ from SITL's working directory.
 Which entry: PX4 logs from arming to disarming by default (SDLOG_MODE 0) and closes the file on
 disarm, so once the vehicle is disarmed the newest entry (highest id) is this flight's. Its size
 and the link's rate bound the download time: over a 115200-baud line (PX4 sends LOG_DATA at
-its link's data rate) a 5 MB ULog takes ~10 min, so a download estimated to take longer than
-`max_time` is not started, and the event line says so and how long it would take.
+its link's data rate) a 5 MB ULog takes ~15 min, so a download estimated to take longer than
+log_download_max_time (config/app/link.yaml) is not started, and the event line says so and
+how long it would take: fetch it afterwards over a faster link (USB, Wi-Fi: the same call).
 """
 
 from __future__ import annotations
@@ -28,8 +29,6 @@ ULOG_NAME = "flight.ulg"
 LIST_TIMEOUT = 2.0
 #: s after disarm before asking: PX4's logger closes the file on disarm
 CLOSE_WAIT = 0.5
-#: s a download may take at most (estimated from the size and the link before starting)
-MAX_TIME = 180.0
 #: B/s a LOG_DATA stream reaches over a network link to PX4 SITL (measured well above this;
 #: the estimate only has to rule out hopeless serial downloads)
 NETWORK_RATE = 500_000.0
@@ -74,14 +73,21 @@ def estimated_time(size: int, url: str) -> float:
 
 
 async def download_flight_log(link, run_dir: str | Path, ev=None,
-                              max_time: float = MAX_TIME) -> FcLog:
+                              max_time: float | None = None) -> FcLog:
     """This flight's ULog -> run_dir/flight.ulg (what fly calls at the end, vehicle disarmed).
-    Never raises: the outcome and one event line (ev) say what happened."""
+    max_time: s the download may take at most, estimated before starting (None:
+    config/app/link.yaml log_download_max_time; 0: never download). Never raises: the
+    outcome and one event line (ev) say what happened."""
     from mavsdk.asyncio.plugins.log_files import LogFilesAsync
 
+    from offboard.link.identity import log_download_max_time
     from offboard.ulog import ulog_complete
 
     say = ev or (lambda _m: None)
+    if max_time is None:
+        max_time = log_download_max_time()
+    if max_time <= 0:
+        return FcLog(LogOutcome.TOO_SLOW, detail="log_download_max_time is 0")
     res = await _download(link, Path(run_dir), max_time, LogFilesAsync, ulog_complete)
     say(res.describe())
     return res

@@ -31,13 +31,25 @@ class Identity:
     component_id: int = MAV_COMP_ID_ONBOARD_COMPUTER
 
 
-def load_identity(path=LINK_CONFIG, environ=None) -> Identity:
-    """config/app/link.yaml, then the environment overrides. ConfigError on a bad value."""
+def log_download_max_time(path=LINK_CONFIG) -> float:
+    """log_download_max_time (s) of config/app/link.yaml: the longest flight-log download the
+    app starts after a flight (offboard.link.fc_log)."""
+    return _read(path)[2]
+
+
+def _read(path) -> tuple[int, int, float]:
     s = Section.from_file(path)
     sysid = int(s.number("system_id", 1, integer=True, min=1, max=255))
     compid = int(s.number("component_id", MAV_COMP_ID_ONBOARD_COMPUTER, integer=True, min=1,
                           max=255))
+    max_time = float(s.number("log_download_max_time", 60.0, min=0.0))
     s.done()
+    return sysid, compid, max_time
+
+
+def load_identity(path=LINK_CONFIG, environ=None) -> Identity:
+    """config/app/link.yaml, then the environment overrides. ConfigError on a bad value."""
+    sysid, compid, _ = _read(path)
     env = os.environ if environ is None else environ
     for name in (ENV_SYSID, ENV_COMPID):
         v = env.get(name)
