@@ -97,6 +97,8 @@ async def _download(link, run_dir: Path, max_time: float, LogFilesAsync, ulog_co
     if link.value("armed", False):
         return FcLog(LogOutcome.ARMED, detail="the vehicle is still armed")
     await asyncio.sleep(CLOSE_WAIT)
+    if not await _offers_logs(link):
+        return FcLog(LogOutcome.NO_LOGS, detail=f"no LOG_ENTRY within {LIST_TIMEOUT:g} s")
     plugin = LogFilesAsync(link.system)
     try:
         entries = await asyncio.wait_for(plugin.get_entries(), LIST_TIMEOUT)
@@ -130,6 +132,30 @@ async def _download(link, run_dir: Path, max_time: float, LogFilesAsync, ulog_co
     ok = got == size and ulog_complete(path)
     return FcLog(LogOutcome.DOWNLOADED if ok else LogOutcome.INCOMPLETE, path, got, dt,
                  detail="" if ok else f"{got} of {size} bytes")
+
+
+async def _offers_logs(link) -> bool:
+    """Ask LOG_REQUEST_LIST ourselves (MavlinkDirect) and wait up to LIST_TIMEOUT s for a
+    LOG_ENTRY: an autopilot without MAVLink logs (the bundled vehicle) never answers, and
+    MAVSDK's own get_entries would then hold an executor thread until its timeout, which
+    the app waits for at exit."""
+    loop = asyncio.get_running_loop()
+    got = asyncio.Event()
+    handle = link._direct.subscribe_message(
+        "LOG_ENTRY", lambda _m, _ud=None: loop.call_soon_threadsafe(got.set))
+    try:
+        f = (f'{{"target_system": {link._target}, "target_component": 1, "start": 0, '
+             f'"end": 65535}}')
+        for _ in range(2):  # a lossy link may eat one
+            link._direct.send_message(link._MavlinkMessage("LOG_REQUEST_LIST", 0, 0,
+                                                           link._target, 1, f))
+        try:
+            await asyncio.wait_for(got.wait(), LIST_TIMEOUT)
+        except asyncio.TimeoutError:
+            return False
+        return True
+    finally:
+        link._direct.unsubscribe_message(handle)
 
 
 def run_dir_ulog(run_dir: str | Path) -> Path | None:
