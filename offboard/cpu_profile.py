@@ -9,13 +9,14 @@ own process, unconfined (it is the flight controller, not the companion).
 
 One short real-time flight (fly(), as `offboard fly`), then CPU per component, from the
 kernel's per-thread CPU time (/proc/self/task/*/stat, utime + stime) over the flight:
-  - "mavsdk": MAVSDK's own threads (the C++ receive/send threads and the Python telemetry
-    callbacks they run, which take the GIL);
+  - "threads": every thread but the asyncio one: MAVSDK's C++ receive/send threads and the
+    Python telemetry callbacks they run (they take the GIL), the executor threads MAVSDK's
+    actions run in, and the tlog forwarder (no thread has a name of its own to tell them
+    apart: compare a run with --no-tlog);
   - "loop": the asyncio thread (the control loop: controller step, safety checks, setpoint
     send, log rows), split further by measured unit costs: "controller" = cycles x one
     Controller.update (timed here, same gains), "logging" = rows x one FlightLog row write;
-  - "tlog": the raw-traffic recorder's forwarding thread (its encoder is a child process,
-    counted under "children"); "other": everything else (the interpreter's own threads).
+  - "tlog_encoder": the raw-traffic recorder's encoder, a child process.
 What a user can switch off when it is tight is printed with the numbers (--no-tlog, the
 dashboard: `--no-dashboard`, which this profile never starts).
 """
@@ -50,10 +51,10 @@ def _busy(core: int) -> None:
         pass
 
 
-def thread_cpu() -> dict[str, float]:
-    """CPU s per thread name of this process (utime + stime from /proc, summed by name)."""
+def thread_cpu() -> dict[tuple[int, str], float]:
+    """CPU s per (thread id, name) of this process (utime + stime from /proc)."""
     tick = os.sysconf("SC_CLK_TCK")
-    out: dict[str, float] = {}
+    out: dict[tuple[int, str], float] = {}
     for tid in os.listdir("/proc/self/task"):
         try:
             stat = Path(f"/proc/self/task/{tid}/stat").read_text()
@@ -61,20 +62,31 @@ def thread_cpu() -> dict[str, float]:
         except OSError:
             continue
         fields = stat[stat.rindex(")") + 2:].split()
-        cpu = (int(fields[11]) + int(fields[12])) / tick
         name = "main" if int(tid) == os.getpid() else comm
-        out[name] = out.get(name, 0.0) + cpu
+        out[(int(tid), name)] = (int(fields[11]) + int(fields[12])) / tick
     return out
 
 
+async def _sampled(coro, seen: dict, period: float = 0.25):
+    """Run coro while recording each thread's newest CPU time every `period` s: MAVSDK's
+    threads end with the link (before the flight returns), so their CPU is read while they
+    live."""
+    async def sample():
+        while True:
+            seen.update(thread_cpu())
+            await asyncio.sleep(period)
+    task = asyncio.create_task(sample())
+    try:
+        return await coro
+    finally:
+        task.cancel()
+        seen.update(thread_cpu())
+
+
 def _classify(name: str) -> str:
-    if name == "main":
-        return "loop"
-    if name.startswith("tlog"):
-        return "tlog"
-    if name.startswith("python") or name.startswith("asyncio") or name.startswith("Thread"):
-        return "other"
-    return "mavsdk"  # MAVSDK's C++ threads carry their own names (or the binary's)
+    # CPython 3.11 and MAVSDK leave every thread named after the binary ("python"), so the
+    # asyncio thread is told apart by its id and all others are counted together
+    return "loop" if name == "main" else "threads"
 
 
 def unit_costs(tmp: Path, n: int = 2000) -> dict[str, float]:
@@ -132,19 +144,20 @@ def profile(load: int = LOAD_DEFAULT, tlog: bool = True, out_dir: str | None = N
             units = unit_costs(tmp)
             c0, w0 = thread_cpu(), time.perf_counter()
             ch0 = resource.getrusage(resource.RUSAGE_CHILDREN)
-            res = asyncio.run(fly(FlyOptions(url=ep.offboard_url, mission=str(mission),
-                                             output="rates", log_dir=str(tmp / "run"),
-                                             echo_events=False, tlog=tlog)))
-            c1, wall = thread_cpu(), time.perf_counter() - w0
+            c1: dict = {}
+            res = asyncio.run(_sampled(fly(FlyOptions(
+                url=ep.offboard_url, mission=str(mission), output="rates",
+                log_dir=str(tmp / "run"), echo_events=False, tlog=tlog)), c1))
+            wall = time.perf_counter() - w0
             ch1 = resource.getrusage(resource.RUSAGE_CHILDREN)
         finally:
             for h in hogs:
                 h.kill()
             os.sched_setaffinity(0, set(range(os.cpu_count())))
     by: dict[str, float] = {}
-    for name, v in c1.items():
-        k = _classify(name)
-        by[k] = by.get(k, 0.0) + v - c0.get(name, 0.0)
+    for key, v in c1.items():
+        k = _classify(key[1])
+        by[k] = by.get(k, 0.0) + v - c0.get(key, 0.0)
     children = (ch1.ru_utime + ch1.ru_stime) - (ch0.ru_utime + ch0.ru_stime)
     log = read_log(res.log)
     rows = len(log["t"])
@@ -153,9 +166,8 @@ def profile(load: int = LOAD_DEFAULT, tlog: bool = True, out_dir: str | None = N
     logging = rows * units["log_row_s"]
     loop_rest = max(by.get("loop", 0.0) - ctl - logging, 0.0)
     pct = {k: round(100 * v / wall, 1) for k, v in (
-        ("mavsdk", by.get("mavsdk", 0.0)), ("controller", ctl), ("logging", logging),
-        ("loop_other", loop_rest), ("tlog", by.get("tlog", 0.0) + children),
-        ("other", by.get("other", 0.0)))}
+        ("threads", by.get("threads", 0.0)), ("controller", ctl), ("logging", logging),
+        ("loop_other", loop_rest), ("tlog_encoder", children))}
     t = res.timing
     return {
         "load": load, "core": core, "tlog": tlog, "end": res.end, "failsafe": res.failsafe,
