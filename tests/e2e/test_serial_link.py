@@ -6,6 +6,7 @@ bundled vehicle (UDP) or to PX4 SITL's mavlink module started on a pseudo-termin
 from __future__ import annotations
 
 import asyncio
+import json
 import os
 import socket
 import subprocess
@@ -168,12 +169,20 @@ def test_px4_sitl_over_921600_baud_serial_and_its_ulog_downloaded(tmp_path, px4)
     try:
         with serial_bridge(921600) as br:
             px4_mavlink_on(px4.workdir, px4.instance, br.vehicle_path, 921600, rate=92160)
-            res = _fly(br.app_url(), tmp_path, "px4", str(mission), airframe="px4_sih",
-                       gains="px4_sih")
-        ev = _events(res)
-        assert res.end == "complete", (res.failsafe, br.describe())
+            # as a user on a busy companion flies (README): SCHED_FIFO for the loop; without
+            # it, at a host load of 8 on 2 cores, the loop used 80 of the 157 samples/s
+            # arriving (compute p99 28 ms) and failed safe "not following"
+            run = subprocess.run(
+                [sys.executable, "-m", "offboard", "fly", "--connect", br.app_url(),
+                 "--mission", str(mission), "--airframe", "px4_sih", "--gains", "px4_sih",
+                 "--rt-priority", "20", "--no-dashboard", "--json",
+                 "--log", str(tmp_path / "px4")],
+                capture_output=True, text=True, timeout=240)
+        ev = (tmp_path / "px4" / "events.txt").read_text()
+        assert run.returncode == 0, (run.stderr[-1500:], br.describe())
+        res = json.loads(run.stdout.strip().splitlines()[-1])
         assert "link budget: measured ATTITUDE" in ev
-        assert res.rmse["total"] < 0.35, res.rmse
+        assert res["rmse"]["total"] < 0.35, res["rmse"]
         assert "flight controller log: not downloaded (too_slow" in ev, ev
         line = asyncio.run(_download_over(px4.offboard_url, tmp_path / "px4"))
     finally:
@@ -184,7 +193,5 @@ def test_px4_sitl_over_921600_baud_serial_and_its_ulog_downloaded(tmp_path, px4)
     rep = subprocess.run([sys.executable, "-m", "offboard", "report", str(tmp_path / "px4"),
                           "--json"], capture_output=True, text=True, timeout=120)
     assert rep.returncode == 0, rep.stderr[-1000:]
-    import json
-
     fc = json.loads(rep.stdout.strip().splitlines()[-1])["ulog"]
     assert fc["complete"] and fc["ground_truth"]["total"] < 1.0, fc
