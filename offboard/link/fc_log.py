@@ -26,7 +26,7 @@ from offboard.link.budget import serial_baud
 
 ULOG_NAME = "flight.ulg"
 #: s to wait for the log list (an autopilot without MAVLink log support never answers)
-LIST_TIMEOUT = 2.0
+LIST_TIMEOUT = 1.0
 #: s after disarm before asking: PX4's logger closes the file on disarm
 CLOSE_WAIT = 0.5
 #: B/s a LOG_DATA stream reaches over a network link to PX4 SITL (measured well above this;

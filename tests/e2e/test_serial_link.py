@@ -154,21 +154,24 @@ async def _download_over(url: str, run_dir) -> str:
 
 @pytest.mark.skipif(find_px4_sitl() is None, reason="no PX4 SITL: set PX4_SITL or provide "
                     "../shared/px4-sitl/run")
-def test_px4_sitl_over_921600_baud_serial_and_its_ulog_downloaded(tmp_path, px4):
-    """PX4's mavlink module on the bridge's pseudo-terminal at 921600 baud (`-r` = the line:
-    MAV_x_RATE on hardware), onboard mode, the app as component 191 of PX4's system. Measured:
-    total 0.222 against 0.119 for the same mission over UDP in another run (load 8); bound
-    0.35 as test_px4_flight's over UDP. The flight's ULog (6.7 MB) would take ~2.5 min over
-    this line: fly says so in one line and does not start it (log_download_max_time 60 s);
-    the same call over PX4's UDP link then downloads it (14 s measured) beside flight.csv."""
+@pytest.mark.parametrize("baud", [921600, 115200])
+def test_px4_sitl_over_a_serial_line_and_its_ulog_downloaded(tmp_path, px4, baud):
+    """PX4's mavlink module on the bridge's pseudo-terminal (`-r` = the line: MAV_x_RATE on
+    hardware), onboard mode, the app as component 191 of PX4's system, --rt-priority 20.
+    Measured total RMSe: 0.109 at 921600 (ATTITUDE 168 / LOCAL_POSITION_NED 123 Hz arriving),
+    0.120 at 115200 (141 / 56 Hz), against 0.119 for the same mission over UDP; bound 0.35
+    as test_px4_flight's over UDP. The flight's ULog (7-10 MB) would take minutes over the
+    line: fly says so in one line and does not start it (log_download_max_time 60 s); the
+    same call over PX4's UDP link then downloads it (6.7 MB in 14 s measured) beside
+    flight.csv, and `offboard report` reads it."""
     from tests.e2e.test_px4_flight import MISSION
 
     mission = tmp_path / "px4_short.yaml"
     mission.write_text(MISSION)
     os.environ["OFFBOARD_MAV_SYSID"] = str(px4.system_id)
     try:
-        with serial_bridge(921600) as br:
-            px4_mavlink_on(px4.workdir, px4.instance, br.vehicle_path, 921600, rate=92160)
+        with serial_bridge(baud) as br:
+            px4_mavlink_on(px4.workdir, px4.instance, br.vehicle_path, baud, rate=baud // 10)
             # as a user on a busy companion flies (README): SCHED_FIFO for the loop; without
             # it, at a host load of 8 on 2 cores, the loop used 80 of the 157 samples/s
             # arriving (compute p99 28 ms) and failed safe "not following"
@@ -182,6 +185,7 @@ def test_px4_sitl_over_921600_baud_serial_and_its_ulog_downloaded(tmp_path, px4)
         assert run.returncode == 0, (run.stderr[-1500:], br.describe())
         res = json.loads(run.stdout.strip().splitlines()[-1])
         assert "link budget: measured ATTITUDE" in ev
+        print(f"PX4 over {baud} baud: {res['rmse']}")
         assert res["rmse"]["total"] < 0.35, res["rmse"]
         assert "flight controller log: not downloaded (too_slow" in ev, ev
         line = asyncio.run(_download_over(px4.offboard_url, tmp_path / "px4"))
