@@ -28,6 +28,11 @@ A UART, modelled per direction:
 
     python -m sim.serial_bridge --baud 115200 --udp 14540      # prints the app's device
     python -m sim.serial_bridge --baud 921600 --pty            # prints both devices
+    python -m sim.serial_bridge --baud 921600 --udp 14540 --share 14550   # + a QGC, as
+                                                  # mavlink-router would share the line
+
+pyserial is not needed: the pseudo-terminals come from os.openpty and tty.setraw, and the app
+opens its end through MAVSDK's own serial connection.
 """
 
 from __future__ import annotations
