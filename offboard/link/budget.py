@@ -196,12 +196,14 @@ class BudgetPlan:
                 f"{MIN_POSITION_HZ:g} Hz: not arming ({hint})")
 
 
-def plan(url: str, output: str = "rates", vehicle_rate: float | None = None) -> BudgetPlan:
+def plan(url: str, output: str = "rates", vehicle_rate: float | None = None,
+         line_baud: int | None = None) -> BudgetPlan:
     """The rates to ask for on `url`. vehicle_rate: B/s the vehicle sends at most on this link
     (PX4: MAV_x_RATE or `-r`; None: the whole line, which PX4 sends only when configured so:
     by default it keeps to half of it, and then the measurement in apply_budget finds less
-    than planned and the refusal says to raise MAV_x_RATE)."""
-    baud = serial_baud(url)
+    than planned and the refusal says to raise MAV_x_RATE). line_baud: budget a network URL as
+    the serial line of that baud behind it (mavlink-router between the app and the UART)."""
+    baud = serial_baud(url) or line_baud
     if baud is None:
         return BudgetPlan(LinkKind.NETWORK, None, math.inf, math.inf, MAX_TELEMETRY_HZ,
                           MAX_TELEMETRY_HZ, MAX_TELEMETRY_HZ, 0.0, 0.0, output)
@@ -259,14 +261,16 @@ async def measure_rates(link, seconds: float = MEASURE_TIME) -> tuple[float, flo
 
 
 async def apply_budget(link, url: str, output: str = "rates", ev=None,
-                       vehicle_rate: float | None = None) -> BudgetPlan:
+                       vehicle_rate: float | None = None,
+                       line_baud: int | None = None) -> BudgetPlan:
     """Ask the vehicle for the rates that fit `url` and check what arrives; what fly calls in
     place of link.set_rates(250). On a network link: link.set_rates(250) as before. On a serial
     link: the unused streams off, ATTITUDE / LOCAL_POSITION_NED / ESTIMATOR_STATUS at the plan's
     rates, the setpoint filter installed, MEASURE_TIME s measured. ev: event callback (one
-    line each). Raises LinkBudgetRefused before anything is armed when it cannot fly."""
+    line each); line_baud: see plan() (a router's UDP URL in front of a UART). Raises
+    LinkBudgetRefused before anything is armed when it cannot fly."""
     say = ev or (lambda _m: None)
-    pl = plan(url, output, vehicle_rate)
+    pl = plan(url, output, vehicle_rate, line_baud)
     if pl.kind is LinkKind.NETWORK:
         await link.set_rates(MAX_TELEMETRY_HZ)
         say(pl.describe())

@@ -35,6 +35,11 @@ def test_serial_plan_fits_both_directions_with_margin(baud, att, pos):
     assert p.setpoint_hz == att and p.up_load >= att * frame("SET_ATTITUDE_TARGET")
 
 
+def test_a_router_url_is_budgeted_as_the_uart_behind_it():
+    p = plan("udpin://0.0.0.0:14540", line_baud=115200)
+    assert p.kind is LinkKind.SERIAL and (p.attitude_hz, p.position_hz) == (125, 50)
+
+
 def test_57600_is_refused_in_one_line_naming_baud_and_rates():
     p = plan("serial:///dev/ttyUSB0:57600")
     assert not p.fits
