@@ -279,7 +279,8 @@ async def apply_budget(link, url: str, output: str = "rates", ev=None,
     if not pl.fits:
         raise LinkBudgetRefused(pl.refusal())
     for mid in UNUSED_STREAMS:
-        link.request_message_rate(mid, -1.0, copies=1)  # interval -1 us: off
+        # interval 1e6 / hz = -1 us: "disable" (MAVLink; PX4 stops any negative interval)
+        link.request_message_rate(mid, -1e6, copies=1)
         await asyncio.sleep(0.002)  # let the line drain between commands
     for name, hz in KEPT_STREAMS.items():
         link.request_message_rate(MSG_ID[name], hz, copies=1)
