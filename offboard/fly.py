@@ -324,6 +324,8 @@ async def _refuse_ignored_output(link, output: str) -> None:
 async def fly(opts: FlyOptions, on_state=None, events: Events | None = None) -> FlightResult:
     """One complete flight. Raises ConfigError / LinkError before the vehicle is touched on
     bad input or no vehicle; after that every problem ends in a FlightResult."""
+    from offboard.link.budget import apply_budget
+    from offboard.link.fc_log import download_flight_log
     from offboard.link.mavsdk_link import LinkError, MavsdkLink
     from offboard.log import FlightLog
     from offboard.runtime import ControlLoop, SignalFlag
@@ -338,11 +340,25 @@ async def fly(opts: FlyOptions, on_state=None, events: Events | None = None) -> 
     await _refuse_ignored_output(link, opts.output)  # before arming: PX4 >= 1.14 vs actuator
     # the preflight check (offboard check): a FAIL is one line, exit 2, nothing armed, no run
     # directory; for a pilot start it runs before the wait, so the pilot knows before takeoff
-    from offboard.preflight import check_before_arming
+    import dataclasses
+
+    from offboard.link.budget import LinkKind
+    from offboard.preflight import check_before_arming, load_preflight
 
     checks: list[str] = []
+    # the stream rates first: a serial line gets what fits it (offboard.link.budget, exit 2 with
+    # one line when nothing usable fits), and the preflight then measures what arrives
+    try:
+        budget = await apply_budget(link, opts.url, opts.output, checks.append)
+    except Exception:
+        link.close()
+        raise
+    serial = budget.kind is not LinkKind.NETWORK
+    cfg = load_preflight()
+    if serial:
+        cfg = dataclasses.replace(cfg, request_hz=budget.attitude_hz)
     await check_before_arming(link, airframe, opts.output, opts.start, limits, mission=mission,
-                              log=checks.append)
+                              log=checks.append, config=cfg, keep_rates=serial)
     run_dir = new_run_dir(opts.log_dir)
     log_path = run_dir / "flight.csv"
     ev = events or Events(run_dir / "events.txt", opts.echo_events)
@@ -363,8 +379,6 @@ async def fly(opts: FlyOptions, on_state=None, events: Events | None = None) -> 
         ev(f"connected to {opts.url}: autopilot found in {t_found:.2f} s")
         if opts.tlog:
             tlog = TlogWriter.attach(link, run_dir / "flight.tlog")
-        await link.set_rates(TELEMETRY_HZ)
-        ev(f"telemetry: attitude + local position requested at {TELEMETRY_HZ:g} Hz")
         controller = await _fit_rate_lookahead(opts, link, airframe, controller, ev)
         shadow = None if opts.shadow is None else await _build_shadow(opts, link, airframe, ev)
         await waits(link.position_ok, 20.0, "a healthy local position estimate")
@@ -396,6 +410,10 @@ async def fly(opts: FlyOptions, on_state=None, events: Events | None = None) -> 
         if shadow is not None:
             ev(f"{shadow.describe()}; PX4 messages received: {shadow.applied.counts}")
         await _after_loop(link, opts, limits, end, ev, home_z)
+        if end is not End.LINK_LOST and not link.value("armed", False):
+            # the flight controller's own log, once the vehicle is down (offboard.link.fc_log);
+            # a vehicle left armed (pilot start: in Hold for the pilot) is not asked
+            await download_flight_log(link, run_dir, ev)
     except Interrupted as e:
         # Ctrl-C / SIGTERM before offboard: land and disarm what the app itself took off
         end, failsafe = End.INTERRUPTED, f"interrupted ({e})"

@@ -601,12 +601,15 @@ def _default_rate(link, msg_id: int, copies: int = 3) -> None:
 
 async def preflight(link, airframe, output: str, start: Start, limits,
                     config: PreflightConfig | None = None,
-                    mission_extent: tuple[float, float] | None = None) -> PreflightReport:
+                    mission_extent: tuple[float, float] | None = None,
+                    keep_rates: bool = False) -> PreflightReport:
     """Check the vehicle behind an already-connected MavsdkLink (takes about sample_time +
     settle_time + parameter reads, ~3-4 s on PX4). airframe: offboard.airframe.Airframe;
     output: "rates" | "actuator" | "position"; limits: offboard.safety.SafetyLimits;
     mission_extent: (horizontal m from home, height m above home) or None. Leaves the
-    telemetry rates at config.request_hz (what fly asks for anyway)."""
+    telemetry rates at config.request_hz (what fly asks for anyway). keep_rates: the rates are
+    already set (a serial link's budget, offboard.link.budget): measure what arrives, ask
+    nothing; config.request_hz is then what the budget asked for."""
     from offboard.link.probe import LinkProbe
 
     cfg = config or load_preflight()
@@ -625,7 +628,8 @@ async def preflight(link, airframe, output: str, start: Start, limits,
     if not link.value("in_air", False):
         extra.pop(ATTITUDE_TARGET_ID)  # the hover thrust is measured in the air only
     try:
-        await link.set_rates(cfg.request_hz)
+        if not keep_rates:
+            await link.set_rates(cfg.request_hz)
         for msg_id, hz in extra.items():
             link.request_message_rate(msg_id, hz)
         await asyncio.sleep(cfg.settle_time)
@@ -685,8 +689,8 @@ def mission_extent(mission, samples: int = 1000) -> tuple[float, float]:
 
 
 async def check_before_arming(link, airframe, output: str, start: Start, limits, mission=None,
-                              log=None, config: PreflightConfig | None = None
-                              ) -> PreflightReport:
+                              log=None, config: PreflightConfig | None = None,
+                              keep_rates: bool = False) -> PreflightReport:
     """The refusal `fly` needs before it arms (or waits for the pilot): preflight(), every row
     to log (a callable taking one line, e.g. offboard.fly.Events), and on any FAIL the link
     closed and LinkError(report.summary()) raised (one line: the CLI prints it, exit 2).
@@ -694,7 +698,7 @@ async def check_before_arming(link, airframe, output: str, start: Start, limits,
     from offboard.link.mavsdk_link import LinkError
 
     extent = mission_extent(mission) if mission is not None else None
-    report = await preflight(link, airframe, output, start, limits, config, extent)
+    report = await preflight(link, airframe, output, start, limits, config, extent, keep_rates)
     if log is not None:
         for r in report.rows:
             log(r.line())

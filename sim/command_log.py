@@ -28,9 +28,22 @@ from pathlib import Path
 
 from pymavlink.dialects.v20 import common as M
 
-#: the simulated pilot's ids (sim/pilot.py) and MAVSDK's as a ground station (mavsdk 4.x)
+#: the simulated pilot's ids (sim/pilot.py)
 PILOT_SYSTEM, PILOT_COMPONENT = 255, 190
-MAVSDK_SYSTEM = 245
+
+
+def app_ids() -> tuple[int, int]:
+    """(system, component) the app sends with (config/app/link.yaml, offboard.link.identity)."""
+    from offboard.link.identity import load_identity
+
+    ident = load_identity()
+    return ident.system_id, ident.component_id
+
+
+def from_app(cmds: Iterable[ReceivedCommand], **kw) -> list[ReceivedCommand]:
+    """select() of the commands the app sent (its system and component id)."""
+    sysid, compid = app_ids()
+    return select(cmds, source_system=sysid, source_component=compid, **kw)
 
 #: commands that take or use authority over the vehicle: mode changes, land / return / takeoff,
 #: arm / disarm, loiter / reposition / mission start, termination

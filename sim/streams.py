@@ -93,6 +93,8 @@ class Snapshot:
     battery: BatteryReading = BatteryReading(16.2, -1.0, 1.0, 4, BatteryWarning.NONE)
     home_ned: np.ndarray = field(default_factory=lambda: np.zeros(3))
     prearm_ok: bool = True  # arming checks pass (SYS_STATUS pre-arm health bit)
+    #: a live joystick / RC (MANUAL_CONTROL): SYS_STATUS's RC_RECEIVER present and healthy
+    manual_ok: bool = False
     #: motor commands in [0, 1], PX4's motor order (rotor_thrust / rotor_max_thrust, before the
     #: motor lag, as PX4's actuator_outputs); None while disarmed
     motors: np.ndarray | None = None
@@ -195,8 +197,13 @@ def b_sys_status(s: Snapshot) -> M.MAVLink_message:
     b = s.battery
     # PX4 clears the pre-arm health bit while an arming check fails (clients wait on it)
     health = SENSORS if s.prearm_ok else SENSORS & ~M.MAV_SYS_STATUS_PREARM_CHECK
+    # RC_RECEIVER as PX4 SITL reports it (measured): always enabled, present and healthy while
+    # a joystick or RC is live, neither without one
+    rc = M.MAV_SYS_STATUS_SENSOR_RC_RECEIVER
+    present = SENSORS | (rc if s.manual_ok else 0)
+    health = health | (rc if s.manual_ok else 0)
     return M.MAVLink_sys_status_message(
-        SENSORS, SENSORS, health, 250, int(round(b.voltage * 1000)),
+        present, SENSORS | rc, health, 250, int(round(b.voltage * 1000)),
         int(round(b.current * 100)), _percent(b), 0, 0, 0, 0, 0, 0)
 
 

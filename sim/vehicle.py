@@ -372,6 +372,7 @@ class Vehicle:
             landed_state=self.landed_state(), system_status=self.system_status(),
             thrust_sp=thrust_sp, q_sp=q_sp, rates_sp=rates_sp, home_ned=self.home_ned(),
             prearm_ok=bool(getattr(self.autopilot, "prearm_ok", lambda t: True)(self.t)),
+            manual_ok=bool(self.autopilot.manual_available(self.t)),
             battery=self.autopilot.battery_reading, motors=self._motors)
 
     def _attitude_target(self) -> tuple[float, np.ndarray, np.ndarray]:

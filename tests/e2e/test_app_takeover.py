@@ -15,7 +15,7 @@ import pytest
 from app_support import assert_log_intact, fly_against, vehicle, wait_until
 
 from offboard.authority import End, Start, TakeoverKind
-from sim.command_log import AUTHORITY_COMMANDS, MAVSDK_SYSTEM, select
+from sim.command_log import AUTHORITY_COMMANDS, from_app
 from sim.pilot import Pilot
 
 pytestmark = pytest.mark.slow
@@ -87,10 +87,8 @@ def _take_over_bundled(tmp_path: Path, mode: str, joystick: bool):
         # counted at the vehicle: the app's commands after the pilot's switch (none), and
         # before it (its takeoff and offboard start: the count sees the app's commands)
         log = ep.vehicle.command_log
-        after = select(log, since=t_switch, source_system=MAVSDK_SYSTEM,
-                       commands=AUTHORITY_COMMANDS)
-        before = select(log, until=t_switch, source_system=MAVSDK_SYSTEM,
-                        commands=AUTHORITY_COMMANDS)
+        after = from_app(log, since=t_switch, commands=AUTHORITY_COMMANDS)
+        before = from_app(log, until=t_switch, commands=AUTHORITY_COMMANDS)
         assert after == [], after
         assert len(before) >= 3, before  # arm, takeoff, offboard start
         return fl.result, modes, setpoints, sp_after, ap
@@ -137,13 +135,16 @@ def test_bundled_pilot_engaged_flight_tracks_as_well_as_auto_start(tmp_path):
         with Pilot.for_bundled(ep) as pilot:
             assert pilot.wait_heartbeat(5.0)
             pilot.joystick(True)
+            time.sleep(1.0)  # the transmitter is on before the app starts (its preflight wants it)
             fl.start()
-            time.sleep(2.0)
+            time.sleep(6.0)  # preflight, then the app waits
+            assert fl.is_alive(), fl.error
             assert not ap.armed and ap.mode != "OFFBOARD"  # the app armed nothing
             assert pilot.arm() == 0
             assert pilot.takeoff(5.0) == 0
             assert pilot.wait_mode("AUTO.LOITER", 60.0)
             time.sleep(2.0)
+            assert fl.is_alive(), fl.error
             assert pilot.set_mode("OFFBOARD") == 0
             fl.join(240.0)
             assert not fl.is_alive()
@@ -169,7 +170,7 @@ def _fly_with_params(tmp_path: Path, params: dict, **kw):
 
 
 def _app_authority_commands(log):
-    return select(log, source_system=MAVSDK_SYSTEM, commands=AUTHORITY_COMMANDS)
+    return from_app(log, commands=AUTHORITY_COMMANDS)
 
 
 def test_bundled_geofence_failsafe_is_yielded_to(tmp_path):

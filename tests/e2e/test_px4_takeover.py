@@ -19,8 +19,7 @@ from app_support import assert_log_intact
 from offboard.authority import End, Start, TakeoverKind
 from offboard.fly import FlyOptions, fly
 from offboard.px4_sitl import find_px4_sitl, load_sitl_params, px4_sitl
-from sim.command_log import AUTHORITY_COMMANDS, MAVSDK_SYSTEM, PILOT_SYSTEM, first, from_ulog
-from sim.command_log import select as select_commands
+from sim.command_log import AUTHORITY_COMMANDS, PILOT_SYSTEM, first, from_app, from_ulog
 from sim.pilot import Pilot
 from tests.conftest import TEST_INSTANCES
 
@@ -100,10 +99,8 @@ def _app_commands_after_switch(sitl, t_after_mission: float = 0.0):
     cmds = from_ulog(sitl.newest_ulog())
     switch = first(cmds, source_system=PILOT_SYSTEM, commands=[MAV_CMD_DO_SET_MODE])
     assert switch is not None, [c.name for c in cmds]
-    app = select_commands(cmds, since=switch.t, source_system=MAVSDK_SYSTEM,
-                          commands=AUTHORITY_COMMANDS)
-    before = select_commands(cmds, until=switch.t, source_system=MAVSDK_SYSTEM,
-                             commands=AUTHORITY_COMMANDS)
+    app = from_app(cmds, since=switch.t, commands=AUTHORITY_COMMANDS)
+    before = from_app(cmds, until=switch.t, commands=AUTHORITY_COMMANDS)
     return switch, app, before
 
 
@@ -168,7 +165,7 @@ def test_px4_geofence_failsafe_is_yielded_to(tmp_path):
     assert res.end is End.TAKEOVER and res.takeover is not None, (res.end, res.failsafe)
     assert res.takeover.kind is TakeoverKind.FAILSAFE, res.takeover
     assert res.takeover.mode in ("AUTO.LOITER", "AUTO.RTL"), res.takeover
-    app = select_commands(cmds, source_system=MAVSDK_SYSTEM, commands=AUTHORITY_COMMANDS)
+    app = from_app(cmds, commands=AUTHORITY_COMMANDS)
     # the app's last command is its offboard start (DO_SET_MODE main mode 6): none after it
     assert app[-1].command == MAV_CMD_DO_SET_MODE and int(app[-1].params[1]) == 6, app[-1]
     msgs = [m for _, m in res.events]
@@ -181,14 +178,17 @@ def test_px4_pilot_engaged_flight(tmp_path):
     with _px4(tmp_path) as sitl, Pilot.for_px4(sitl.instance) as pilot:
         assert pilot.wait_heartbeat(10.0)
         pilot.joystick(True)
+        time.sleep(3.0)  # the transmitter is on before the app starts (its preflight wants it)
         fl = FlightThread(_opts(sitl, tmp_path, start=Start.PILOT))
         fl.start()
-        time.sleep(3.0)
+        time.sleep(8.0)  # preflight (~4 s), then the app waits
+        assert fl.is_alive(), (fl.error, _events(tmp_path))
         assert pilot.mode != "OFFBOARD" and not pilot.armed  # the app armed nothing
         assert pilot.arm() == 0
         assert pilot.takeoff(5.0) == 0
         assert pilot.wait_mode("AUTO.LOITER", 40.0)  # PX4's takeoff done: Hold
         time.sleep(3.0)
+        assert fl.is_alive(), (fl.error, _events(tmp_path))
         assert pilot.set_mode("OFFBOARD") == 0  # the pilot's switch
         fl.join(200.0)
         assert not fl.is_alive()
@@ -204,7 +204,7 @@ def test_px4_pilot_engaged_flight(tmp_path):
     assert res.end is End.COMPLETE, (res.end, res.failsafe)
     total = res.rmse["total"]
     assert total <= 1.2 * AUTO_START_SMOOTH_TOTAL, res.rmse
-    app = select_commands(cmds, source_system=MAVSDK_SYSTEM, commands=AUTHORITY_COMMANDS)
+    app = from_app(cmds, commands=AUTHORITY_COMMANDS)
     # the app's only authority command: Hold at the end (MAVSDK's offboard stop: main 4, sub 3)
     assert [(c.command, int(c.params[1])) for c in app] == [(MAV_CMD_DO_SET_MODE, 4)], app
     msgs = [m for _, m in res.events]
