@@ -1,8 +1,10 @@
 """`offboard check --connect URL`: the preflight check (offboard/preflight.py) as a command.
 
-Connects, checks, prints the table (or --json) and exits 0 when nothing fails (warnings
-allowed), 2 with the one-line summary on stderr when something fails. Arms nothing, sends no
-setpoint or mode; it only asks for telemetry rates (as `fly` would) and reads parameters."""
+Connects, budgets the link (offboard.link.budget: a serial line's stream rates, refused in one
+line when nothing usable fits), checks, prints the table (or --json) and exits 0 when nothing
+fails (warnings allowed), 2 with the one-line summary on stderr when something fails. Arms
+nothing, sends no setpoint or mode; it only asks for telemetry rates (as `fly` would) and reads
+parameters."""
 
 from __future__ import annotations
 
@@ -41,12 +43,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 async def _check(args, airframe, limits, cfg, extent):
     from offboard.link.mavsdk_link import MavsdkLink
-    from offboard.preflight import preflight
+    from offboard.preflight import budgeted_preflight
 
     link = await MavsdkLink.connect(args.connect, args.timeout)
     try:
-        return await preflight(link, airframe, args.output, Start(args.start), limits, cfg,
-                               mission_extent=extent)
+        return await budgeted_preflight(link, args.connect, airframe, args.output,
+                                        Start(args.start), limits, cfg, mission_extent=extent)
     finally:
         link.close()
 

@@ -324,7 +324,6 @@ async def _refuse_ignored_output(link, output: str) -> None:
 async def fly(opts: FlyOptions, on_state=None, events: Events | None = None) -> FlightResult:
     """One complete flight. Raises ConfigError / LinkError before the vehicle is touched on
     bad input or no vehicle; after that every problem ends in a FlightResult."""
-    from offboard.link.budget import apply_budget
     from offboard.link.fc_log import download_flight_log
     from offboard.link.mavsdk_link import LinkError, MavsdkLink
     from offboard.log import FlightLog
@@ -338,27 +337,14 @@ async def fly(opts: FlyOptions, on_state=None, events: Events | None = None) -> 
     link = await MavsdkLink.connect(opts.url, opts.connect_timeout)
     t_found = time.perf_counter() - t_connect
     await _refuse_ignored_output(link, opts.output)  # before arming: PX4 >= 1.14 vs actuator
-    # the preflight check (offboard check): a FAIL is one line, exit 2, nothing armed, no run
-    # directory; for a pilot start it runs before the wait, so the pilot knows before takeoff
-    import dataclasses
-
-    from offboard.link.budget import LinkKind
-    from offboard.preflight import check_before_arming, load_preflight
+    # the link budget (a serial line's stream rates), then the preflight check (offboard
+    # check): a FAIL is one line, exit 2, nothing armed, no run directory; for a pilot start it
+    # runs before the wait, so the pilot knows before takeoff
+    from offboard.preflight import check_before_arming
 
     checks: list[str] = []
-    # the stream rates first: a serial line gets what fits it (offboard.link.budget, exit 2 with
-    # one line when nothing usable fits), and the preflight then measures what arrives
-    try:
-        budget = await apply_budget(link, opts.url, opts.output, checks.append)
-    except Exception:
-        link.close()
-        raise
-    serial = budget.kind is not LinkKind.NETWORK
-    cfg = load_preflight()
-    if serial:
-        cfg = dataclasses.replace(cfg, request_hz=budget.attitude_hz)
-    await check_before_arming(link, airframe, opts.output, opts.start, limits, mission=mission,
-                              log=checks.append, config=cfg, keep_rates=serial)
+    await check_before_arming(link, opts.url, airframe, opts.output, opts.start, limits,
+                              mission=mission, log=checks.append)
     run_dir = new_run_dir(opts.log_dir)
     log_path = run_dir / "flight.csv"
     ev = events or Events(run_dir / "events.txt", opts.echo_events)

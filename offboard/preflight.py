@@ -688,17 +688,47 @@ def mission_extent(mission, samples: int = 1000) -> tuple[float, float]:
     return hor, ver
 
 
-async def check_before_arming(link, airframe, output: str, start: Start, limits, mission=None,
-                              log=None, config: PreflightConfig | None = None,
-                              keep_rates: bool = False) -> PreflightReport:
-    """The refusal `fly` needs before it arms (or waits for the pilot): preflight(), every row
-    to log (a callable taking one line, e.g. offboard.fly.Events), and on any FAIL the link
-    closed and LinkError(report.summary()) raised (one line: the CLI prints it, exit 2).
-    mission: an offboard.mission Mission (its extent is checked against PX4's fence) or None."""
+async def budgeted_preflight(link, url: str, airframe, output: str, start: Start, limits,
+                             config: PreflightConfig | None = None,
+                             mission_extent: tuple[float, float] | None = None,
+                             log=None) -> PreflightReport:
+    """What fly and `offboard check` both run: the link budget first (offboard.link.budget: on
+    a serial line the stream rates that fit it; LinkBudgetRefused, one line, when nothing
+    usable fits), then preflight() measuring the rates that really arrive, the budget as the
+    report's first row. log: a callable taking one line (the budget's own events)."""
+    import dataclasses
+
+    from offboard.link.budget import LinkKind, apply_budget
+
+    plan = await apply_budget(link, url, output, log)
+    cfg = config or load_preflight()
+    serial = plan.kind is not LinkKind.NETWORK
+    if serial:
+        cfg = dataclasses.replace(cfg, request_hz=plan.attitude_hz)
+    report = await preflight(link, airframe, output, start, limits, cfg, mission_extent,
+                             keep_rates=serial)
+    report.rows.insert(0, Row("link budget", Status.PASS, plan.describe().split(": ", 1)[-1],
+                              "the streams the controller needs fit the link"))
+    return report
+
+
+async def check_before_arming(link, url: str, airframe, output: str, start: Start, limits,
+                              mission=None, log=None, config: PreflightConfig | None = None
+                              ) -> PreflightReport:
+    """The refusal `fly` needs before it arms (or waits for the pilot): budgeted_preflight(),
+    every row to log (a callable taking one line, e.g. offboard.fly.Events), and on any FAIL
+    (or a link that cannot carry the streams) the link closed and LinkError raised (one line:
+    the CLI prints it, exit 2). mission: an offboard.mission Mission (its extent is checked
+    against PX4's fence) or None."""
     from offboard.link.mavsdk_link import LinkError
 
     extent = mission_extent(mission) if mission is not None else None
-    report = await preflight(link, airframe, output, start, limits, config, extent, keep_rates)
+    try:
+        report = await budgeted_preflight(link, url, airframe, output, start, limits, config,
+                                          extent, log)
+    except LinkError:
+        link.close()
+        raise
     if log is not None:
         for r in report.rows:
             log(r.line())

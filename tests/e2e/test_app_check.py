@@ -192,12 +192,13 @@ def test_check_before_arming_refuses_in_one_line_and_logs_every_row(bundled_real
     lines: list[str] = []
 
     async def run():
-        link = await MavsdkLink.connect(bundled_realtime.offboard_url, 10.0)
-        report = await check_before_arming(link, *args, mission=load_mission("square"),
+        url = bundled_realtime.offboard_url
+        link = await MavsdkLink.connect(url, 10.0)
+        report = await check_before_arming(link, url, *args, mission=load_mission("square"),
                                            log=lines.append)
         await ParamAsync(link.system).set_param_int("COM_OBL_RC_ACT", 6)
         try:
-            await check_before_arming(link, *args)
+            await check_before_arming(link, url, *args)
         except LinkError as e:
             return report, str(e)
         finally:
@@ -205,8 +206,10 @@ def test_check_before_arming_refuses_in_one_line_and_logs_every_row(bundled_real
         return report, None
 
     report, refusal = asyncio.run(run())
-    assert not report.failed and len(lines) == len(report.rows)
-    assert all(ln.startswith("preflight ") for ln in lines)
+    rows = [ln for ln in lines if ln.startswith("preflight ")]
+    assert not report.failed and len(rows) == len(report.rows)
+    assert report.rows[0].check == "link budget"  # the budget comes first, as its own row
+    assert all(ln.startswith(("preflight ", "link budget")) for ln in lines), lines
     assert refusal is not None and "\n" not in refusal
     assert refusal.startswith("refusing to arm: preflight failed (1): COM_OBL_RC_ACT 6 "
                               "(Terminate)"), refusal
