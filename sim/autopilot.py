@@ -466,9 +466,12 @@ class Autopilot:
         self.manual = new
         self._manual_t = now
         self._manual_lost = False
-        if old is None or not 0 < dt < 1.0:
+        if old is None or not 0 <= dt < 1.0:
             self._stick_rate = np.zeros(4)
             return
+        # two samples handled in the same vehicle step (a burst after a host stall) are still
+        # a stick movement: PX4's loop would see them a fraction of a millisecond apart
+        dt = max(dt, 1e-3)
         # PX4's MovingDiff: the stick rate (1/s, throttle as -1..1) through a 0.1 s low-pass
         rate = np.array([new.x - old.x, new.y - old.y, 2 * (new.z - old.z), new.r - old.r]) / dt
         self._stick_rate += dt / (dt + 0.1) * (rate - self._stick_rate)

@@ -339,3 +339,18 @@ def test_no_stick_override_during_a_failsafe_hold_delay():
     f.sticks = (0, 500, 500, 0)
     f.run(1.0)
     assert f.ap.mode == "AUTO.LOITER"  # PX4: mode switch only (AlwaysModeSwitchOnly)
+
+
+def test_a_stick_movement_in_one_burst_still_takes_over():
+    """Two MANUAL_CONTROL samples handled in the same vehicle step (found by the pilot
+    conformance scenario: a burst after a host stall) are a movement, not a clock reset."""
+    f = Flight()
+    f.take_off()
+    f.sticks = (0, 0, 500, 0)
+    f.run(1.0)
+    f.sticks = None
+    f.ap.manual_control(f.t, 0.0, 0.0, 0.5, 0.0)
+    f.ap.manual_control(f.t, 0.0, 0.3, 0.5, 0.0)  # same instant
+    f.sticks = (0, 300, 500, 0)
+    f.run(0.5)
+    assert f.ap.mode == "POSCTL"
