@@ -425,6 +425,11 @@ class Vehicle:
         if time.perf_counter() < self._telemetry_paused_until:
             return
         snap = None
+        # the texts of this step first: PX4 sends a STATUSTEXT at once and shows the mode it
+        # announces at its next 1 Hz HEARTBEAT (measured: "Failsafe activated: entering Hold"
+        # 1.2 s before HEARTBEAT said AUTO.LOITER), so a client reads the cause before the mode
+        for sev, text in self.autopilot.pop_status_texts():
+            self.send_statustext(int(getattr(sev, "value", sev)), str(text))
         # a mode or arming change goes out at once (PX4 waits for the next 1 Hz heartbeat;
         # clients see state changes up to 1 s sooner here, which only shortens waits)
         state = (str(self.autopilot.mode), bool(self.autopilot.armed))
@@ -442,8 +447,6 @@ class Vehicle:
                 snap = self.snapshot()
             for mid in due:
                 link.send(streams.BUILDERS[mid](snap))
-        for sev, text in self.autopilot.pop_status_texts():
-            self.send_statustext(int(getattr(sev, "value", sev)), str(text))
 
     def send_statustext(self, severity: int, text: str) -> None:
         self.counters["statustexts"] += 1

@@ -132,3 +132,16 @@ def test_geofence_failsafe_over_mavlink(flight):
     assert pilot.wait_text("Geofence: exceeding maximum distance to Home", 1.0, since=t0)
     assert pilot.wait_mode("AUTO.RTL", 7.0 / SPEED)
     assert pilot.wait_text("RTL: start return at", 1.0, since=t0)
+
+
+def test_a_failsafe_text_comes_before_the_mode_it_announces(flight):
+    """As on PX4 SITL (STATUSTEXT at once, the mode at the next 1 Hz HEARTBEAT): a client that
+    sees the new mode already has the failsafe's text."""
+    ep, pilot, app = flight
+    ep.vehicle.params.set("GF_MAX_HOR_DIST", 3.0)
+    ep.vehicle.params.set("GF_ACTION", 3)
+    app.target = (8.0, 0.0, -3.0)
+    assert pilot.wait_mode("AUTO.LOITER", 10.0 / SPEED)
+    t_mode = next(t for t, m in reversed(pilot.mode_changes) if m == "AUTO.LOITER")
+    t_text = next(t for t, _, x in pilot.statustexts if x.startswith("Failsafe activated"))
+    assert t_text <= t_mode
