@@ -17,6 +17,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "bench": ("offboard.bench", "controller step time and offline simulation speed"),
     "sim": ("sim.cli", "run the bundled PX4-like MAVLink vehicle"),
     "fly": ("offboard.fly", "fly a mission on a MAVLink vehicle through MAVSDK"),
+    "check": ("offboard.check", "preflight check of a vehicle: parameters, battery, links"),
     "demo": ("offboard.demo", "start the bundled vehicle and fly hold/circle/hold through MAVSDK"),
     "missions": ("offboard.mission.cli", "list the bundled missions"),
     "report": ("offboard.report", "RMSe table and plots from a flight log"),
@@ -26,6 +27,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "campaign": ("offboard.campaign", "fly a mission through the link fault injector, per fault"),
     "sweep": ("offboard.sweep.cli", "robustness maps: a grid of scenarios x controllers, on Dask"),
     "tune": ("offboard.tune", "gains search for EHGO-RLS-DI over a sweep grid, on Dask"),
+    "identify": ("offboard.identify.cli", "identify an airframe from a PX4 ULog of a flight"),
+    "gains": ("offboard.gains_design", "design EHGO-RLS-DI gains from an airframe (gains design)"),
 }
 
 

@@ -167,7 +167,9 @@ def plot_flight(data: dict, path: str | Path, title: str = "") -> Path:
 # ---------------------------------------------------------------------- CLI
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("log", help="flight.csv (or its run directory)")
-    p.add_argument("--plot", default=None, metavar="FILE.png", help="draw Fig. 6 style plots")
+    p.add_argument("--plot", default=None, metavar="FILE.png",
+                   help="draw Fig. 6 style plots (a shadow flight also FILE_shadow.png: the "
+                        "shadow's commands beside PX4's)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
@@ -191,18 +193,66 @@ def load(path: str | Path) -> tuple[Path, dict, dict]:
     return p, data, meta
 
 
+def _shadow_plot_path(plot: str | Path) -> Path:
+    """FILE.png -> FILE_shadow.png: the shadow flight's second figure."""
+    p = Path(plot)
+    return p.with_name(f"{p.stem}_shadow{p.suffix or '.png'}")
+
+
 def run(args) -> int:
+    from offboard.shadow import compare_log, is_shadow_log, print_comparison
+
     p, data, meta = load(args.log)
     rmse = log_rmse(data)
     timing = timing_from_log(data)
     plot = str(plot_flight(data, args.plot, meta.get("controller", ""))) if args.plot else None
+    # a shadow flight (fly --shadow): both command streams, compared and drawn
+    shadow = compare_log(data) if is_shadow_log(data) else None
+    shadow_plot = None
+    if shadow is not None and args.plot:
+        from offboard.plots import shadow_figure
+
+        shadow_plot = str(shadow_figure(data, _shadow_plot_path(args.plot), (
+            f"shadow {meta.get('shadow', '?')} (gains {meta.get('shadow_gains', '?')}) beside "
+            f"PX4 ({meta.get('controller', '?')}), {meta.get('mission', '')}")))
+    fc = flight_controller_log(p, data)  # the autopilot's ULog beside flight.csv, if any
     if args.json:
         print(json.dumps({"rmse": rmse, "timing": timing, "log": str(p), "plot": plot,
-                          "meta": meta}))
+                          "meta": meta, "shadow": shadow, "shadow_plot": shadow_plot,
+                          "ulog": fc}))
         return 0
     ctl = meta.get("controller")
     print_rmse_table(rmse, title=f"RMSe {ctl or ''} ({p})")
     print_timing(timing)
+    if shadow is not None:
+        print_comparison(shadow)
+    if fc is not None:
+        print(fc["describe"])
     if plot:
         print(f"plot: {plot}")
+    if shadow_plot:
+        print(f"shadow plot: {shadow_plot}")
     return 0
+
+
+def flight_controller_log(csv_path: Path, data: dict) -> dict | None:
+    """The flight controller's ULog of this run (offboard.link.fc_log.run_dir_ulog), read:
+    {"path", "complete", "ground_truth": ground_truth_rmse "gt" or None, "describe": one
+    line}. None when the run has no ULog."""
+    from offboard.link.fc_log import run_dir_ulog
+    from offboard.ulog import ground_truth_rmse, ulog_complete
+
+    u = run_dir_ulog(csv_path.parent)
+    if u is None:
+        return None
+    complete = ulog_complete(u)
+    gt = None
+    if complete:
+        try:  # SITL logs have ground truth; a real vehicle's have none
+            gt = ground_truth_rmse(data, u)["gt"]
+        except (KeyError, ValueError, IndexError):
+            gt = None
+    line = f"flight controller log: {u} ({'complete' if complete else 'INCOMPLETE'})"
+    if gt is not None:
+        line += ("; ground truth RMSe " + " ".join(f"{k} {v:.4f}" for k, v in gt.items()))
+    return {"path": str(u), "complete": complete, "ground_truth": gt, "describe": line}

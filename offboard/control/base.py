@@ -34,7 +34,7 @@ from offboard.control.gains import Gains, check_discrete
 from offboard.control.timing import MAX_STEP_PERIODS, sample_interval
 from offboard.control.translational import invert
 from offboard.model import b_d, body_rates, euler_rates, f_theta1, rate_setpoint
-from offboard.types import Command, Measurement, Reference
+from offboard.types import Command, Excitation, Measurement, Reference
 
 _TWO_PI = 2.0 * math.pi
 
@@ -200,6 +200,18 @@ class EhgoController:
             est.update(self._extra_estimates(flat[27:]))
         return Command(float(u1), flat[18:21], flat[21:24], flat[24:27], est)
 
+    def _excite(self, u1: float, tau, exc: Excitation) -> tuple[float, tuple[float, ...]]:
+        """An identification segment's excitation added to the command (u1 N, tau N m): the
+        body-rate offset as the torque I dw / t_r, which the rates output turns back into
+        exactly dw on omega_sp (and the actuator output sends as torque), the thrust offset
+        as a fraction of u1. The observer is stepped with the excited command, so it does not
+        book the excitation as disturbance. An axis with t_r = 0 has no torque equivalent
+        and is not excited."""
+        tr = self.gains.rate_lookahead
+        out = tuple(t + (i * w / r if r > 0 else 0.0)
+                    for t, i, w, r in zip(tau, self.inertia, exc.body_rates, tr, strict=True))
+        return u1 * (1.0 + exc.thrust), out
+
     # ------------------------------------------------------------ Controller API
     def reset(self, meas: Measurement, ref: Reference) -> None:
         """Initialise the observer (from gains.initial if the file has it, e.g. Section 5,
@@ -222,8 +234,15 @@ class EhgoController:
         self._reset_rotational()
         self._t_last = None
 
-    def update(self, meas: Measurement, ref: Reference) -> Command:
-        """One control period: Measurement (position m, euler rad) and Reference -> Command."""
+    def update(self, meas: Measurement, ref: Reference,
+               applied: tuple[float, tuple[float, float, float]] | None = None) -> Command:
+        """One control period: Measurement (position m, euler rad) and Reference -> Command.
+
+        applied: the input the vehicle really gets over this period, (u1 N, tau (3,) N m),
+        when it is not this controller's own (a shadow that is never flown, offboard.shadow);
+        the observer is stepped with it instead of the computed command, so sigma books only
+        what the model does not explain, not the difference between our command and the
+        vehicle's. None (flying): the computed (clamped) command, as (26) assumes."""
         if self.substeps is None:  # a `time: continuous` file used discretely: check once now
             self._size_steps()
         h = sample_interval(meas.t, self._t_last, self.dt, self.max_step)
@@ -236,8 +255,14 @@ class EhgoController:
         q1, q2, s = obs.q1, obs.q2, obs.s
         u1, phv, thv, psi_r, a, B, ang = self._laws(y, q1, q2, s, ref)
         tau = self._clamp(self._torque_discrete(a, B, ang, h))
+        if ref.excitation is not None:
+            u1, tau = self._excite(u1, tau, ref.excitation)
         cmd = self._command(u1, tau, phv, thv, psi_r, q1, q2, s, self._rot_state())
-        obs.step(h, y, yd, u1, tau)
+        if applied is None:
+            obs.step(h, y, yd, u1, tau)
+        else:
+            t0, t1, t2 = applied[1]  # applied: what the rotors gave, not clamped to our limit
+            obs.step(h, y, yd, float(applied[0]), (float(t0), float(t1), float(t2)))
         return cmd
 
     # ------------------------------------------------------------ continuous form
