@@ -1,4 +1,4 @@
-"""The README's Library API example (tests/test_examples.py keeps the two identical and checks
+"""The README's Library API example (tests/sim/test_examples.py keeps the two identical and checks
 what it prints against the README)."""
 
 from offboard import Measurement, Reference, build_controller, load_airframe, load_mission

@@ -6,7 +6,7 @@ controller a feasible path to the step instead of the step itself. This script p
 3-D "sqrt" governor: a virtual double integrator that closes on the mission reference at
 sqrt(2 a_b d), acceleration and jerk limited, equal to the mission wherever it is feasible),
 flies EHGO-RLS-DI on it offline against the PX4 SIH airframe (rotors, 20 ms control delay:
-the offline stand-in that reproduces PX4 SITL within a few percent, see the README), and
+the offline stand-in that reproduces PX4 SITL within a few percent, see docs/results.md), and
 scores the flight against the mission's own reference, as `offboard compare` does.
 
     .venv/bin/python examples/reference_governor.py      # about 10 s

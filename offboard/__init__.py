@@ -1,7 +1,7 @@
 """EHGO-RLS-DI output-feedback quadrotor control (Lee, Seo, Lee, Boss, Choi).
 
 Public API (stable names): Measurement, Reference, Command, build_controller, load_airframe,
-load_gains, load_mission, ConfigError. See README.md.
+load_gains, load_mission, ConfigError. See README.md and docs/library.md.
 """
 
 from offboard.airframe import load_airframe

@@ -13,15 +13,15 @@ from offboard.config import ConfigError
 # name -> (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
     "simulate": ("offboard.simulate", "fly a mission offline against the sim/ plant"),
-    "reproduce": ("offboard.reproduce", "reproduce the paper's Table 1 / Section 6.1 results"),
+    "reproduce": ("offboard.reproduce", "the paper's Table 1, Section 6.1 and hardware results"),
     "bench": ("offboard.bench", "controller step time and offline simulation speed"),
     "sim": ("sim.cli", "run the bundled PX4-like MAVLink vehicle"),
     "fly": ("offboard.fly", "fly a mission on a MAVLink vehicle through MAVSDK"),
     "check": ("offboard.check", "preflight check of a vehicle: parameters, battery, links"),
-    "demo": ("offboard.demo", "start the bundled vehicle and fly hold/circle/hold through MAVSDK"),
+    "demo": ("offboard.demo", "start a vehicle (bundled or PX4 SITL), fly hold/circle/hold"),
     "missions": ("offboard.mission.cli", "list the bundled missions"),
     "report": ("offboard.report", "RMSe table and plots from a flight log"),
-    "compare": ("offboard.compare", "fly several controllers against the bundled vehicle"),
+    "compare": ("offboard.compare", "fly several controllers on the bundled vehicle or PX4"),
     "px4-sitl": ("offboard.px4_sitl", "run a real PX4 SITL (SIH quadrotor) in the foreground"),
     "linkfault": ("sim.linkfault", "UDP proxy that injects link faults between app and vehicle"),
     "campaign": ("offboard.campaign", "fly a mission through the link fault injector, per fault"),

@@ -170,7 +170,7 @@ def rotational_accel(euler, euler_rate, torque, inertia) -> np.ndarray:
 def rate_setpoint(w, tau, inertia, t_r) -> tuple[float, float, float]:
     """Body-rate setpoint (rad/s) that a rate loop of lookahead t_r (s, per axis) turns into the
     torque tau (N m): omega_sp = omega + t_r I^-1 (tau - omega x I omega), w = omega (rad/s,
-    FRD), inertia = diag(Ixx, Iyy, Izz) kg m^2 (README, "Rates output")."""
+    FRD), inertia = diag(Ixx, Iyy, Izz) kg m^2 (docs/px4.md, "Rates output")."""
     p, q, r = w
     ixx, iyy, izz = inertia
     return (p + t_r[0] * (tau[0] - q * r * (izz - iyy)) / ixx,

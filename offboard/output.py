@@ -6,7 +6,7 @@
     -> SET_ATTITUDE_TARGET (current PX4). The controller fills body_rates with
     omega_sp = omega_hat + t_r I^-1 (tau - omega_hat x I omega_hat): the rate that, tracked by
     the autopilot's own rate loop with time constant ~t_r, produces the commanded torque
-    (derivation in the README, section "Rates output").
+    (derivation in docs/px4.md, section "Rates output").
 
 A setpoint is a (4,) array, so it can be logged, held and re-sent without knowing the mode.
 """

@@ -510,7 +510,8 @@ class Check:
     note: str = ""
 
 
-#: Known differences between the bundled vehicle and PX4 SITL, by check name (see README).
+#: Known differences between the bundled vehicle and PX4 SITL, by check name
+#: (docs/px4.md lists them).
 DOCUMENTED = {
     "landed time": "land starts wherever the offboard-loss failsafe left each vehicle (PX4's RTL "
                    "may be climbing or already descending): 1.0-6.7 s measured on PX4; both must "

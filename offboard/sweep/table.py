@@ -131,7 +131,7 @@ def _fmt(v) -> str:
 
 
 def markdown(summary: dict) -> str:
-    """The divergence table as Markdown (for the README)."""
+    """The divergence table as Markdown (for docs/sweeps.md)."""
     lines = ["| " + " | ".join(DIVERGENCE_HEADER) + " |",
              "|" + "---|" * len(DIVERGENCE_HEADER)]
     lines += ["| " + " | ".join(r) + " |" for r in divergence_rows(summary)]

@@ -52,7 +52,7 @@ def test_bundled_vehicle_agrees_with_px4_where_it_must(bundled, px4):
     rows = cf.compare(bundled, px4)
     bad = [r for r in rows if r.kind in ("exact", "tolerance") and not r.ok]
     assert not bad, cf.table(rows, ("bundled", "px4"))
-    # every documented difference is named in the DOCUMENTED table (the README lists them)
+    # every documented difference is named in the DOCUMENTED table (docs/px4.md lists them)
     assert all(r.name in cf.DOCUMENTED for r in rows if r.kind == "documented")
 
 

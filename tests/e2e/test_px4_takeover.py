@@ -28,7 +28,7 @@ pytestmark = [pytest.mark.slow, pytest.mark.timeout(420)]
 SWITCH_AT = 8.0  # s of OFFBOARD before the pilot acts
 HOLD_FOR = 10.0  # s the vehicle must stay in the pilot's mode afterwards (the 10 s)
 MAV_CMD_DO_SET_MODE = 176
-#: PX4 SITL smooth-mission RMSe with the app's own (auto) start, px4_sih gains, README table
+#: PX4 SITL smooth-mission RMSe with the app's own (auto) start, px4_sih gains, docs/results.md
 #: (0.111, 2026-12-17); a pilot start must be no worse, within run-to-run spread (~5 %)
 AUTO_START_SMOOTH_TOTAL = 0.111
 
