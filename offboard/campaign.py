@@ -288,7 +288,7 @@ def fly_case(case: FaultCase, vehicle: str, mission: str, out_dir: Path, seed: i
         z_home = proxy.watch.snapshot()["z"]
         cmd = [sys.executable, "-m", "offboard", "fly", "--connect",
                f"udpin://0.0.0.0:{app_port}", "--mission", mission, "--log", str(run_dir),
-               "--no-dashboard", "--json", "--start", "auto", *fly_args]
+               "--no-dashboard", "--json", "--start", "auto", "--no-fc-log", *fly_args]
         env = {**os.environ, "PYTHONPATH": str(REPO_ROOT) + os.pathsep
                + os.environ.get("PYTHONPATH", "")}
         with open(run_dir / "fly.stdout", "w") as fo, open(run_dir / "fly.stderr", "w") as fe:

@@ -74,7 +74,8 @@ def run(args) -> int:
                               output=v.output_for(n, args.output), airframe=v.airframe,
                               gains=v.gains_for(n), log_dir=str(base_dir / n),
                               safety="lockstep" if lockstep else "default",
-                              echo_events=False, start=Start.AUTO)
+                              echo_events=False, start=Start.AUTO,
+                              fc_log=False)  # PX4 SITL's own log is read (vehicles.py)
             res = run_flight(opts, dashboard=False)
         results[n] = res
         gt = v.ground_truth(res.log) if res.rmse is not None else None

@@ -94,7 +94,8 @@ def run(args) -> int:
                           output=v.output_for(args.controller, args.output),
                           airframe=v.airframe, gains=v.gains_for(args.controller),
                           log_dir=str(run_dir), echo_events=not dash and not args.json,
-                          title="offboard demo", start=Start.AUTO)
+                          title="offboard demo", start=Start.AUTO,
+                          fc_log=False)  # PX4 SITL's own log is read (vehicles.py)
         res = run_flight(opts, dash)
     gt = v.ground_truth(res.log) if res.rmse is not None else None
     plot = None

@@ -58,6 +58,7 @@ class FlyOptions:
     inject_nan_at: float | None = None
     echo_events: bool = True  # print events to stderr (off when the dashboard shows them)
     tlog: bool = True  # write flight.tlog (the raw MAVLink traffic)
+    fc_log: bool = True  # download the flight controller's ULog after landing (flight.ulg)
     title: str = ""
     # rates output: t_r from the autopilot's MC_*RATE_* ("autopilot") or the gains file ("gains")
     rate_lookahead: str = "autopilot"
@@ -396,7 +397,7 @@ async def fly(opts: FlyOptions, on_state=None, events: Events | None = None) -> 
         if shadow is not None:
             ev(f"{shadow.describe()}; PX4 messages received: {shadow.applied.counts}")
         await _after_loop(link, opts, limits, end, ev, home_z)
-        if end is not End.LINK_LOST and not link.value("armed", False):
+        if opts.fc_log and end is not End.LINK_LOST and not link.value("armed", False):
             # the flight controller's own log, once the vehicle is down (offboard.link.fc_log);
             # a vehicle left armed (pilot start: in Hold for the pilot) is not asked
             await download_flight_log(link, run_dir, ev)
@@ -698,6 +699,9 @@ def add_common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object at the end")
     p.add_argument("--no-tlog", action="store_true",
                    help="do not record the raw MAVLink traffic (saves ~5 %% CPU)")
+    p.add_argument("--no-fc-log", action="store_true",
+                   help="do not download the flight controller's ULog after landing (PX4 "
+                        "SITL's own log directory has it; a 7 MB log takes ~14 s over UDP)")
     p.add_argument("--rt-priority", type=int, default=None, metavar="N",
                    help="run with SCHED_FIFO priority N (1-99; needs CAP_SYS_NICE/root): the "
                         "way to meet the timing targets on a busy companion computer")
@@ -827,6 +831,7 @@ def run(args) -> int:
                       output=output, airframe=args.airframe, gains=args.gains,
                       safety=args.safety, log_dir=args.log_dir, connect_timeout=args.timeout,
                       inject_nan_at=args.inject_nan, tlog=not args.no_tlog,
+                      fc_log=not args.no_fc_log,
                       rate_lookahead=args.rate_lookahead, start=Start(args.start),
                       at_end=args.at_end, shadow=shadow)
     dash = use_dashboard(args)

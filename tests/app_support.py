@@ -49,6 +49,7 @@ def vehicle(**kw):
 def fly_against(ep, tmp_path: Path, **kw):
     kw.setdefault("safety", "lockstep")
     kw.setdefault("start", Start.AUTO)  # the app arms and takes off: no pilot in these tests
+    kw.setdefault("fc_log", False)  # the flight-log download has its own test (test_serial_link)
     opts = FlyOptions(url=ep.offboard_url, log_dir=str(tmp_path / "run"), echo_events=False,
                       **kw)
     return asyncio.run(fly(opts))

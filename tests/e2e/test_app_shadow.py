@@ -91,7 +91,7 @@ def test_shadow_flight_on_px4_sitl(px4, tmp_path):
     opts = FlyOptions(url=px4.offboard_url, mission=str(mission), controller="px4-native",
                       output="position", shadow="ehgo-rls-di", airframe="px4_sih",
                       gains="px4_sih", log_dir=str(tmp_path / "run"), echo_events=False,
-                      start="auto")
+                      start="auto", fc_log=False)
     import asyncio
 
     from offboard.fly import fly

@@ -28,7 +28,7 @@ def test_real_time_loop_timing(tmp_path, capsys):
         "hold_time: 0.5 ", "hold_time: 0.9 "))
     assert load_safety(safety).stale_hold_time == 0.9
     with spawn_vehicle(["--json"]) as ep:
-        res = asyncio.run(fly(FlyOptions(start=Start.AUTO, url=ep.offboard_url,
+        res = asyncio.run(fly(FlyOptions(start=Start.AUTO, fc_log=False, url=ep.offboard_url,
                                          mission="hold_circle_hold",
                                          safety=str(safety), log_dir=str(tmp_path / "run"),
                                          echo_events=False)))

@@ -68,7 +68,8 @@ def test_identify_px4_sitl_light_quad(tmp_path):
     params = {**load_sitl_params(), **LIGHT, "SDLOG_PROFILE": 9}
     with px4_sitl(instances=range(5, 8), params=params, ulog_dest=tmp_path,
                   keep_workdir=False) as px4:
-        r = subprocess.run([sys.executable, "-m", "offboard", "fly", "--connect",
+        r = subprocess.run([sys.executable, "-m", "offboard", "fly", "--start", "auto",
+                            "--no-fc-log", "--connect",
                             px4.offboard_url, "--mission", "identify", "--airframe", "px4_sih",
                             "--gains", "px4_sih", "--output", "rates", "--log",
                             str(tmp_path / "run"), "--no-dashboard", "--no-tlog"],

@@ -54,7 +54,8 @@ def _fly_through(tmp_path: Path, faults: DirectionFaults | None = None,
                 hook(proxy, t, msg, marks)
 
         ev.listeners.append(on_event)
-        opts = FlyOptions(start=Start.AUTO, url=f"udpin://0.0.0.0:{app_port}", mission=str(mission),
+        opts = FlyOptions(start=Start.AUTO, fc_log=False, url=f"udpin://0.0.0.0:{app_port}",
+                          mission=str(mission),
                           output="rates", log_dir=str(tmp_path / "run"), echo_events=False)
         t0 = time.monotonic()
         res = asyncio.run(fly(opts, events=ev))

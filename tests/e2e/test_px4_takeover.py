@@ -60,7 +60,7 @@ def _opts(sitl, tmp_path: Path, start: Start = Start.AUTO,
           mission: str = "hold_circle_hold_smooth") -> FlyOptions:
     return FlyOptions(url=sitl.offboard_url, mission=mission, output="rates",
                       airframe="px4_sih", gains="px4_sih", log_dir=str(tmp_path / "run"),
-                      echo_events=False, start=start)
+                      echo_events=False, start=start, fc_log=False)
 
 
 def _events(tmp_path: Path) -> str:

@@ -42,6 +42,8 @@ def _mission(tmp_path):
 
 
 def _fly(url, tmp_path, name, mission, **kw):
+    kw.setdefault("start", "auto")
+    kw.setdefault("fc_log", False)
     opts = FlyOptions(url=url, mission=mission, output="rates",
                       log_dir=str(tmp_path / name), echo_events=False, **kw)
     return asyncio.run(fly(opts))
@@ -85,8 +87,9 @@ def test_57600_baud_refuses_before_arming_in_one_line(tmp_path):
     mission = _mission(tmp_path)
     with spawn_vehicle(VEHICLE) as ep, serial_bridge(57600, udp_port=ep.offboard_port) as br:
         run = subprocess.run(
-            [sys.executable, "-m", "offboard", "fly", "--connect", br.app_url(),
-             "--mission", mission, "--no-dashboard", "--log", str(tmp_path / "run")],
+            [sys.executable, "-m", "offboard", "fly", "--start", "auto", "--connect",
+             br.app_url(), "--mission", mission, "--no-dashboard", "--log",
+             str(tmp_path / "run")],
             capture_output=True, text=True, timeout=60)
     assert run.returncode == 2, run.stderr[-1500:]
     last = run.stderr.strip().splitlines()[-1]
@@ -176,7 +179,8 @@ def test_px4_sitl_over_a_serial_line_and_its_ulog_downloaded(tmp_path, px4, baud
             # it, at a host load of 8 on 2 cores, the loop used 80 of the 157 samples/s
             # arriving (compute p99 28 ms) and failed safe "not following"
             run = subprocess.run(
-                [sys.executable, "-m", "offboard", "fly", "--connect", br.app_url(),
+                [sys.executable, "-m", "offboard", "fly", "--start", "auto", "--connect",
+                 br.app_url(),
                  "--mission", str(mission), "--airframe", "px4_sih", "--gains", "px4_sih",
                  "--rt-priority", "20", "--no-dashboard", "--json",
                  "--log", str(tmp_path / "px4")],

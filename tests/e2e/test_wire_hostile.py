@@ -56,7 +56,8 @@ def _fly_hostile(tmp_path: Path, mode: str):
                 marks["failsafe_at"] = t
 
         ev.listeners.append(on_event)
-        opts = FlyOptions(start=Start.AUTO, url=f"udpin://0.0.0.0:{app_port}", mission=str(mission),
+        opts = FlyOptions(start=Start.AUTO, fc_log=False, url=f"udpin://0.0.0.0:{app_port}",
+                          mission=str(mission),
                           output="rates", log_dir=str(tmp_path / "run"), echo_events=False)
         try:
             res = asyncio.run(fly(opts, events=ev))
