@@ -20,6 +20,8 @@ from sim.pilot import Pilot
 
 pytestmark = pytest.mark.slow
 
+#: 37 s of 1 m/s legs from 3 m: short to fly, and its 4 m legs leave a 1.5 m fence
+MISSION = "square"
 #: the pilot acts this far into the mission (s of vehicle time after OFFBOARD)
 SWITCH_AT = 8.0
 #: and the vehicle must stay in the pilot's mode at least this long afterwards (the issue's 10 s)
@@ -58,7 +60,7 @@ def _tracking_for(ap, seconds: float, timeout: float) -> bool:
 def _take_over_bundled(tmp_path: Path, mode: str, joystick: bool):
     with vehicle(gcs=True) as ep:
         ap = ep.vehicle.autopilot
-        fl = FlightThread(lambda: fly_against(ep, tmp_path, mission="hold_circle_hold_smooth",
+        fl = FlightThread(lambda: fly_against(ep, tmp_path, mission=MISSION,
                                               controller="ehgo-rls-di", output="actuator"))
         with Pilot.for_bundled(ep) as pilot:
             assert pilot.wait_heartbeat(5.0)
@@ -124,7 +126,7 @@ def test_bundled_pilot_engaged_flight_tracks_as_well_as_auto_start(tmp_path):
     """The lab procedure on the bundled vehicle: the pilot arms and takes off, the app only
     streams hold setpoints; the pilot's switch to OFFBOARD starts the mission, which ends in
     Hold for the pilot. Tracking no worse than the app's own start on the same mission."""
-    mission = "hold_circle_hold_smooth"
+    mission = MISSION
     with vehicle(seed=3) as ep:
         auto = fly_against(ep, tmp_path / "auto", mission=mission, output="actuator")
     assert auto.end is End.COMPLETE, auto.failsafe
@@ -161,11 +163,11 @@ def test_bundled_pilot_engaged_flight_tracks_as_well_as_auto_start(tmp_path):
 
 
 def _fly_with_params(tmp_path: Path, params: dict, **kw):
-    """An auto-start flight of the smooth mission on a bundled vehicle whose PX4 parameters
+    """An auto-start flight of MISSION on a bundled vehicle whose PX4 parameters
     are set first (the vehicle's live parameter store)."""
     with vehicle(**kw) as ep:
         ep.vehicle.autopilot.params.update(params)
-        res = fly_against(ep, tmp_path, mission="hold_circle_hold_smooth", output="actuator")
+        res = fly_against(ep, tmp_path, mission=MISSION, output="actuator")
         return res, ep.vehicle.command_log, ep.vehicle.autopilot
 
 
@@ -176,12 +178,12 @@ def _app_authority_commands(log):
 def test_bundled_geofence_failsafe_is_yielded_to(tmp_path):
     """A ground station sets the vehicle's fence to 1.5 m (action Return) 3 s into the mission
     (before arming the preflight check refuses a fence the mission does not fit in): the 2.5 m
-    circle breaches it, the vehicle's failsafe takes it (Hold, then Return and land); the app
+    first leg breaches it, the vehicle's failsafe takes it (Hold, then Return and land); the app
     yields and commands nothing."""
     with vehicle(gcs=True) as ep:
         ap = ep.vehicle.autopilot
         ap.params["GF_ACTION"] = 3
-        fl = FlightThread(lambda: fly_against(ep, tmp_path, mission="hold_circle_hold_smooth",
+        fl = FlightThread(lambda: fly_against(ep, tmp_path, mission=MISSION,
                                               output="actuator"))
         with Pilot.for_bundled(ep) as pilot:
             assert pilot.wait_heartbeat(5.0)
@@ -224,7 +226,7 @@ def test_bundled_battery_failsafe_of_the_vehicle_is_yielded_to(tmp_path):
     with vehicle() as ep:
         ep.vehicle.autopilot.params.update({"SIM_BAT_DRAIN": 30.0, "SIM_BAT_MIN_PCT": 1.0,
                                             "COM_LOW_BAT_ACT": 2})
-        res = fly_against(ep, tmp_path, mission="hold_circle_hold_smooth", output="actuator",
+        res = fly_against(ep, tmp_path, mission=MISSION, output="actuator",
                           safety=str(safety))
         ap = ep.vehicle.autopilot
     assert res.end is End.TAKEOVER and res.takeover is not None, (res.end, res.failsafe)

@@ -56,8 +56,9 @@ class FlightThread(threading.Thread):
             self.error = e
 
 
-def _opts(sitl, tmp_path: Path, start: Start = Start.AUTO,
-          mission: str = "hold_circle_hold_smooth") -> FlyOptions:
+def _opts(sitl, tmp_path: Path, start: Start = Start.AUTO, mission: str = "square"
+          ) -> FlyOptions:
+    """square: 37 s of 1 m/s legs from 3 m (short; its 4 m legs leave a 1.5 m fence)."""
     return FlyOptions(url=sitl.offboard_url, mission=mission, output="rates",
                       airframe="px4_sih", gains="px4_sih", log_dir=str(tmp_path / "run"),
                       echo_events=False, start=start, fc_log=False)
@@ -146,7 +147,7 @@ def test_px4_pilot_takeover_is_final(tmp_path, mode, joystick, kind):
 def test_px4_geofence_failsafe_is_yielded_to(tmp_path):
     """PX4 booted with Return as its fence action and no fence (the preflight check refuses a
     fence the mission does not fit in); 3 s into the mission a ground station sets a 1.5 m
-    fence: the circle breaches it, PX4's failsafe takes the vehicle (Hold, then Return); the
+    fence: the first leg breaches it, PX4's failsafe takes the vehicle (Hold, then Return); the
     app yields and commands nothing."""
     with _px4(tmp_path, GF_ACTION=3) as sitl, Pilot.for_px4(sitl.instance) as pilot:
         assert pilot.wait_heartbeat(10.0)
@@ -179,7 +180,8 @@ def test_px4_pilot_engaged_flight(tmp_path):
         assert pilot.wait_heartbeat(10.0)
         pilot.joystick(True)
         time.sleep(3.0)  # the transmitter is on before the app starts (its preflight wants it)
-        fl = FlightThread(_opts(sitl, tmp_path, start=Start.PILOT))
+        fl = FlightThread(_opts(sitl, tmp_path, start=Start.PILOT,
+                                mission="hold_circle_hold_smooth"))
         fl.start()
         time.sleep(8.0)  # preflight (~4 s), then the app waits
         assert fl.is_alive(), (fl.error, _events(tmp_path))
