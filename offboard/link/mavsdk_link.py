@@ -41,8 +41,10 @@ REORDER_WINDOW = 1.0
 ESTIMATOR_STATUS_HZ = 50.0
 ESTIMATOR_STATUS_ID = 230
 MAV_CMD_SET_MESSAGE_INTERVAL = 511
-#: HEARTBEAT rate asked for, Hz: PX4 sends it at 1 Hz, so a pilot's mode switch would reach
-#: the app up to 1 s late; the mode decides who is in charge (offboard.authority)
+#: HEARTBEAT rate asked for, Hz: the mode decides who is in charge (offboard.authority), and at
+#: PX4's 1 Hz a pilot's switch reaches the app up to 1 s late. PX4 SITL (main 2026-03) ignores
+#: the request (measured: 1.01 s median between HEARTBEATs in a flight.tlog); the bundled
+#: vehicle sends one at every mode change anyway. Kept for autopilots that honour it
 HEARTBEAT_HZ = 10.0
 HEARTBEAT_ID = 0
 MAV_MODE_FLAG_SAFETY_ARMED = 128
