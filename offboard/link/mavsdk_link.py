@@ -41,12 +41,17 @@ REORDER_WINDOW = 1.0
 ESTIMATOR_STATUS_HZ = 50.0
 ESTIMATOR_STATUS_ID = 230
 MAV_CMD_SET_MESSAGE_INTERVAL = 511
-#: HEARTBEAT rate asked for, Hz: the mode decides who is in charge (offboard.authority), and at
-#: PX4's 1 Hz a pilot's switch reaches the app up to 1 s late. PX4 SITL (main 2026-03) ignores
-#: the request (measured: 1.01 s median between HEARTBEATs in a flight.tlog); the bundled
-#: vehicle sends one at every mode change anyway. Kept for autopilots that honour it
+#: HEARTBEAT rate asked for, Hz: the mode decides who is in charge (offboard.authority). PX4
+#: SITL (main 2026-03) ignores the request (1.01 s median between HEARTBEATs in a flight.tlog);
+#: the bundled vehicle sends one at every mode change. Kept for autopilots that honour it
 HEARTBEAT_HZ = 10.0
 HEARTBEAT_ID = 0
+#: CURRENT_MODE (MAVLink 436, PX4 >= 1.15): the same custom mode as HEARTBEAT's, which the
+#: authority also reads; asked for at this rate, Hz. On PX4 SITL the app then knew of a pilot's
+#: switch 0.05-0.07 s after it was sent, against 0.14-0.27 s from HEARTBEATs alone
+#: (examples/takeover_latency.py)
+CURRENT_MODE_ID = 436
+CURRENT_MODE_HZ = 20.0
 MAV_MODE_FLAG_SAFETY_ARMED = 128
 MAV_MODE_FLAG_CUSTOM_MODE_ENABLED = 1
 #: PX4 custom_mode: main mode (bits 16-23) and AUTO sub mode (bits 24-31) -> PX4 mode names
@@ -323,6 +328,8 @@ class MavsdkLink:
             "TIMESYNC", lambda m, _ud=None: self._on_timesync(m)))
         self._handles.append(self._direct.subscribe_message(
             "HEARTBEAT", lambda m, _ud=None: self._on_heartbeat(m)))
+        self._handles.append(self._direct.subscribe_message(
+            "CURRENT_MODE", lambda m, _ud=None: self._on_current_mode(m)))
         sysn = self.system._system
         self._handles.append(sysn.subscribe_is_connected(
             lambda c, _ud=None: self.connected.put(bool(c))))
@@ -352,6 +359,17 @@ class MavsdkLink:
             return
         armed = bool(base & MAV_MODE_FLAG_SAFETY_ARMED)
         self.authority.on_heartbeat(px4_mode_name(custom), armed)
+
+    def _on_current_mode(self, m) -> None:
+        """CURRENT_MODE: the mode between HEARTBEATs (armed as the last HEARTBEAT said)."""
+        if m.system_id != self._target or m.component_id != 1 or self.authority.armed is None:
+            return
+        try:
+            custom = int(json.loads(m.fields_json)["custom_mode"])
+        except (ValueError, KeyError, TypeError):
+            return
+        if custom:
+            self.authority.on_heartbeat(px4_mode_name(custom), bool(self.authority.armed))
 
     def _on_timesync(self, m) -> None:
         probe = self.probe
@@ -393,6 +411,7 @@ class MavsdkLink:
                             flight=False)
         self.request_message_rate(ESTIMATOR_STATUS_ID, ESTIMATOR_STATUS_HZ)
         self.request_message_rate(HEARTBEAT_ID, HEARTBEAT_HZ)
+        self.request_message_rate(CURRENT_MODE_ID, CURRENT_MODE_HZ)
 
     def on_message(self, name: str, cb) -> None:
         """Call cb(fields: dict) on MAVSDK's receive thread for every `name` message (MAVLink
