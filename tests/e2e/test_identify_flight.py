@@ -39,8 +39,10 @@ def _check(got, want: dict[str, float]) -> None:
 @pytest.mark.timeout(200)
 def test_identify_bundled_vehicle_from_flight_csv(tmp_path):
     with vehicle(airframe="px4_sih", sim_config="rotors") as ep:
+        # the app flies with the vehicle's own airframe file: with paper_hw's the preflight
+        # refuses (PX4's MPC_THR_HOVER 0.491 against the file's 0.317)
         res = fly_against(ep, tmp_path, mission="identify", controller="ehgo-rls-di",
-                          output="actuator")
+                          output="actuator", airframe="px4_sih")
     assert res.end == "complete", res.events[-3:]
     r = _identify(res.log, tmp_path / "t.yaml", 1.0, 0.2, 0.03)
     assert r.returncode == 0, r.stderr
