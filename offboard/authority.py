@@ -124,6 +124,7 @@ class Authority:
         self._expected: set[str] = set()
         self._pending: str | None = None
         self._disarm_ok = False
+        self._any_mode = False  # landed by the app: no mode is a takeover any more
         self.mode: str | None = None
         self.armed: bool | None = None
         self.t_mode = -1.0  # perf_counter of the newest HEARTBEAT
@@ -151,6 +152,14 @@ class Authority:
             self._pending = mode
             self._expected = self._expected | {mode}
             self._disarm_ok = self._disarm_ok or disarm
+
+    def on_ground(self) -> None:
+        """The app's landing is down: whatever mode PX4 shows now (it may return to the mode
+        the user last chose, OFFBOARD among them, when its own failsafe ends) and its disarm
+        are no takeover; the app may still disarm."""
+        with self._lock:
+            self._any_mode = True
+            self._disarm_ok = True
 
     def release(self) -> None:
         with self._lock:
@@ -190,6 +199,8 @@ class Authority:
 
     def _judge(self, mode: str, armed: bool, was_armed: bool | None) -> Takeover | None:
         """While holding: a Takeover, or None when the vehicle is where the app put it."""
+        if self._any_mode:
+            return None
         if not self._expected and self._pending is None:
             self._expected = {mode}  # the first mode seen after an unknown claim
         if was_armed and not armed and not self._disarm_ok:

@@ -657,6 +657,7 @@ async def _land_and_disarm(link, limits, ev, home_z: float | None = None) -> Non
             ev("disarmed")
             return
         ev("landed")
+        auth.on_ground()  # PX4 may show another mode before it disarms: not a takeover
         if link.value("armed", False):
             try:
                 await _wait_for(lambda: not link.value("armed", True), 3.0, "auto-disarm")

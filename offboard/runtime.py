@@ -440,6 +440,9 @@ class ControlLoop:
                         continue  # the stop was refused by the gate: step 2 yields
                     self.on_event(f"offboard stop failed: {self.stop_task.exception()}")
                 break
+        if self.stop_what == "Land":
+            # left by Land, not by MAVSDK's offboard stop: end MAVSDK's own re-send too
+            self.link.end_setpoint_stream()
         if self.stop_task.exception() is None:
             # both exits (fresh or stale telemetry) come here once the stop is done. Accepted is
             # not obeyed: PX4 in its own failsafe (e.g. Descend after losing position) ACKs the
@@ -517,6 +520,7 @@ class ControlLoop:
         keep logging until the vehicle is disarmed or the user stops the app."""
         when = f" (mission time {self.t_mission:.1f} s)" if self.phase is Phase.TRACKING else ""
         self.phase, self.takeover = Phase.YIELDED, takeover
+        self.link.end_setpoint_stream()  # no stale stream to keep offboard available
         self.on_event(f"TAKEOVER {takeover.describe()}{when}: the app yields, sends nothing more "
                       "and keeps logging until the vehicle is disarmed (Ctrl-C ends it sooner)")
 

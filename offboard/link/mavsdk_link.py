@@ -556,6 +556,17 @@ class MavsdkLink:
             PositionNedYaw(p[0], p[1], p[2], yd), VelocityNedYaw(v[0], v[1], v[2], yd),
             AccelerationNed(a[0], a[1], a[2]))
 
+    def end_setpoint_stream(self) -> None:
+        """Stop MAVSDK's own 20 Hz re-send of the last setpoint without a command: it is
+        given an actuator setpoint with no groups, which its re-send timer sends nothing for.
+        After the app has left OFFBOARD by Land (no offboard stop) or yielded, a stale stream
+        would keep offboard available, and PX4 goes back to OFFBOARD by itself when its own
+        failsafe ends (measured: PX4 SITL after a GPS-loss landing, just before disarm)."""
+        if getattr(self, "_off", None) is None:
+            return
+        self._off.set_actuator_control(self._ActuatorControl([]))
+        self._actuator_primed = False  # a later actuator setpoint primes it again
+
     def _blocked(self) -> bool:
         """A setpoint after a takeover is not sent (counted): the app no longer flies. (Before
         the app holds authority they are: a pilot start streams them as proof of life.)"""

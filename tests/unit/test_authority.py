@@ -161,3 +161,23 @@ def test_a_failsafe_message_just_after_the_mode_change_still_names_px4():
     assert not a.may_command()
     a.on_heartbeat("AUTO.RTL", True)  # nothing new to say: no third notice
     assert len(seen) == 2
+
+
+def test_once_the_apps_landing_is_down_no_mode_is_a_takeover():
+    """PX4 SITL after a GPS-loss landing went back to OFFBOARD by itself just before it
+    disarmed (its failsafe ended; the user's last mode returns): the app's landing was done,
+    no one took anything."""
+    a = Authority()
+    _auto_start(a)
+    a.request("AUTO.LAND", disarm=True)
+    a.on_heartbeat("AUTO.LAND", True)
+    a.on_ground()
+    a.on_heartbeat("OFFBOARD", True)
+    a.on_heartbeat("OFFBOARD", False)
+    assert a.takeover is None and a.may_command()
+    b = Authority()
+    _auto_start(b)
+    b.request("AUTO.LAND", disarm=True)
+    b.on_heartbeat("AUTO.LAND", True)
+    b.on_heartbeat("OFFBOARD", True)  # before the landing is down it still is one
+    assert b.takeover is not None
