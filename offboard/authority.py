@@ -126,6 +126,7 @@ class Authority:
         self._disarm_ok = False
         self._any_mode = False  # landed by the app: no mode is a takeover any more
         self.mode: str | None = None
+        self.intended: str | None = None  # the newest message's intended mode (CURRENT_MODE only)
         self.armed: bool | None = None
         self.t_mode = -1.0  # perf_counter of the newest HEARTBEAT
         self._t_takeover = -1.0  # perf_counter of the HEARTBEAT that ended authority
@@ -177,11 +178,17 @@ class Authority:
             raise AuthorityYielded(f"{what}: not sent, the app does not command the vehicle")
 
     # --------------------------------------------------------------------------- the vehicle
-    def on_heartbeat(self, mode: str, armed: bool, t_arrival: float | None = None) -> None:
+    def on_heartbeat(self, mode: str, armed: bool, t_arrival: float | None = None,
+                     intended: str | None = None) -> None:
+        """mode and armed from a HEARTBEAT (or CURRENT_MODE); intended: CURRENT_MODE's
+        intended_custom_mode, the mode last chosen by a user (None: not told). PX4 keeps it
+        when its own failsafe moves the vehicle, so mode != intended names PX4."""
         t_arrival = time.perf_counter() if t_arrival is None else t_arrival
         with self._lock:
             was_armed = self.armed
             self.mode, self.armed, self.t_mode = mode, armed, t_arrival
+            # per message: a HEARTBEAT's mode may be newer than the last CURRENT_MODE's intention
+            self.intended = intended
             if self.takeover is not None:
                 fire = self._refined(t_arrival)  # its failsafe message may come late
             elif self.holding:
@@ -213,14 +220,14 @@ class Authority:
             # the autopilot moving on by itself (takeoff -> hold) narrows nothing
             self._expected |= set(FOLLOWERS.get(mode, ()))
             return None
-        return Takeover(self._kind(mode), mode, self.clock(), self._explain())
+        return Takeover(self._kind(mode), mode, self.clock(), self._explain(mode))
 
     def _refined(self, now: float) -> Takeover | None:
         """The takeover again with PX4's failsafe message, if one came just after it."""
         tk = self.takeover
         if tk.kind is TakeoverKind.FAILSAFE or now - self._t_takeover > REFINE_TIME:
             return None
-        why = self._explain()
+        why = self._explain(tk.mode)
         if not why:
             return None
         return Takeover(TakeoverKind.FAILSAFE, tk.mode, tk.t, why)
@@ -232,7 +239,11 @@ class Authority:
     def set_clock(self, clock: Callable[[], float]) -> None:
         self._clock = clock
 
-    def _explain(self) -> str:
+    def _explain(self, mode: str | None = None) -> str:
+        """PX4's own words for a mode change: a recent failsafe STATUSTEXT, else (CURRENT_MODE)
+        an intended mode the vehicle is not in; "" when nothing says it was PX4."""
+        if mode is not None and self.intended is not None and self.intended != mode:
+            return f"the autopilot's own: the mode chosen last is still {self.intended}"
         now = time.perf_counter()
         for t, text in reversed(list(self._texts())):
             if now - t > FAILSAFE_TEXT_AGE:
@@ -243,8 +254,8 @@ class Authority:
 
     def _kind(self, mode: str) -> TakeoverKind:
         # PX4 failsafes may end in a manual mode too (COM_OBL_RC_ACT 0: Position): its message
-        # decides, then the mode
-        if self._explain():
+        # (or CURRENT_MODE's intended mode) decides, then the mode
+        if self._explain(mode):
             return TakeoverKind.FAILSAFE
         return TakeoverKind.PILOT if mode in MANUAL_MODES else TakeoverKind.GROUND_STATION
 

@@ -365,11 +365,13 @@ class MavsdkLink:
         if m.system_id != self._target or m.component_id != 1 or self.authority.armed is None:
             return
         try:
-            custom = int(json.loads(m.fields_json)["custom_mode"])
+            d = json.loads(m.fields_json)
+            custom, intended = int(d["custom_mode"]), int(d.get("intended_custom_mode") or 0)
         except (ValueError, KeyError, TypeError):
             return
         if custom:
-            self.authority.on_heartbeat(px4_mode_name(custom), bool(self.authority.armed))
+            self.authority.on_heartbeat(px4_mode_name(custom), bool(self.authority.armed),
+                                        intended=px4_mode_name(intended) if intended else None)
 
     def _on_timesync(self, m) -> None:
         probe = self.probe

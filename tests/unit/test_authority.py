@@ -181,3 +181,30 @@ def test_once_the_apps_landing_is_down_no_mode_is_a_takeover():
     b.on_heartbeat("AUTO.LAND", True)
     b.on_heartbeat("OFFBOARD", True)  # before the landing is down it still is one
     assert b.takeover is not None
+
+
+def test_current_modes_intended_mode_names_px4_and_a_heartbeat_alone_does_not():
+    """CURRENT_MODE (PX4 >= 1.15) keeps the mode a user chose last: a geofence failsafe shows
+    AUTO.LOITER with OFFBOARD still intended (PX4's onboard link sends no STATUSTEXT for it);
+    a ground station's Hold shows AUTO.LOITER intended."""
+    a = Authority()
+    _auto_start(a)
+    a.on_heartbeat("AUTO.LOITER", True, intended="OFFBOARD")
+    assert a.takeover.kind is TakeoverKind.FAILSAFE and "OFFBOARD" in a.takeover.reason
+    b = Authority()
+    _auto_start(b)
+    b.on_heartbeat("OFFBOARD", True, intended="OFFBOARD")
+    b.on_heartbeat("AUTO.LOITER", True, intended="AUTO.LOITER")
+    assert b.takeover.kind is TakeoverKind.GROUND_STATION
+    c = Authority()  # the HEARTBEAT comes first, its CURRENT_MODE just after: named again
+    _auto_start(c)
+    c.on_heartbeat("OFFBOARD", True, intended="OFFBOARD")
+    c.on_heartbeat("AUTO.LOITER", True)
+    assert c.takeover.kind is TakeoverKind.GROUND_STATION
+    c.on_heartbeat("AUTO.LOITER", True, intended="OFFBOARD")
+    assert c.takeover.kind is TakeoverKind.FAILSAFE
+    d = Authority()  # a pilot's switch seen by HEARTBEAT after an older CURRENT_MODE
+    _auto_start(d)
+    d.on_heartbeat("OFFBOARD", True, intended="OFFBOARD")
+    d.on_heartbeat("POSCTL", True)
+    assert d.takeover.kind is TakeoverKind.PILOT
