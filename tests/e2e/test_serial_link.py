@@ -95,7 +95,7 @@ def test_57600_baud_refuses_before_arming_in_one_line(tmp_path):
     last = run.stderr.strip().splitlines()[-1]
     assert "57600 baud" in last and "not arming" in last and "ATTITUDE" in last, last
     assert "Traceback" not in run.stderr
-    assert "armed" not in (tmp_path / "run" / "events.txt").read_text()
+    assert not (tmp_path / "run").exists()  # refused with the preflight: nothing armed or logged
 
 
 def _gcs(port: int, stop: threading.Event, seen: set) -> None:
