@@ -427,16 +427,14 @@ def row_manual_control(present: bool | None, start: Start) -> Row:
     return Row(name, Status.PASS, seen, "any (start auto)")
 
 
-def lowest_rates(stale_cycles: int) -> tuple[float, float]:
-    """Lowest usable (ATTITUDE, LOCAL_POSITION_NED) rates, Hz, from the code:
-    attitude: every measurement interval within the longest step the controllers integrate,
-    offboard.control.timing.MAX_STEP_PERIODS x the 4 ms period (12 ms: 83.3 Hz; slower, each
-    step is cut short and the estimates fall behind); position: a sample within the app's
-    stale limit, stale.cycles x 4 ms (20 ms: 50 Hz)."""
-    from offboard.control.timing import MAX_STEP_PERIODS
-    from offboard.runtime import PERIOD
+def lowest_rates() -> tuple[float, float]:
+    """Lowest usable (ATTITUDE, LOCAL_POSITION_NED) rates, Hz: the link budget's, defined
+    once in offboard.link.budget (attitude: the 12 ms longest step the controllers integrate,
+    83.3 Hz; position: 25 Hz, held between samples by the runtime, whose stale-position
+    check allows 0.5 s). The app's stale limit (stale.cycles x 4 ms) is on ATTITUDE."""
+    from offboard.link.budget import MIN_ATTITUDE_HZ, MIN_POSITION_HZ
 
-    return 1.0 / (MAX_STEP_PERIODS * PERIOD), 1.0 / (stale_cycles * PERIOD)
+    return MIN_ATTITUDE_HZ, MIN_POSITION_HZ
 
 
 def row_stream(name: str, hz: float, lowest: float, asked: float, margin: float) -> Row:
@@ -522,7 +520,7 @@ def row_hover_thrust(px4_hover: float | None, measured: float | None, airframe,
 
 
 def evaluate(params: dict, *, start: Start, output: str, airframe, stale_hold: float,
-             stale_cycles: int, max_loss: float, cfg: PreflightConfig,
+             max_loss: float, cfg: PreflightConfig,
              version: tuple[int, int, int] | None = None, battery: tuple | None = None,
              estimator_flags: int | None = None, local_position_ok: bool | None = None,
              armable: bool | None = None, armed: bool = False,
@@ -546,7 +544,7 @@ def evaluate(params: dict, *, start: Start, output: str, airframe, stale_hold: f
         row_manual_control(manual_control, start),
     ]
     if rates is not None:
-        att_lo, pos_lo = lowest_rates(stale_cycles)
+        att_lo, pos_lo = lowest_rates()
         rows.append(row_stream("ATTITUDE rate", rates[0], att_lo, cfg.request_hz,
                                cfg.stream_margin))
         rows.append(row_stream("LOCAL_POSITION_NED rate", rates[1], pos_lo, cfg.request_hz,
@@ -664,7 +662,7 @@ async def preflight(link, airframe, output: str, start: Start, limits,
         bool(int(ss.get("onboard_control_sensors_present", 0)) & MAV_SYS_STATUS_SENSOR_RC_RECEIVER)
     return evaluate(
         params, start=start, output=output, airframe=airframe,
-        stale_hold=limits.stale_hold_time, stale_cycles=limits.stale_cycles,
+        stale_hold=limits.stale_hold_time,
         max_loss=limits.link_max_loss, cfg=cfg, version=version, battery=battery,
         estimator_flags=None if est is None else est.flags,
         local_position_ok=None if health is None else health.is_local_position_ok,

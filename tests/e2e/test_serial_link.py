@@ -185,8 +185,8 @@ def test_px4_sitl_over_a_serial_line_and_its_ulog_downloaded(tmp_path, px4, baud
                  "--rt-priority", "20", "--no-dashboard", "--json",
                  "--log", str(tmp_path / "px4")],
                 capture_output=True, text=True, timeout=240)
-        ev = (tmp_path / "px4" / "events.txt").read_text()
         assert run.returncode == 0, (run.stderr[-1500:], br.describe())
+        ev = (tmp_path / "px4" / "events.txt").read_text()
         res = json.loads(run.stdout.strip().splitlines()[-1])
         assert "link budget: measured ATTITUDE" in ev
         print(f"PX4 over {baud} baud: {res['rmse']}")

@@ -44,7 +44,7 @@ def _report(params, start=Start.AUTO, **kw):
                 rates=(200.0, 120.0), probes=(40, [1.0] * 40))
     vals.update(kw)
     return evaluate(params, start=start, output="rates", airframe=load_airframe("px4_sih"),
-                    stale_hold=0.5, stale_cycles=5, max_loss=0.4, cfg=CFG, **vals)
+                    stale_hold=0.5, max_loss=0.4, cfg=CFG, **vals)
 
 
 def test_px4_sitl_defaults_pass_with_a_start_auto():
@@ -156,9 +156,9 @@ def test_manual_control_required_for_a_pilot_start():
 def test_lowest_rates_follow_the_code():
     from offboard.control.timing import MAX_STEP_PERIODS
 
-    att, pos = lowest_rates(5)
+    att, pos = lowest_rates()
     assert att == pytest.approx(1 / (MAX_STEP_PERIODS * 0.004))  # 83.3 Hz
-    assert pos == pytest.approx(50.0)  # 5 cycles of 4 ms
+    assert pos == pytest.approx(25.0)  # the link budget's floor (held between samples)
     assert row_stream("ATTITUDE rate", 80.0, att, 250, 1.2).status is Status.FAIL
     assert row_stream("ATTITUDE rate", 90.0, att, 250, 1.2).status is Status.WARN
     assert row_stream("ATTITUDE rate", 200.0, att, 250, 1.2).status is Status.PASS
