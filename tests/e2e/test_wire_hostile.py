@@ -79,7 +79,12 @@ def _fly_hostile(tmp_path: Path, mode: str):
 ])
 def test_hostile_telemetry_fails_safe_with_a_clear_reason(tmp_path, mode, expect, react_max):
     res, items, marks, rw, second = _fly_hostile(tmp_path, mode)
-    assert res.end == "failsafe", (res.end, res.failsafe)
+    # two autopilots with one system id: after the real vehicle's Hold (the app's failsafe),
+    # the impostor's HEARTBEAT (armed, OFFBOARD) is a mode the app did not ask for; the
+    # authority cannot tell which HEARTBEAT is real, and yields (sends nothing more) instead
+    # of landing: either way the vehicle is left to PX4
+    ends = ("failsafe", "takeover") if mode == "second" else ("failsafe",)
+    assert res.end in ends, (res.end, res.failsafe)
     assert expect in res.failsafe, res.failsafe
     assert rw.stats.rewritten > 0 or second.sent > 0
     # at once (within the next few telemetry samples, or the stale hold for a missing
@@ -88,7 +93,10 @@ def test_hostile_telemetry_fails_safe_with_a_clear_reason(tmp_path, mode, expect
     assert -0.05 < react < react_max, react
     msgs = [m for _, m in items]
     assert not any(m.startswith("mission complete") for m in msgs), msgs
-    assert "landed" in msgs and "disarmed" in msgs, msgs
+    if res.end == "failsafe":
+        assert "landed" in msgs and "disarmed" in msgs, msgs
+    else:
+        assert any(m.startswith("offboard stopped: the autopilot accepted") for m in msgs), msgs
     d = assert_log_intact(res.log)
     assert str(d["failsafe"][-1]).startswith(res.failsafe[:20])
 

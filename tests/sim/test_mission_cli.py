@@ -37,7 +37,7 @@ def test_bad_file_is_one_line_and_exit_2(tmp_path):
     assert p.returncode == 2 and p.stdout == ""
     assert p.stderr.strip().splitlines() == [
         f"offboard missions: error: {f}: segments[0].type: expected one of takeoff, hold, line, "
-        "circle, figure_eight, sinusoid, land, got 'hover'"]
+        "circle, figure_eight, sinusoid, land, excite, got 'hover'"]
 
 
 def test_plot_one_mission(tmp_path, capsys):

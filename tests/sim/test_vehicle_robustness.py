@@ -212,6 +212,11 @@ def test_client_lost_mid_offboard_triggers_hold_then_land():
             time.sleep(0.02)
         assert c.command(M.MAV_CMD_DO_SET_MODE, 1, 6, 0).result == 0
         t_lost = time.monotonic()  # the client "disappears": no more setpoints
+        # the vehicle says why before the HEARTBEAT that shows the new mode (as PX4 sends a
+        # failsafe's text): wait for the text first, the HEARTBEAT after it is still pending
+        said = c.wait_for("STATUSTEXT", 5.0, lambda m: "offboard" in m.text.lower()
+                          or "failsafe" in m.text.lower())
+        assert said is not None, "no failsafe text"
         hb = c.wait_for("HEARTBEAT", 5.0,
                         lambda m: m.custom_mode != px4_custom_mode("OFFBOARD"))
         assert hb is not None and time.monotonic() - t_lost < 3.0
@@ -221,17 +226,8 @@ def test_client_lost_mid_offboard_triggers_hold_then_land():
         land = c.wait_for("HEARTBEAT", 10.0,
                           lambda m: m.custom_mode == px4_custom_mode("AUTO.LAND"))
         assert land is not None, "failsafe never landed"
-        texts = [m.text for m in list(c.pending) if m.get_type() == "STATUSTEXT"]
-        texts += [t for t in _statustexts(c)]
-        assert any("offboard" in t.lower() or "failsafe" in t.lower() for t in texts), texts
+        assert "offboard" in said.text.lower() or "failsafe" in said.text.lower(), said.text
         assert abs(v.plant.position[2] - z_lost) < 1.0  # it held, it did not fly away
-
-
-def _statustexts(c: RawClient) -> list[str]:
-    out = []
-    while (m := c.wait_for("STATUSTEXT", 0.2)) is not None:
-        out.append(m.text)
-    return out
 
 
 def test_instance_and_gcs_link():
