@@ -9,7 +9,7 @@ battery:
   warn_remaining: 0.50      # below this: WARN (a first flight starts on a full pack)
   min_cell_voltage: 3.70    # V per cell (voltage / BAT1_N_CELLS): below is FAIL (a LiPo at rest)
 stream_margin: 1.2          # WARN when a stream delivers less than this x its lowest usable rate
-sample_time: 1.0            # s over which stream rates and link round trips are measured (>= 83 ATTITUDE samples and 20 probes at the lowest usable rates)
+sample_time: 2.0            # s over which stream rates and link round trips are measured (also lets PX4's arming checks settle after a boot or a new joystick)
 settle_time: 0.5            # s after asking for the rates before counting (PX4 applies them at once; the first samples are old ones)
 request_hz: 250.0           # telemetry rate asked for, Hz (what `fly` asks for)
 round_trip:                 # TIMESYNC round trip (offboard/link/probe.py), median over sample_time

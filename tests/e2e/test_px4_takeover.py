@@ -125,10 +125,12 @@ def test_px4_pilot_takeover_is_final(tmp_path, mode, joystick, kind):
     with _px4(tmp_path) as sitl, Pilot.for_px4(sitl.instance) as pilot:
         assert pilot.wait_heartbeat(10.0)
         pilot.joystick(joystick)
+        if joystick:
+            time.sleep(3.0)  # PX4's arming checks settle once manual control appears (~1-3 s)
         fl = FlightThread(_opts(sitl, tmp_path))
         fl.start()
         assert _offboard_for(pilot, SWITCH_AT, 150.0), \
-            f"never tracked: {pilot.mode}\n{_events(tmp_path)}"
+            f"never tracked: {pilot.mode}, {fl.error!r}\n{_events(tmp_path)}"
         assert pilot.set_mode(mode) == 0
         assert pilot.wait_mode(mode, 2.0)  # PX4's GCS link says it with its 1 Hz HEARTBEAT
         modes = _stay(pilot, fl, HOLD_FOR)
