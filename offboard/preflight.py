@@ -282,18 +282,25 @@ def row_rc_loss_exceptions(params: dict, start: Start) -> Row:
     return Row(name, Status.PASS, seen, "any (no pilot: start auto)")
 
 
+def _loss_action(params: dict, name: str, instead: str) -> tuple[int, str, Row | None]:
+    """(value, seen, a FAIL row or None) of a link-loss action (NAV_RCL_ACT, NAV_DLL_ACT):
+    5 Terminate / 6 Disarm drop the vehicle out of the air when a link fades."""
+    v = _int(params[name])
+    seen = f"{v} ({DLL_ACT.get(v, 'unknown: none')})"
+    if v in (5, 6):
+        return v, seen, Row(name, Status.FAIL, seen, "not 5 Terminate / 6 Disarm",
+                            f"set {name} to {instead} {QGC}")
+    return v, seen, None
+
+
 def row_rc_loss_action(params: dict) -> Row:
     """NAV_RCL_ACT: PX4's action on RC / joystick loss (and, in a stick mode, on offboard loss
     without sticks). Terminate / Disarm drop the vehicle on a transmitter glitch: FAIL."""
     name = "NAV_RCL_ACT"
     if name not in params:
         return _missing(name, fail=False)
-    v = _int(params[name])
-    seen = f"{v} ({DLL_ACT.get(v, 'unknown: none')})"
-    if v in (5, 6):
-        return Row(name, Status.FAIL, seen, "not 5 Terminate / 6 Disarm",
-                   f"set {name} to 2 (Return) or 3 (Land) {QGC}")
-    return Row(name, Status.PASS, seen, "1 Hold / 2 Return / 3 Land")
+    v, seen, refused = _loss_action(params, name, "2 (Return) or 3 (Land)")
+    return refused or Row(name, Status.PASS, seen, "1 Hold / 2 Return / 3 Land")
 
 
 def row_datalink_loss(params: dict, start: Start) -> Row:
@@ -303,11 +310,9 @@ def row_datalink_loss(params: dict, start: Start) -> Row:
     name = "NAV_DLL_ACT"
     if name not in params:
         return _missing(name, fail=False)
-    v = _int(params[name])
-    seen = f"{v} ({DLL_ACT.get(v, 'unknown: none')})"
-    if v in (5, 6):
-        return Row(name, Status.FAIL, seen, "not 5 Terminate / 6 Disarm",
-                   f"set {name} to 1 (Hold) or 3 (Land) {QGC}")
+    v, seen, refused = _loss_action(params, name, "1 (Hold) or 3 (Land)")
+    if refused:
+        return refused
     if v not in (1, 2, 3) and start is Start.AUTO:
         return Row(name, Status.WARN, seen, "1 Hold / 2 Return / 3 Land without a pilot",
                    f"set {name} to 3 (Land) {QGC} when no pilot has RC")
