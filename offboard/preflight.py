@@ -613,6 +613,7 @@ async def preflight(link, airframe, output: str, start: Start, limits,
     telemetry rates at config.request_hz (what fly asks for anyway). keep_rates: the rates are
     already set (a serial link's budget, offboard.link.budget): measure what arrives, ask
     nothing; config.request_hz is then what the budget asked for."""
+    from offboard.link.budget import StreamCount
     from offboard.link.probe import LinkProbe
 
     cfg = config or load_preflight()
@@ -636,14 +637,13 @@ async def preflight(link, airframe, output: str, start: Start, limits,
         for msg_id, hz in extra.items():
             link.request_message_rate(msg_id, hz)
         await asyncio.sleep(cfg.settle_time)
-        a0, p0, t0 = link.attitude.seq, link.posvel.seq, time.perf_counter()
+        count0 = StreamCount.of(link)
         n_thr = len(target.values)
         link.start_probe(probe)
-        while time.perf_counter() - t0 < cfg.sample_time:
+        while time.perf_counter() - count0.wall < cfg.sample_time:
             link.send_probe(time.perf_counter())
             await asyncio.sleep(0.01)
-        dt = time.perf_counter() - t0
-        rates = ((link.attitude.seq - a0) / dt, (link.posvel.seq - p0) / dt)
+        rates = StreamCount.of(link).rates_since(count0)
         await asyncio.sleep(0.5)  # the last probes' answers
         rtts = list(probe._rtt)
         thrust = target.values[n_thr:]

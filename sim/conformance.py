@@ -167,9 +167,32 @@ class _Client:
         self._sp_next = 0.0
         self.last_setpoint_t = -math.inf
         self._hold: tuple[float, float, float, float] | None = None  # x, y, z m, yaw rad
+        self._boot: tuple[float, float] | None = None  # newest time_boot s, wall s it came
+        self._boot_offset = 0.0  # s: our clock minus the vehicle's time_boot
 
     def now(self) -> float:
-        return time.monotonic() - self.t0
+        """Seconds on the vehicle's clock: its newest time_boot_ms, advanced by the wall clock
+        since that message arrived (the wall clock since this client started, until the
+        vehicle sends one; continuous where one clock takes over from the other). PX4 keeps
+        its rates and timeouts (SET_MESSAGE_INTERVAL, COM_OF_LOSS_T, COM_DISARM_LAND) in its
+        own clock, which in SITL runs behind the wall clock on a host short of CPU: its
+        lockstep SIH ran at 0.65-0.75 x real time on these 2-core machines."""
+        wall = time.monotonic() - self.t0
+        if self._boot is None:
+            return wall
+        boot_s, at_wall = self._boot
+        return self._boot_offset + boot_s + (wall - at_wall)
+
+    def _vehicle_clock(self, msg) -> None:
+        boot = getattr(msg, "time_boot_ms", None)
+        if not boot:
+            return
+        boot_s, wall = boot * 1e-3, time.monotonic() - self.t0
+        if self._boot is None:
+            self._boot_offset = wall - boot_s
+        elif boot_s < self._boot[0]:
+            return  # an older message (reordered), or a restarted clock: keep ours monotonic
+        self._boot = (boot_s, wall)
 
     def close(self) -> None:
         self.conn.close()
@@ -220,6 +243,7 @@ class _Client:
         if self.target and src != self.target:
             return
         self.counts[typ] = self.counts.get(typ, 0) + 1
+        self._vehicle_clock(msg)
         if typ == "COMMAND_ACK":
             self.acks.append((int(msg.command), int(msg.result)))
         elif typ == "PARAM_VALUE":
@@ -313,8 +337,8 @@ class _Client:
 def _measure_rates(c: _Client, res: ConformanceResult, window: float, settle: float,
                    windows: int = 3) -> None:
     """Each asked rate over `window` s; where a rate falls short, up to `windows` windows in
-    all, keeping each message's highest. A busy host slows PX4 SITL (and this client) for
-    seconds at a time: a CI run saw every stream at 64 % of the asked rate at once. A vehicle
+    all, keeping each message's highest, per second of the vehicle's clock (_Client.now). A
+    busy host slows this client for seconds at a time. A vehicle
     that streams too slowly does so in every window; one that streams too fast is caught by the
     highest window too."""
     for hz in RATES_HZ:
@@ -325,9 +349,9 @@ def _measure_rates(c: _Client, res: ConformanceResult, window: float, settle: fl
         c.pump(settle)
         for k in range(1, windows + 1):
             before = {n: c.counts.get(n, 0) for n in RATE_MESSAGES}
-            t0 = time.monotonic()
+            t0 = c.now()  # the vehicle's clock: the one it keeps its rates in
             c.pump(window)
-            span = time.monotonic() - t0
+            span = c.now() - t0
             for name in RATE_MESSAGES:
                 got = round((c.counts.get(name, 0) - before[name]) / span, 1)
                 rates = res.rates.setdefault(name, {})

@@ -3,7 +3,9 @@ offboard link, for the bundled vehicle and PX4 SITL alike."""
 
 from __future__ import annotations
 
+import math
 import threading
+import time
 
 from pymavlink.dialects.v20 import common as M
 
@@ -45,6 +47,20 @@ class App:
         """(x, y, z) m of the newest LOCAL_POSITION_NED, or None."""
         m = self.latest("LOCAL_POSITION_NED")
         return None if m is None else (m.x, m.y, m.z)
+
+    def vehicle_time(self) -> float:
+        """The vehicle's clock, s (time_boot of the newest LOCAL_POSITION_NED; nan if none)."""
+        m = self.latest("LOCAL_POSITION_NED")
+        return float("nan") if m is None else m.time_boot_ms * 1e-3
+
+    def sleep_vehicle(self, seconds: float, timeout: float = 30.0) -> None:
+        """Wait `seconds` of the vehicle's clock: PX4 SITL's runs behind the wall clock on a
+        host short of CPU (0.65-0.75 x seen here), and its physics with it, so a stick held for
+        3 s of wall time moved it a third less."""
+        t0, end = self.vehicle_time(), time.monotonic() + timeout
+        assert math.isfinite(t0), "no LOCAL_POSITION_NED from the vehicle"
+        while self.vehicle_time() - t0 < seconds and time.monotonic() < end:
+            time.sleep(0.01)
 
     def latest(self, msg_type: str):
         with self._lock:

@@ -252,12 +252,43 @@ class LinkBudgetRefused(LinkError):
     """The link cannot carry what the controller needs (str: one line naming baud and rates)."""
 
 
+@dataclass(frozen=True)
+class StreamCount:
+    """Where the ATTITUDE and LOCAL_POSITION_NED streams stood at one instant: samples received,
+    the wall clock (perf_counter, s) and the vehicle's clock (the newest ATTITUDE's time_boot,
+    s; 0 when it sends none)."""
+
+    attitude: int
+    position: int
+    wall: float
+    vehicle: float
+
+    @classmethod
+    def of(cls, link) -> StreamCount:
+        a = link.attitude.sample
+        return cls(link.attitude.seq, link.posvel.seq, time.perf_counter(),
+                   a.value.t if a is not None else 0.0)
+
+    def rates_since(self, start: StreamCount) -> tuple[float, float]:
+        """(ATTITUDE, LOCAL_POSITION_NED) samples per second of the vehicle's clock since
+        `start`. A rate asked with SET_MESSAGE_INTERVAL is in the vehicle's clock: on an
+        autopilot it is the wall clock; PX4 SITL's lockstep SIH runs behind it when the host
+        is short of CPU (0.65-0.75 x real time on these 2-core machines, their hypervisor
+        taking a third of the CPU while PX4 runs), and sends its streams per second of its own
+        clock, as it runs its physics, estimator and timeouts. Falls back to the wall clock
+        when the vehicle's clock does not advance (time_boot_ms left at 0)."""
+        span = self.vehicle - start.vehicle
+        wall = self.wall - start.wall
+        dt = span if 0.2 * wall < span < 5.0 * wall else wall
+        return (self.attitude - start.attitude) / dt, (self.position - start.position) / dt
+
+
 async def measure_rates(link, seconds: float = MEASURE_TIME) -> tuple[float, float]:
-    """ATTITUDE and LOCAL_POSITION_NED samples per second arriving over `seconds` s."""
-    a0, p0, t0 = link.attitude.seq, link.posvel.seq, time.perf_counter()
+    """ATTITUDE and LOCAL_POSITION_NED samples per second (of the vehicle's clock, see
+    StreamCount) arriving over `seconds` s."""
+    start = StreamCount.of(link)
     await asyncio.sleep(seconds)
-    dt = time.perf_counter() - t0
-    return (link.attitude.seq - a0) / dt, (link.posvel.seq - p0) / dt
+    return StreamCount.of(link).rates_since(start)
 
 
 async def apply_budget(link, url: str, output: str = "rates", ev=None,

@@ -89,11 +89,13 @@ def test_ten_percent_loss_and_delay_completes_within_20_percent_of_clean(tmp_pat
         assert s["rx"] > 1000 and 0.07 < s["loss_rate"] < 0.13, (d, s)
         assert 18.0 < s["delay_mean_ms"] < 22.0
     assert_log_intact(res.log)
-    # the link-quality probes timed the link in flight: ~1 ms clean, 40 +- 10 ms through the
-    # proxy (its own record says what it applied); about 19 % of round trips lost
+    # the link-quality probes timed the link in flight: ~1 ms clean, and through the proxy the
+    # 40 +- 10 ms it applied (its own record) on top of that; about 19 % of round trips lost.
+    # The clean round trip is the hosts' own latency (both ends' scheduling): 1 ms on a quiet
+    # machine, 6.4 ms on a busy CI one, where the faulted one read 53.7 against 40.0 applied
     rt_clean, rt = clean.timing["link_rtt_p50_ms"], res.timing["link_rtt_p50_ms"]
     applied = stats["up"]["delay_mean_ms"] + stats["down"]["delay_mean_ms"]
-    assert rt_clean < 10.0 and abs(rt - applied) < 10.0, (rt_clean, rt, applied)
+    assert rt_clean < 10.0 and abs(rt - rt_clean - applied) < 10.0, (rt_clean, rt, applied)
     timed = res.timing["link_probes_timed"] / res.timing["link_probes_sent"]
     assert 0.65 < timed < 0.95, res.timing
 

@@ -67,10 +67,11 @@ def test_pilot_posctl_and_hold_on_px4(flight):
     p1 = app.position()
     assert math.dist(p0, p1) < 1.0  # centred sticks hold (EKF wander is ~0.3 m)
     pilot.sticks(x=600)  # forward: north at heading 0
-    time.sleep(3.0)
+    app.sleep_vehicle(3.0)
     p2 = app.position()
     pilot.sticks()
-    # measured 2.9 m in these 3 s: PX4's position mode accelerates (MPC_ACC_HOR, jerk-limited)
+    # measured 2.9 m in these 3 s (of PX4's clock; in 3 s of wall time a CI run behind real
+    # time moved 1.15 m): PX4's position mode accelerates (MPC_ACC_HOR, jerk-limited)
     # toward 0.6 MPC_VEL_MANUAL, where the bundled vehicle commands that velocity at once
     assert p2[0] - p1[0] > 1.5 and abs(p2[1] - p1[1]) < 1.0, (p1, p2)
     time.sleep(1.0)  # let the sticks settle: a moving stick in Hold takes over (below)

@@ -105,3 +105,16 @@ def test_split_frames_cuts_v1_v2_and_signed_frames_and_skips_garbage():
     buf = bytearray(b"\x00\x11" + v2 + v1 + v2s + v2[:5])
     assert split_frames(buf) == [v2, v1, v2s]
     assert bytes(buf) == v2[:5]  # the partial frame waits for the rest
+
+
+def test_rates_are_counted_in_the_vehicles_clock():
+    """PX4 SITL behind real time (0.7 x: 2.1 s of its clock in 3 s of wall) sending its asked
+    100 Hz: 210 samples are 100 Hz of its clock, not the 70 Hz the wall clock reads; an
+    autopilot with no clock (time_boot 0) is counted in wall time."""
+    from offboard.link.budget import StreamCount
+
+    a, b = StreamCount(10, 5, 100.0, 7.0), StreamCount(220, 110, 103.0, 9.1)
+    att, pos = b.rates_since(a)
+    assert att == pytest.approx(100.0) and pos == pytest.approx(50.0)
+    assert StreamCount(220, 110, 103.0, 0.0).rates_since(StreamCount(10, 5, 100.0, 0.0)) == \
+        pytest.approx((70.0, 35.0))
