@@ -15,8 +15,10 @@ from offboard.log import read_log
 from sim.vehicle import VehicleOptions, start_vehicle
 
 #: lockstep: the vehicle advances 4 ms when our setpoint arrives (or after 3 ms wall without
-#: one: takeoff / landing, when nothing streams)
-LOCKSTEP = {"lockstep": True, "lockstep_timeout": 0.003}
+#: one). While nothing streams (preflight, takeoff, landing) it runs at 3x real time instead:
+#: a 10 s mission's flight took 27-30 s at 1x and 20-24 s at 3x, tracking the same (total
+#: RMSe 0.027-0.029 both); the app's waits are in wall time, so they span more sim time
+LOCKSTEP = {"lockstep": True, "lockstep_timeout": 0.003, "speed": 3.0}
 
 
 def offline_total_rmse(mission: Path | str, controller: str, seed: int,
@@ -43,7 +45,10 @@ def flight_bound(offline: float) -> float:
 
 
 def vehicle(**kw):
-    return start_vehicle(VehicleOptions.ephemeral(**{**LOCKSTEP, **kw}))
+    """The bundled vehicle in this process: lockstep (LOCKSTEP) unless lockstep=False, then
+    in real time (speed 1 unless given)."""
+    base = LOCKSTEP if kw.get("lockstep", True) else {}
+    return start_vehicle(VehicleOptions.ephemeral(**{**base, **kw}))
 
 
 def fly_against(ep, tmp_path: Path, **kw):

@@ -17,18 +17,19 @@ REQUIRE_PX4_ENV = "OFFBOARD_REQUIRE_PX4"
 #: the skip reason every PX4 test gives when there is no PX4 SITL (offboard/px4_sitl.py)
 NO_PX4 = "no PX4 SITL"
 
-#: modules every test of which flies a vehicle in real time or starts one (the bundled vehicle
-#: through MAVSDK, PX4 SITL): seconds to a minute each. Marked `slow` here, in one place, so
-#: `pytest -m "not slow"` is the quick edit loop; `make test` runs everything. Modules with
-#: both kinds mark their slow tests themselves.
-SLOW_MODULES = frozenset({
-    "test_app_compare", "test_app_demo", "test_app_failsafe", "test_app_flight_actuator",
-    "test_app_flight_rates", "test_app_link_lost", "test_app_not_following",
-    "test_app_output_refusal", "test_app_px4_native", "test_app_sigterm", "test_app_timing",
-    "test_app_cli_errors", "test_app_failsafe_flight", "test_bench", "test_campaign",
-    "test_conformance", "test_examples", "test_px4_flight", "test_px4_sitl",
-    "test_vehicle_lockstep", "test_vehicle_mavsdk", "test_vehicle_robustness",
-})
+#: a test not marked `slow` that takes longer than this (s, setup + call + teardown) is named at
+#: the end of the run: `pytest -m "not slow"` is the quick edit loop, and a flight that slips
+#: into it unmarked makes it slow for everyone. Each test that flies or starts a vehicle says
+#: so itself (`@pytest.mark.slow`, or `pytestmark` where every test in the module does).
+UNMARKED_SLOW_S = 5.0
+#: the one flight the edit loop keeps on purpose (a short lockstep flight through MAVSDK)
+EDIT_LOOP_FLIGHT = "tests/e2e/test_app_quick_flight.py::test_quick_lockstep_flight_through_mavsdk"
+_unmarked_slow: dict[str, float] = {}
+
+
+def pytest_runtest_logreport(report):
+    if "slow" not in report.keywords and report.nodeid != EDIT_LOOP_FLIGHT:
+        _unmarked_slow[report.nodeid] = _unmarked_slow.get(report.nodeid, 0.0) + report.duration
 
 
 @pytest.hookimpl(hookwrapper=True)
@@ -43,18 +44,16 @@ def pytest_runtest_makereport(item, call):
 
 
 def pytest_terminal_summary(terminalreporter):
-    """One line saying what a run without PX4 SITL did not test."""
+    """One line saying what a run without PX4 SITL did not test; the unmarked slow tests."""
+    slow = {k: v for k, v in _unmarked_slow.items() if v > UNMARKED_SLOW_S}
+    for nodeid, s in sorted(slow.items(), key=lambda kv: -kv[1]):
+        terminalreporter.write_line(f"not marked slow but took {s:.1f} s: {nodeid}",
+                                    yellow=True)
     n = sum(NO_PX4 in str(r.longrepr) for r in terminalreporter.stats.get("skipped", []))
     if n:
         terminalreporter.write_line(
             f"PX4 SITL not found: {n} tests of real PX4 were skipped (set PX4_SITL or provide "
             "../shared/px4-sitl/run; CI fails instead)", yellow=True)
-
-
-def pytest_collection_modifyitems(config, items):
-    for item in items:
-        if item.module is not None and item.module.__name__.rsplit(".", 1)[-1] in SLOW_MODULES:
-            item.add_marker(pytest.mark.slow)
 
 
 @pytest.fixture

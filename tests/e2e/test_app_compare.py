@@ -9,7 +9,7 @@ import pytest
 
 from tests.app_support import flight_bound, offline_total_rmse
 
-pytestmark = pytest.mark.timeout(150)
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(150)]
 
 HOLD = "name: hold3\nframe: relative\nstart_altitude: 2.0\nsegments:\n" \
        "  - {type: hold, duration: 3.0}\n"

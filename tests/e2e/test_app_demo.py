@@ -10,7 +10,7 @@ import pytest
 
 from tests.app_support import flight_bound, offline_total_rmse
 
-pytestmark = pytest.mark.timeout(120)
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(120)]
 
 HOLD = "name: hold4\nframe: relative\nstart_altitude: 2.0\nsegments:\n" \
        "  - {type: hold, duration: 4.0}\n"

@@ -12,7 +12,7 @@ import threading
 import pytest
 from app_support import assert_log_intact, fly_against, vehicle, vehicle_safe, wait_until
 
-pytestmark = pytest.mark.timeout(120)
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(120)]
 
 HOLD = "name: hold8\nframe: relative\nstart_altitude: 3.0\nsegments:\n" \
        "  - {type: hold, duration: 8.0}\n"

@@ -9,7 +9,7 @@ import pytest
 from app_support import assert_log_intact, fly_against, vehicle
 from pymavlink import mavutil
 
-pytestmark = pytest.mark.timeout(170)
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(170)]
 
 
 def test_hold_circle_hold_actuator(tmp_path):

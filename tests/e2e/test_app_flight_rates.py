@@ -6,7 +6,7 @@ Documented bound (calm air): total RMSe <= 0.8, as for the actuator output."""
 import pytest
 from app_support import assert_log_intact, fly_against, vehicle
 
-pytestmark = pytest.mark.timeout(170)
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(170)]
 
 
 def test_hold_circle_hold_rates(tmp_path):

@@ -11,7 +11,7 @@ import time
 import pytest
 from app_support import fly_against, vehicle, wait_until
 
-pytestmark = pytest.mark.timeout(120)
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(120)]
 
 HOLD = "name: hold10\nframe: relative\nstart_altitude: 3.0\nsegments:\n" \
        "  - {type: hold, duration: 10.0}\n"

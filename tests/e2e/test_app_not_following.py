@@ -125,6 +125,7 @@ def test_shipped_configs_load():
 
 
 # ------------------------------------------------------------------ end to end
+@pytest.mark.slow
 def test_vehicle_holding_instead_of_following_fails_safe(tmp_path):
     with vehicle(ignore_setpoints=True) as ep:
         res = fly_against(ep, tmp_path, mission="square", output="rates")
@@ -137,6 +138,7 @@ def test_vehicle_holding_instead_of_following_fails_safe(tmp_path):
     assert_log_intact(res.log)
 
 
+@pytest.mark.slow
 def test_vehicle_whose_heading_runs_away_fails_safe(tmp_path):
     """A reversed yaw (the vehicle flies our yaw rate with the sign flipped): roll and pitch
     follow, the heading diverges; the heading check must end it."""
@@ -157,6 +159,7 @@ def test_vehicle_whose_heading_runs_away_fails_safe(tmp_path):
     assert any("landed" in m for _, m in res.events)
 
 
+@pytest.mark.slow
 def test_px4_1_17_ignoring_actuator_fails_safe(tmp_path, monkeypatch):
     import offboard.fly
     import offboard.preflight
@@ -181,6 +184,7 @@ def test_px4_1_17_ignoring_actuator_fails_safe(tmp_path, monkeypatch):
     assert any("landed" in m for _, m in res.events)
 
 
+@pytest.mark.slow
 def test_normal_windy_flight_does_not_trip(tmp_path):
     with vehicle(sim_config="windy") as ep:
         res = fly_against(ep, tmp_path, mission="hold_circle_hold")

@@ -54,6 +54,7 @@ def test_px4_version_option_validated():
     assert VehicleOptions().px4_version_tuple == (1, 13, 3)  # follows actuator by default
 
 
+@pytest.mark.slow
 def test_actuator_refused_before_arming_on_px4_1_17(tmp_path):
     with vehicle(px4_version="1.17.0") as ep:
         proc = _fly_cli(ep.offboard_url, tmp_path)
@@ -63,6 +64,7 @@ def test_actuator_refused_before_arming_on_px4_1_17(tmp_path):
     assert_refused(proc, tmp_path, "1.17.0")
 
 
+@pytest.mark.slow
 def test_sim_cli_flag_sets_the_reported_version(tmp_path):
     from sim.vehicle import spawn_vehicle
 
@@ -71,6 +73,7 @@ def test_sim_cli_flag_sets_the_reported_version(tmp_path):
     assert_refused(proc, tmp_path, "1.14.0")
 
 
+@pytest.mark.slow
 def test_actuator_refused_on_real_px4_sitl(px4, tmp_path):
     res = _fly_cli(px4.offboard_url, tmp_path, timeout=60)
     lines = res.stderr.strip().splitlines()

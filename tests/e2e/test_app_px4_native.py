@@ -13,6 +13,7 @@ from offboard.simulate import simulate
 pytestmark = pytest.mark.timeout(120)
 
 
+@pytest.mark.slow
 def test_px4_native_flies_the_square_through_position_setpoints(tmp_path):
     with vehicle() as ep:
         res = fly_against(ep, tmp_path, mission="square", controller="px4-native",

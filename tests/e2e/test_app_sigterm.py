@@ -9,7 +9,7 @@ import sys
 import pytest
 from app_support import vehicle, vehicle_safe, wait_until
 
-pytestmark = pytest.mark.timeout(120)
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(120)]
 
 
 def test_sigterm_during_takeoff_lands_and_disarms(tmp_path):

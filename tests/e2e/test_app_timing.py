@@ -1,5 +1,6 @@
-"""Real-time loop timing against the bundled vehicle in its own process (spawn_vehicle): the
-full 70 s hold/circle/hold at 250 Hz through MAVSDK, actuator output.
+"""Real-time loop timing against the bundled vehicle in its own process (spawn_vehicle): a 27 s
+hold / one 20 s circle / hold at 250 Hz through MAVSDK (about 6,700 cycles of tracking: enough
+for a p99; the full 70 s mission added 45 s of suite time and no finding).
 
 Targets (issue 4): p99 |period - 4 ms| <= 0.5 ms, p99 telemetry-to-setpoint latency <= 1.5 ms,
 no cycle over 8 ms. They need an unloaded machine (or `chrt -f` for both processes); a CI
@@ -19,6 +20,19 @@ from sim.vehicle import spawn_vehicle
 
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(200)]
 
+# hold 3 s, one lap of the paper's circle (r 2.5 m, T 20 s) through x_init, hold 4 s
+MISSION = """name: timing_circle
+frame: relative
+start_altitude: 2.5
+joins: smooth
+blend: 2.0
+segments:
+  - {type: hold, duration: 3.0}
+  - {type: circle, duration: 20.0, radius: 2.5, period: 20.0, direction: cw, phase: 3pi/2}
+  - {type: hold, duration: 4.0}
+"""
+TRACK_S = 27.0
+
 
 def test_real_time_loop_timing(tmp_path, capsys):
     # the default limits, but ride out stalls up to 0.9 s (just under the vehicle's
@@ -27,9 +41,11 @@ def test_real_time_loop_timing(tmp_path, capsys):
     safety.write_text((APP_DIR / "default.yaml").read_text().replace(
         "hold_time: 0.5 ", "hold_time: 0.9 "))
     assert load_safety(safety).stale_hold_time == 0.9
+    mission = tmp_path / "timing_circle.yaml"
+    mission.write_text(MISSION)
     with spawn_vehicle(["--json"]) as ep:
         res = asyncio.run(fly(FlyOptions(start=Start.AUTO, fc_log=False, url=ep.offboard_url,
-                                         mission="hold_circle_hold",
+                                         mission=str(mission),
                                          safety=str(safety), log_dir=str(tmp_path / "run"),
                                          echo_events=False)))
         ep.process.terminate()
@@ -41,10 +57,10 @@ def test_real_time_loop_timing(tmp_path, capsys):
     with capsys.disabled():
         print(f"\nreal-time timing: {t}; vehicle sent ATTITUDE at {sent} Hz (asked {req})")
     assert res.end == "complete", res.failsafe
-    # bound: samples used vs the samples the vehicle says it sent over the 70 s of tracking
-    # alone (the loop also runs before and after it): 70-82 % measured on a loaded 2-core
-    # machine; a loop that drops more than every other sample fails
-    assert t["cycles"] >= 0.5 * 70 * sent, (t["cycles"], sent)
+    # bound: samples used vs the samples the vehicle says it sent over the tracking alone (the
+    # loop also runs before and after it): 70-82 % measured on a loaded 2-core machine; a loop
+    # that drops more than every other sample fails
+    assert t["cycles"] >= 0.5 * TRACK_S * sent, (t["cycles"], sent)
     # bound: one cycle per sample, never faster than the 250 Hz telemetry (2.5 % for rounding)
     assert t["period_mean_ms"] >= 3.9
     # the reported rate is usable samples per second: never above what the vehicle sent

@@ -40,14 +40,17 @@ def _report(r: cf.ConformanceResult) -> str:
     return cf.expectation_table([r]) + f"\nerrors: {r.errors}\ntimeline: {r.timeline}"
 
 
+@pytest.mark.slow
 def test_bundled_vehicle_meets_the_px4_expectations(bundled):
     assert not cf.failures(bundled), _report(bundled)
 
 
+@pytest.mark.slow
 def test_px4_sitl_meets_the_same_expectations(px4):
     assert not cf.failures(px4), _report(px4)
 
 
+@pytest.mark.slow
 def test_bundled_vehicle_agrees_with_px4_where_it_must(bundled, px4):
     rows = cf.compare(bundled, px4)
     bad = [r for r in rows if r.kind in ("exact", "tolerance") and not r.ok]
@@ -56,6 +59,7 @@ def test_bundled_vehicle_agrees_with_px4_where_it_must(bundled, px4):
     assert all(r.name in cf.DOCUMENTED for r in rows if r.kind == "documented")
 
 
+@pytest.mark.slow
 def test_stream_rates_never_exceed_the_request(bundled):
     for name, by_hz in bundled.rates.items():
         for hz, got in by_hz.items():

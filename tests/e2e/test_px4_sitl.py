@@ -132,6 +132,7 @@ def test_no_ready_within_timeout_escalates_to_sigterm(tmp_path, px4_instances):
 
 
 # ---------------------------------------------------------------------- real PX4 SITL
+@pytest.mark.slow
 def test_px4_heartbeat_identity(px4):
     from pymavlink import mavutil
 
@@ -178,6 +179,7 @@ async def _record_on_ground(url: str, seconds: float) -> dict[str, np.ndarray]:
             "zr": np.zeros(n), "psir": np.zeros(n), "phase": np.full(n, "tracking")}
 
 
+@pytest.mark.slow
 def test_px4_stops_cleanly_and_its_ulog_aligns_with_the_app_log(px4):
     from offboard import ulog
 

@@ -22,7 +22,7 @@ from mavsdk.autopilot import Autopilot
 
 from sim.vehicle import VehicleOptions, run_vehicle, spawn_vehicle
 
-pytestmark = pytest.mark.timeout(150)
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(150)]
 
 
 async def _connect(url: str):

@@ -243,6 +243,7 @@ def test_cli_bad_flags_are_one_line(args, word):
     assert p.returncode == 2 and len(lines) == 1 and word in lines[0], p.stderr
 
 
+@pytest.mark.slow
 def test_cli_runs_and_reports(tmp_path):
     import json
 

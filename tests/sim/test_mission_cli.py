@@ -4,6 +4,8 @@ import json
 import subprocess
 import sys
 
+import pytest
+
 from offboard.cli import main
 from offboard.mission import bundled_missions, load_mission
 
@@ -40,6 +42,7 @@ def test_bad_file_is_one_line_and_exit_2(tmp_path):
         "circle, figure_eight, sinusoid, land, excite, got 'hover'"]
 
 
+@pytest.mark.slow
 def test_plot_one_mission(tmp_path, capsys):
     out = tmp_path / "m.png"
     assert main(["missions", "hold_circle_hold_smooth", "--plot", str(out)]) == 0

@@ -237,6 +237,7 @@ def _ideal_translational_rmse(k1: float, k2: float, t_end: float) -> float:
     return total
 
 
+@pytest.mark.slow
 @pytest.mark.timeout(900)  # the fixture's 3 stiff runs on a loaded host
 def test_table1_every_controller_tracks_the_section5_reference(table1_json):
     res = table1_json
@@ -259,6 +260,7 @@ def test_table1_every_controller_tracks_the_section5_reference(table1_json):
         assert c["windows"]["3-6"] < (0.15 if name.startswith("ehgo") else 1.5), name
 
 
+@pytest.mark.slow
 @pytest.mark.timeout(900)  # the fixture's 3 stiff runs on a loaded host
 def test_table1_rls_di_versus_fl_under_the_plant_perturbation(table1_json):
     """The paper: EHGO-RLS-DI 15.78 % better than EHGO-FL. With D in the plant's B_d (the
@@ -366,6 +368,7 @@ def test_every_controller_holds_hover_offline(name):
     assert abs(float(np.mean(a["thrust"][-100:])) - 1.164 * 9.81) < 0.05  # u1 = m g
 
 
+@pytest.mark.slow
 def test_pid_flies_the_section5_reference_bounded():
     """The PX4-style cascade (offboard.control.pid) cannot follow z_r = 5 sin t (5 m/s
     vertical) with PX4's MPC_Z_VEL_MAX_UP/DN = 3 / 1.5 m/s. Bases: z against the best a
@@ -392,6 +395,7 @@ def test_pid_flies_the_section5_reference_bounded():
         assert r.rmse[ax] < 0.6 * stay, (ax, r.rmse[ax], stay)
 
 
+@pytest.mark.slow
 def test_discrete_controller_flies_hold_circle_hold_in_wind():
     """Section 6.4's mission offline at 250 Hz (paper_hw gains and airframe) in the windy
     environment (3.2 m/s mean + Dryden gusts, rotor-level plant with motor lag, sensor noise).
@@ -447,6 +451,7 @@ def test_reproduce_bad_input_is_one_line_and_exit_2(capsys, argv, message):
     assert message in err and "\n" not in err and "Traceback" not in err
 
 
+@pytest.mark.slow
 def test_plots_write_png_files(tmp_path):
     from offboard.plots import fig3, fig4, step_plot
 
@@ -485,6 +490,7 @@ paper:
 """
 
 
+@pytest.mark.slow
 def test_reproduce_hardware_tiny_study_table_has_what_it_claims(tmp_path):
     """`offboard reproduce hardware --json` on a 3 s version: one row per (mission, pair,
     difference) with both controllers' per-axis RMSe and (FL - RLS-DI) / FL per axis computed

@@ -133,6 +133,7 @@ def test_cli_json_and_errors(tmp_path, capsys):
     assert "noise.position" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_cli_table_and_plot(tmp_path, capsys):
     png = tmp_path / "f.png"
     rc = main(["simulate", "--mission", "hold_circle_hold", "--controller", "ehgo-fl",

@@ -9,10 +9,13 @@ import math
 import time
 
 import numpy as np
+import pytest
 from pymavlink.dialects.v20 import common as M
 
 from sim.mavlink_io import RawClient
 from sim.vehicle import VehicleOptions, start_vehicle
+
+pytestmark = pytest.mark.slow  # every test here flies a vehicle
 
 RATES_ONLY = 128  # SET_ATTITUDE_TARGET type_mask: ignore the attitude quaternion
 

@@ -12,6 +12,7 @@ import socket
 import threading
 import time
 
+import pytest
 from pymavlink.dialects.v20 import common as M
 
 from sim.mavlink_io import RawClient
@@ -99,6 +100,7 @@ def _fuzz(port: int, seconds: float, pool: list[bytes], counter: list[int]) -> N
         sock.close()
 
 
+@pytest.mark.slow
 def test_fuzz_does_not_crash_or_slow_the_telemetry():
     # made before connecting: a client silent for > 2 s may lose the link to another sender
     pool = _fuzz_pool(4000)
@@ -193,6 +195,7 @@ def test_nan_setpoints_are_refused_and_counted():
         assert v.autopilot.stats["setpoints"] == 0
 
 
+@pytest.mark.slow
 def test_client_lost_mid_offboard_triggers_hold_then_land():
     with start_vehicle(VehicleOptions.ephemeral()) as ep, RawClient(ep.offboard_port) as c:
         c.wait_for("HEARTBEAT", 5.0)
