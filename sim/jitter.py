@@ -35,6 +35,12 @@ def paced(seconds: float) -> dict:
                 break
             select.select([], [], [], remaining)
         late[k] = pc() - deadline
+    return figures(late)
+
+
+def figures(late: np.ndarray) -> dict:
+    """The loop's figures from each cycle's wake-up lateness s past its absolute deadline."""
+    n = len(late)
     period = np.diff(late) + PERIOD
     err = np.abs(period - PERIOD) * 1e3
     return {"cycles": n, "period_err_p50_ms": round(float(np.median(err)), 3),

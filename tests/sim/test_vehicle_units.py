@@ -162,8 +162,18 @@ def test_jitter_floor_reports_the_app_target_figures(capsys):
     assert p["cycles"] == 25 and time.perf_counter() - t0 >= 0.1
     # (p50 and p99 are rounded to 0.001 ms, the max to 0.01 ms)
     assert p["period_err_p50_ms"] <= p["period_err_p99_ms"] <= p["period_err_max_ms"] + 0.005
-    for k in ("periods_over_8ms", "late_over_1ms", "period_err_over_0_5ms"):
-        assert 0 <= p[k] <= p["cycles"], (k, p)
+    # a count implies its maximum (>=: the maxima are rounded), a period over 8 ms is also one
+    # whose error is over 0.5 ms
+    assert p["periods_over_8ms"] == 0 or p["period_err_max_ms"] >= 4.0, p
+    assert p["late_over_1ms"] == 0 or p["late_max_ms"] >= 1.0, p
+    assert p["periods_over_8ms"] <= p["period_err_over_0_5ms"], p
+    # one 10.2 ms stall at cycle 10, caught up at once as the loop does (wake-ups 6.2 and 2.2 ms
+    # late): one 14.2 ms period, two of 0 and one of 1.8 ms; three late wake-ups
+    late = np.zeros(25)
+    late[10:13] = (0.0102, 0.0062, 0.0022)
+    f = jitter.figures(late)
+    assert (f["periods_over_8ms"], f["late_over_1ms"], f["period_err_over_0_5ms"]) == (1, 3, 4), f
+    assert f["period_err_max_ms"] == 10.2 and f["late_max_ms"] == 10.2, f
     s = jitter.stalls(0.05)
     # every gap counted is > 1 ms and inside the 50 ms window
     for kind in ("cpu_charged", "descheduled"):
