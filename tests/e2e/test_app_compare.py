@@ -15,6 +15,10 @@ HOLD = "name: hold3\nframe: relative\nstart_altitude: 2.0\nsegments:\n" \
        "  - {type: hold, duration: 3.0}\n"
 
 
+#: failsafe reasons of an app loop that cannot keep up with the telemetry (offboard/runtime.py)
+STARVED = ("stale telemetry", "stale position")
+
+
 def test_compare_two_controllers_json(tmp_path):
     m = tmp_path / "hold3.yaml"
     m.write_text(HOLD)
@@ -46,8 +50,13 @@ def test_compare_rejects_unknown_controller():
 def test_compare_speed_runs_the_vehicle_faster_than_wall_time(tmp_path):
     """--speed 1.5: no lockstep, the vehicle's clock runs faster than the wall clock (the flight
     log's vehicle time against the loop's measured wall periods), with the real-time safety
-    limits. On a starved CI machine a paced flight may fail safe (the app cannot keep up with
-    375 Hz of telemetry); the exit code must say so, and the flights that completed are judged."""
+    limits. On a starved CI machine a paced flight may fail safe because the app cannot keep up
+    with 375 Hz of telemetry (its loop misses samples: a stale failsafe); the exit code must say
+    so, the test warns which controller it did not judge and why, and the flights that completed
+    are judged. Any other failsafe fails the test: a vehicle clock that jumps or a controller
+    that cannot fly the faster vehicle is the behaviour under test."""
+    import warnings
+
     import numpy as np
 
     from offboard.log import read_log
@@ -62,6 +71,11 @@ def test_compare_speed_runs_the_vehicle_faster_than_wall_time(tmp_path):
     assert d["clock"] == "1.5x"
     ends = {n: c["end"] for n, c in d["controllers"].items()}
     assert p.returncode == (0 if all(e == "complete" for e in ends.values()) else 1), ends
+    for name, c in d["controllers"].items():
+        if c["end"] != "complete":
+            assert str(c["failsafe"]).startswith(STARVED), (name, c["end"], c["failsafe"])
+            warnings.warn(f"compare --speed 1.5: {name} not judged, it failed safe on a "
+                          f"starved host: {c['failsafe']}", stacklevel=1)
     done = [c for c in d["controllers"].values() if c["end"] == "complete"]
     assert done, ends
     for c in done:
