@@ -305,9 +305,7 @@ class _Client:
 
     def ftp(self, opcode: int, path: str, seq: int, timeout: float = 2.0) -> FtpReply:
         """One FTP request (session 0, offset 0); the reply time, opcode and error."""
-        data = path.encode()
-        header = struct.pack("<HBBBBBBI", seq, 0, opcode, len(data), 0, 0, 0, 0)
-        payload = list(header + data + bytes(251 - len(header) - len(data)))
+        payload = list(ftp_request(opcode, path, seq))
         out = FtpReply(f"{FTP_OPCODES.get(opcode, opcode)} {path}")
         self.ftp_replies.clear()
         t_sent = self.now()
@@ -517,6 +515,13 @@ def battery_fields(m) -> dict[str, object]:
 PX4_BATTERY_ON_GROUND = {"function": M.MAV_BATTERY_FUNCTION_ALL, "type": M.MAV_BATTERY_TYPE_LIPO,
                          "cells reported": 1, "current cA": -100, "temperature": 32767,
                          "charge state": M.MAV_BATTERY_CHARGE_STATE_OK, "remaining %": 100}
+
+
+def ftp_request(opcode: int, path: str, seq: int) -> bytes:
+    """An FTP request payload (251 bytes: session 0, offset 0, the path as its data)."""
+    data = path.encode()
+    header = struct.pack("<HBBBBBBI", seq, 0, opcode, len(data), 0, 0, 0, 0)
+    return header + data + bytes(251 - len(header) - len(data))
 
 
 # --- comparison ---------------------------------------------------------------------------------

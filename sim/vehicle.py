@@ -706,15 +706,7 @@ class Vehicle:
         burst_complete u8, padding u8, offset u32, then data."""
         if int(m.target_system) not in (0, self.sysid) or int(m.target_component) not in (0, 1):
             return
-        req = bytes(m.payload)
-        seq, session, opcode = struct.unpack_from("<HBB", req)
-        error = _ftp_error(opcode, req[12:12 + req[4]].split(b"\0", 1)[0])
-        if error is None:  # kCmdNone, ResetSessions: PX4 ACKs them (nothing to do)
-            out = struct.pack("<HBBBBBBI", (seq + 1) & 0xFFFF, session, FTP_ACK, 0, opcode,
-                              0, 0, 0)
-        else:
-            out = struct.pack("<HBBBBBBIB", (seq + 1) & 0xFFFF, session, FTP_NAK, 1, opcode,
-                              0, 0, 0, error)
+        out = _ftp_reply(bytes(m.payload))
         link.reply(m, M.MAVLink_file_transfer_protocol_message(
             0, m.get_srcSystem(), m.get_srcComponent(), list(out.ljust(251, b"\0"))))
 
@@ -865,6 +857,17 @@ def _ftp_error(opcode: int, path: bytes) -> int | None:
     if opcode in (6, 8, 9, 10, 11, 12, 13):  # create/remove/write/truncate/rename
         return FTP_ERR_FILE_PROTECTED
     return FTP_ERR_UNKNOWN_COMMAND
+
+
+def _ftp_reply(req: bytes) -> bytes:
+    """The reply payload (unpadded) to the FTP request payload req: ACK or NAK + error code."""
+    seq, session, opcode = struct.unpack_from("<HBB", req)
+    error = _ftp_error(opcode, req[12:12 + req[4]].split(b"\0", 1)[0])
+    if error is None:  # kCmdNone, ResetSessions: PX4 ACKs them (nothing to do)
+        return struct.pack("<HBBBBBBI", (seq + 1) & 0xFFFF, session, FTP_ACK, 0, opcode,
+                           0, 0, 0)
+    return struct.pack("<HBBBBBBIB", (seq + 1) & 0xFFFF, session, FTP_NAK, 1, opcode,
+                       0, 0, 0, error)
 
 
 def _param_name(raw) -> str:
