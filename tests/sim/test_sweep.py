@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import csv
 import json
-import os
+import math
 import signal
 import socket
 import subprocess
@@ -73,8 +73,10 @@ def test_local_cluster_end_to_end_then_resume(tmp_path, capsys):
         assert d["diverged"] == "True" and "tilt" in d["reason"] and d["rmse_total"] == "nan"
         ok = by["ehgo-fl", w, 0]
         assert ok["diverged"] == "False" and 0.0 < float(ok["rmse_total"]) < 1.0
-        for a in ("x", "y", "z", "psi"):
-            assert float(ok[f"rmse_{a}"]) >= 0.0
+        # the paper's RMSe: the total is the sum of the four terms, each its own axis's
+        terms = [float(ok[f"rmse_{a}"]) for a in ("x", "y", "z", "psi")]
+        assert math.isclose(sum(terms), float(ok["rmse_total"]), rel_tol=1e-9), ok
+        assert min(terms[:3]) > 0.0 and len(set(terms)) == 4, ok
     assert {r["worker"] for r in table}.__len__() == 2  # both workers flew
     c = s["controllers"]
     assert c["dob-csmc"]["diverged"] == 2 and c["ehgo-fl"]["diverged"] == 0
@@ -197,7 +199,8 @@ def test_against_a_separately_started_scheduler_and_worker(tmp_path, capsys, das
     assert s["this_run"]["flights"] == 12 - len(kept) and s["this_run"]["scheduler"] == addr
     table = rows(out)
     assert len(table) == 12 and len({r["key"] for r in table}) == 12
-    # every flight ran in the external worker's process, not here
+    # every flight ran in the external worker's process (so not here, nor in a LocalCluster
+    # the sweep made itself), and the run reports that cluster's one worker, not the CPU count
     assert {r["worker"].rsplit(":", 1)[1] for r in table} == {str(worker_pid)}
-    assert str(os.getpid()) != str(worker_pid)
+    assert s["this_run"]["workers"] == 1, s["this_run"]
     assert s["controllers"]["dob-csmc"]["diverged"] == 3
