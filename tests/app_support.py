@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import asyncio
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -22,8 +23,7 @@ LOCKSTEP = {"lockstep": True, "lockstep_timeout": 0.003}
 def offline_total_rmse(mission: Path | str, controller: str, seed: int,
                        sim: str = "windy") -> float:
     """Total RMSe of the same case flown offline (offboard.simulate: same airframe, gains,
-    environment, seed; rotor-level output as the bundled vehicle's actuator path): the
-    independent yardstick for a real-time flight's RMSe bound."""
+    environment, seed; rotor-level output as the bundled vehicle's actuator path)."""
     from offboard.control.factory import EHGO_CONTROLLERS, FLIGHT_GAINS
     from offboard.simulate import simulate
 
@@ -32,14 +32,41 @@ def offline_total_rmse(mission: Path | str, controller: str, seed: int,
                           output="rotors", gains=gains).rmse["total"])
 
 
-#: a flight over MAVLink against the bundled vehicle scores within this of the offline run of
-#: the same case: measured 0.044 vs 0.058 (demo hold, seed 7), 0.084 vs 0.100 and 0.32 vs 0.28
-#: (compare hold, seed 3, EHGO-RLS-DI / PID); the start (after a real takeoff and settle, not
-#: at rest on the reference) and the link's latency account for the rest. The bound tests that
-#: the MAVLink path loses nothing against the controller's own offline quality, which the
-#: offline tests (test_simulate, test_control_closed_loop) bound on their own
-def flight_bound(offline: float) -> float:
-    return 1.5 * offline + 0.03
+@dataclass(frozen=True)
+class HoldRmse:
+    """Total RMSe m + rad of one short windy hold case, pinned from independent measurements
+    (not from another run of the same code): offline, the value offline_total_rmse gives (+-10 %
+    is a regression of the controller, the plant or the wind); flight, the bounds of a flight
+    through MAVSDK against the bundled vehicle (about half the lowest and twice the highest
+    measured: in 3.2 m/s gusts a flight cannot score near 0, a real-time flight varies)."""
+
+    offline: float
+    flight_min: float
+    flight_max: float
+
+
+#: the short hold cases of tests/e2e/test_app_demo.py (hold 4 s, windy seed 7, the demo's
+#: conditions) and test_app_compare.py (hold 3 s, windy seed 3), by (mission name, controller,
+#: seed). Offline measured with offline_total_rmse, the same as `offboard simulate --mission M
+#: --controller C --sim windy --seed S --output rotors [--gains paper_hw_ekf]`: 0.0585, 0.1000,
+#: 0.2807. Flights measured 2026-12-20 (`offboard demo --json` real time; `offboard compare
+#: --json` lockstep; a 2-core host at load 5-10): demo 0.052, 0.050, 0.063 (0.044 earlier);
+#: compare EHGO-RLS-DI 0.065, 0.072, 0.069 (0.084 earlier), PID 0.297, 0.283, 0.293 (0.32)
+HOLD_RMSE = {
+    ("hold4", "ehgo-rls-di", 7): HoldRmse(0.0585, 0.022, 0.125),
+    ("hold3", "ehgo-rls-di", 3): HoldRmse(0.1000, 0.032, 0.17),
+    ("hold3", "pid", 3): HoldRmse(0.2807, 0.14, 0.64),
+}
+
+
+def assert_hold_rmse(case: tuple[str, str, int], mission: Path, flight: float) -> None:
+    """The case's offline RMSe (flown now) and the flight's (given) within HOLD_RMSE[case]."""
+    import pytest
+
+    pin = HOLD_RMSE[case]
+    offline = offline_total_rmse(mission, case[1], seed=case[2])
+    assert offline == pytest.approx(pin.offline, rel=0.10), (case, offline, pin)
+    assert pin.flight_min < flight < pin.flight_max, (case, flight, pin)
 
 
 def vehicle(**kw):

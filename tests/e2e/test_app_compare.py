@@ -7,7 +7,7 @@ import sys
 
 import pytest
 
-from tests.app_support import flight_bound, offline_total_rmse
+from tests.app_support import assert_hold_rmse
 
 pytestmark = pytest.mark.timeout(150)
 
@@ -31,8 +31,7 @@ def test_compare_two_controllers_json(tmp_path):
     for c in d["controllers"].values():
         assert c["end"] == "complete"
     for name, c in d["controllers"].items():
-        offline = offline_total_rmse(m, name, seed=3)
-        assert 0 < c["rmse"]["total"] < flight_bound(offline), (name, c["rmse"], offline)
+        assert_hold_rmse(("hold3", name, 3), m, c["rmse"]["total"])
     imp = d["improvement_pct"]["ehgo-rls-di vs pid"]
     r0, r1 = (d["controllers"][k]["rmse"]["total"] for k in ("ehgo-rls-di", "pid"))
     assert r0 < r1, (r0, r1)  # the ranking the offline runs give (0.10 against 0.28) holds

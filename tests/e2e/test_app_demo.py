@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.app_support import flight_bound, offline_total_rmse
+from tests.app_support import assert_hold_rmse
 
 pytestmark = pytest.mark.timeout(120)
 
@@ -27,8 +27,7 @@ def test_demo_json(tmp_path):
     assert set(d) >= {"rmse", "timing", "failsafe", "log", "plot"}
     assert d["failsafe"] is None
     assert set(d["rmse"]) == {"x", "y", "z", "psi", "total"}
-    offline = offline_total_rmse(m, "ehgo-rls-di", seed=7)  # the demo's windy seed
-    assert d["rmse"]["total"] < flight_bound(offline), (d["rmse"], offline)
+    assert_hold_rmse(("hold4", "ehgo-rls-di", 7), m, d["rmse"]["total"])  # the demo's seed
     assert set(d["timing"]) == {"period_err_p99_ms", "latency_p99_ms", "overruns"}
     assert Path(d["plot"]).stat().st_size > 20000
     run = Path(d["log"]).parent

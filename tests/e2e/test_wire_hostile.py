@@ -110,7 +110,9 @@ def test_replayed_old_attitude_is_ignored_and_logged(tmp_path):
     assert res.timing["attitude_out_of_order"] >= rw.stats.inserted * 0.8, \
         (res.timing["attitude_out_of_order"], rw.stats)
     assert any(m.startswith("telemetry: ignored") for _, m in items)
-    assert res.rmse is not None and math.isfinite(res.rmse["total"]) and res.rmse["total"] < 0.6
+    # tracking unharmed: total RMSe measured 0.025, 0.030, 0.043 (2026-12-20, load 6-10),
+    # about 0.056 before (the bound: about 2x the highest)
+    assert res.rmse is not None and math.isfinite(res.rmse["total"]) and res.rmse["total"] < 0.1
     assert_log_intact(res.log)
 
 
