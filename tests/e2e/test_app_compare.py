@@ -7,12 +7,16 @@ import sys
 
 import pytest
 
-from tests.app_support import flight_bound, offline_total_rmse
+from tests.app_support import assert_hold_rmse
 
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(150)]
 
 HOLD = "name: hold3\nframe: relative\nstart_altitude: 2.0\nsegments:\n" \
        "  - {type: hold, duration: 3.0}\n"
+
+
+#: failsafe reasons of an app loop that cannot keep up with the telemetry (offboard/runtime.py)
+STARVED = ("stale telemetry", "stale position")
 
 
 def test_compare_two_controllers_json(tmp_path):
@@ -27,8 +31,7 @@ def test_compare_two_controllers_json(tmp_path):
     for c in d["controllers"].values():
         assert c["end"] == "complete"
     for name, c in d["controllers"].items():
-        offline = offline_total_rmse(m, name, seed=3)
-        assert 0 < c["rmse"]["total"] < flight_bound(offline), (name, c["rmse"], offline)
+        assert_hold_rmse(("hold3", name, 3), m, c["rmse"]["total"])
     imp = d["improvement_pct"]["ehgo-rls-di vs pid"]
     r0, r1 = (d["controllers"][k]["rmse"]["total"] for k in ("ehgo-rls-di", "pid"))
     assert r0 < r1, (r0, r1)  # the ranking the offline runs give (0.10 against 0.28) holds
@@ -46,8 +49,13 @@ def test_compare_rejects_unknown_controller():
 def test_compare_speed_runs_the_vehicle_faster_than_wall_time(tmp_path):
     """--speed 1.5: no lockstep, the vehicle's clock runs faster than the wall clock (the flight
     log's vehicle time against the loop's measured wall periods), with the real-time safety
-    limits. On a starved CI machine a paced flight may fail safe (the app cannot keep up with
-    375 Hz of telemetry); the exit code must say so, and the flights that completed are judged."""
+    limits. On a starved CI machine a paced flight may fail safe because the app cannot keep up
+    with 375 Hz of telemetry (its loop misses samples: a stale failsafe); the exit code must say
+    so, the test warns which controller it did not judge and why, and the flights that completed
+    are judged. Any other failsafe fails the test: a vehicle clock that jumps or a controller
+    that cannot fly the faster vehicle is the behaviour under test."""
+    import warnings
+
     import numpy as np
 
     from offboard.log import read_log
@@ -62,6 +70,11 @@ def test_compare_speed_runs_the_vehicle_faster_than_wall_time(tmp_path):
     assert d["clock"] == "1.5x"
     ends = {n: c["end"] for n, c in d["controllers"].items()}
     assert p.returncode == (0 if all(e == "complete" for e in ends.values()) else 1), ends
+    for name, c in d["controllers"].items():
+        if c["end"] != "complete":
+            assert str(c["failsafe"]).startswith(STARVED), (name, c["end"], c["failsafe"])
+            warnings.warn(f"compare --speed 1.5: {name} not judged, it failed safe on a "
+                          f"starved host: {c['failsafe']}", stacklevel=1)
     done = [c for c in d["controllers"].values() if c["end"] == "complete"]
     assert done, ends
     for c in done:
