@@ -43,17 +43,20 @@ TELEMETRY_HZ = 250.0
 
 @dataclass
 class FlyOptions:
-    """Everything one flight needs. Paths or bare names (resolved in config/ and missions/)."""
+    """Everything one flight needs. Paths or bare names (resolved in config/ and missions/).
+
+    The defaults here are the `offboard fly` command's: its parser takes them from these
+    fields (fly_default), and tests/unit/test_fly_defaults.py compares the two."""
 
     url: str
     mission: str = "hold_circle_hold"
     controller: str = "ehgo-rls-di"
-    output: str = "actuator"
+    # rates: PX4 v1.14+ ignores SET_ACTUATOR_CONTROL_TARGET in offboard
+    output: str = "rates"
     airframe: str = "paper_hw"
     gains: str | None = None
     safety: str = "default"
     log_dir: str | None = None
-    dashboard: bool = False
     connect_timeout: float = 10.0
     inject_nan_at: float | None = None
     echo_events: bool = True  # print events to stderr (off when the dashboard shows them)
@@ -75,6 +78,15 @@ class FlyOptions:
         if self.at_end is not None:
             return self.at_end
         return "hold" if Start(self.start) is Start.PILOT else "land"
+
+
+def fly_default(name: str):
+    """FlyOptions' default for the field `name`: the one definition the CLI uses too."""
+    return FlyOptions.__dataclass_fields__[name].default
+
+
+#: what flies a shadow flight (--shadow) unless told: PX4's own controller on position setpoints
+SHADOW_FLOWN = {"controller": "px4-native", "output": "position"}
 
 
 @dataclass
@@ -689,12 +701,14 @@ def _rmse(log_path: Path) -> dict | None:
 
 # ---------------------------------------------------------------------- CLI
 def add_common(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--airframe", default="paper_hw", help="airframe YAML (default paper_hw)")
-    p.add_argument("--gains", default=None,
+    p.add_argument("--airframe", default=fly_default("airframe"),
+                   help="airframe YAML (default %(default)s)")
+    p.add_argument("--gains", default=fly_default("gains"),
                    help="gains YAML or name (default: paper_hw_ekf for the EHGO controllers, "
                    "the baseline's own file otherwise)")
-    p.add_argument("--safety", default="default", help="safety limits YAML in config/app/")
-    p.add_argument("--log", dest="log_dir", default=None, metavar="DIR",
+    p.add_argument("--safety", default=fly_default("safety"),
+                   help="safety limits YAML in config/app/ (default %(default)s)")
+    p.add_argument("--log", dest="log_dir", default=fly_default("log_dir"), metavar="DIR",
                    help="directory for flight.csv, flight.tlog, events.txt (default runs/<time>)")
     p.add_argument("--no-dashboard", action="store_true", help="plain event lines instead")
     p.add_argument("--json", action="store_true", help="print one JSON object at the end")
@@ -707,7 +721,8 @@ def add_common(p: argparse.ArgumentParser) -> None:
                    help="run with SCHED_FIFO priority N (1-99; needs CAP_SYS_NICE/root): the "
                         "way to meet the timing targets on a busy companion computer")
     # test hook (hidden): inject NaN into the controller's thrust at mission time T s
-    p.add_argument("--inject-nan", type=float, default=None, help=argparse.SUPPRESS)
+    p.add_argument("--inject-nan", type=float, default=fly_default("inject_nan_at"),
+                   help=argparse.SUPPRESS)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -715,29 +730,34 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="MAVSDK URL: udpin://0.0.0.0:14540, serial:///dev/ttyAMA0:921600, "
                         "tcpout://HOST:PORT")
     p.add_argument("--mission", required=True, help="mission YAML or bundled name")
+    # None: FlyOptions' default, or SHADOW_FLOWN's with --shadow (options_from_args)
     p.add_argument("--controller", default=None, choices=CONTROLLERS,
-                   help="default ehgo-rls-di (px4-native with --shadow)")
-    # rates by default: PX4 v1.14+ ignores SET_ACTUATOR_CONTROL_TARGET in offboard
+                   help=f"default {fly_default('controller')} "
+                        f"({SHADOW_FLOWN['controller']} with --shadow)")
     p.add_argument("--output", default=None, choices=OUTPUTS,
-                   help="rates (default): body rates + thrust (current PX4); actuator: "
-                        "normalized torques + thrust (bundled vehicle, PX4 <= 1.13); "
-                        "position: PX4's own position controller (px4-native, --shadow)")
-    p.add_argument("--timeout", type=float, default=10.0, help="connect timeout, s")
-    p.add_argument("--rate-lookahead", choices=("autopilot", "gains"), default="autopilot",
+                   help="rates: body rates + thrust (current PX4); actuator: normalized "
+                        "torques + thrust (bundled vehicle, PX4 <= 1.13); position: PX4's own "
+                        f"position controller (px4-native, --shadow); default "
+                        f"{fly_default('output')} ({SHADOW_FLOWN['output']} with --shadow)")
+    p.add_argument("--timeout", type=float, default=fly_default("connect_timeout"),
+                   help="connect timeout, s (default %(default)s)")
+    p.add_argument("--rate-lookahead", choices=("autopilot", "gains"),
+                   default=fly_default("rate_lookahead"),
                    help="rates output: body-rate lookahead t_r from the autopilot's MC_*RATE_* "
                         "and MC_YAW_TQ_CUTOFF, shortened where an axis lacks gain margin "
                         "(default), or the gains file's as is")
-    p.add_argument("--start", choices=[s.value for s in Start], default=Start.PILOT.value,
+    p.add_argument("--start", choices=[s.value for s in Start],
+                   default=fly_default("start").value,
                    help="pilot (default): the safety pilot arms, takes off and switches to "
                         "OFFBOARD; the app streams hold setpoints until then and the mission "
                         "starts where the vehicle is. auto: the app arms, takes off and "
                         "engages OFFBOARD itself (simulators)")
-    p.add_argument("--at-end", choices=("hold", "land"), default=None,
+    p.add_argument("--at-end", choices=("hold", "land"), default=fly_default("at_end"),
                    help="after the mission: hold (default with --start pilot) or land "
                         "(default with --start auto)")
     from offboard.shadow import DEFAULT_SHADOW, SHADOW_CONTROLLERS
 
-    p.add_argument("--shadow", nargs="?", const=DEFAULT_SHADOW, default=None,
+    p.add_argument("--shadow", nargs="?", const=DEFAULT_SHADOW, default=fly_default("shadow"),
                    choices=SHADOW_CONTROLLERS, metavar="CONTROLLER",
                    help="shadow flight: PX4's own controller flies (px4-native, position "
                         "output) while CONTROLLER (default ehgo-rls-di) computes beside it on "
@@ -824,17 +844,23 @@ def run_flight(opts: FlyOptions, dashboard: bool):
         raise UserError(str(e)) from None
 
 
-def run(args) -> int:
+def options_from_args(args) -> FlyOptions:
+    """The FlyOptions of an `offboard fly` command line (--controller/--output left out:
+    FlyOptions' defaults, or SHADOW_FLOWN's with --shadow)."""
     shadow = args.shadow
-    controller = args.controller or ("px4-native" if shadow else "ehgo-rls-di")
-    output = args.output or ("position" if shadow else "rates")
-    opts = FlyOptions(url=args.connect, mission=args.mission, controller=controller,
-                      output=output, airframe=args.airframe, gains=args.gains,
-                      safety=args.safety, log_dir=args.log_dir, connect_timeout=args.timeout,
-                      inject_nan_at=args.inject_nan, tlog=not args.no_tlog,
-                      fc_log=not args.no_fc_log,
+    flown = SHADOW_FLOWN if shadow else {k: fly_default(k) for k in SHADOW_FLOWN}
+    return FlyOptions(url=args.connect, mission=args.mission,
+                      controller=args.controller or flown["controller"],
+                      output=args.output or flown["output"], airframe=args.airframe,
+                      gains=args.gains, safety=args.safety, log_dir=args.log_dir,
+                      connect_timeout=args.timeout, inject_nan_at=args.inject_nan,
+                      tlog=not args.no_tlog, fc_log=not args.no_fc_log,
                       rate_lookahead=args.rate_lookahead, start=Start(args.start),
                       at_end=args.at_end, shadow=shadow)
+
+
+def run(args) -> int:
+    opts = options_from_args(args)
     dash = use_dashboard(args)
     opts.echo_events = not dash
     note = set_rt_priority(args.rt_priority)
