@@ -1,5 +1,5 @@
 """Real-time loop timing against the bundled vehicle in its own process (spawn_vehicle): the
-full 70 s hold/circle/hold at 250 Hz through MAVSDK, actuator output.
+full 70 s hold/circle/hold at 250 Hz through MAVSDK, rates output (the default).
 
 Targets (issue 4): p99 |period - 4 ms| <= 0.5 ms, p99 telemetry-to-setpoint latency <= 1.5 ms,
 no cycle over 8 ms. They need an unloaded machine (or `chrt -f` for both processes); a CI
