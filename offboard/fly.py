@@ -409,6 +409,11 @@ async def fly(opts: FlyOptions, on_state=None, events: Events | None = None) -> 
         if shadow is not None:
             ev(f"{shadow.describe()}; PX4 messages received: {shadow.applied.counts}")
         await _after_loop(link, opts, limits, end, ev, home_z)
+        if signals.name and end is End.COMPLETE:
+            # a signal while landing: the landing is the safe way out, so it went on; the run
+            # still ends as interrupted (exit 130), as the user asked
+            end, failsafe = End.INTERRUPTED, f"interrupted ({signals.name})"
+            ev(f"{failsafe} after the mission: the landing went on")
         if opts.fc_log and end is not End.LINK_LOST and not link.value("armed", False):
             # the flight controller's own log, once the vehicle is down (offboard.link.fc_log);
             # a vehicle left armed (pilot start: in Hold for the pilot) is not asked
