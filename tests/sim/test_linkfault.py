@@ -266,3 +266,54 @@ def test_cli_runs_and_reports(tmp_path):
     s = json.loads(out.strip().splitlines()[-1])
     assert s["down"]["rx"] == 200 and _within_binomial(s["down"]["dropped_loss"], 200, 0.5)
     assert "down (vehicle -> app): in 200" in err
+
+
+def test_cli_delay_jitter_dup_reorder_outage_per_direction(tmp_path):
+    """The CLI's fault flags reach the directions they name: a 20 ms +-2 ms (normal) delay down
+    only, 30 % duplicates and 20 % reorder holds of 6 ms up only, an outage of the downlink
+    only from 1.5 s to 2.5 s after the proxy started."""
+    import json
+    import re
+
+    app = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    app.bind(("127.0.0.1", 0))
+    app.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 22)
+    vport = free_udp_port()
+    proc = subprocess.Popen([sys.executable, "-m", "offboard", "linkfault", "--vehicle-port",
+                             str(vport), "--app-port", str(app.getsockname()[1]),
+                             "--down-delay-ms", "20", "--jitter-ms", "2", "--jitter", "normal",
+                             "--up-dup", "0.3", "--up-reorder", "0.2", "--reorder-ms", "6",
+                             "--outage", "1.5:1:down", "--seed", "5", "--duration", "2.5",
+                             "--json"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    banner = proc.stderr.readline()
+    t_banner = time.monotonic()  # the proxy's clock started a little before this
+    app_side = ("127.0.0.1", int(re.search(r"\(from [\d.]+:(\d+)\)", banner).group(1)))
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as veh:
+        veh.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 22)
+        for i in range(100):  # downlink before the outage (the proxy learns the vehicle)
+            veh.sendto(PKT.pack(i, 0.0), ("127.0.0.1", vport))
+            time.sleep(0.002)
+        for i in range(300):  # uplink: app -> the proxy's app-side port -> vehicle
+            app.sendto(PKT.pack(i, 0.0), app_side)
+            time.sleep(0.002)
+        time.sleep(max(0.0, t_banner + 1.7 - time.monotonic()))
+        for i in range(50):  # both ways inside the downlink-only outage
+            veh.sendto(PKT.pack(i, 0.0), ("127.0.0.1", vport))
+            app.sendto(PKT.pack(300 + i, 0.0), app_side)
+            time.sleep(0.002)
+    out, err = proc.communicate(timeout=20)
+    app.close()
+    assert proc.returncode == 0, err
+    s = json.loads(out.strip().splitlines()[-1])
+    up, down = s["up"], s["down"]
+    assert (down["faults"]["delay_ms"], up["faults"]["delay_ms"]) == (20.0, 0.0)
+    assert up["faults"]["jitter_ms"] == down["faults"]["jitter_ms"] == 2.0
+    assert up["faults"]["jitter"] == down["faults"]["jitter"] == "normal"
+    # the effects, direction by direction (the schedule the proxy applied)
+    assert 19.0 < down["delay_mean_ms"] < 21.0 and up["delay_mean_ms"] < 5.0, (up, down)
+    assert up["rx"] == 350 and _within_binomial(up["duplicated"], 350, 0.3), up
+    assert _within_binomial(up["held_for_reorder"], up["rx"] + up["duplicated"], 0.2), up
+    assert down["duplicated"] == 0 and down["held_for_reorder"] == 0, down
+    assert up["dropped_outage"] == 0, up
+    assert down["rx"] == 150 and down["dropped_outage"] == 50, down  # the cut is down only
