@@ -33,3 +33,25 @@ def test_demo_json(tmp_path):
     assert Path(d["plot"]).stat().st_size > 20000
     run = Path(d["log"]).parent
     assert (run / "flight.tlog").stat().st_size > 10000 and (run / "events.txt").is_file()
+
+
+@pytest.mark.slow
+def test_demo_flies_the_controller_output_and_environment_it_is_given(tmp_path):
+    """--controller pid --output rates --sim default --seed 3: the log says PID on rates, and
+    the calm default environment (no wind, ideal sensors) holds far tighter than windy."""
+    from offboard.log import read_meta
+
+    m = tmp_path / "hold4.yaml"
+    m.write_text(HOLD)
+    p = subprocess.run([sys.executable, "-m", "offboard", "demo", "--json", "--no-plot",
+                        "--mission", str(m), "--controller", "pid", "--output", "rates",
+                        "--sim", "default", "--seed", "3", "--log", str(tmp_path / "demo")],
+                       capture_output=True, text=True, timeout=110)
+    assert p.returncode == 0, p.stderr[-2000:]
+    d = json.loads(p.stdout.strip().splitlines()[-1])
+    meta = read_meta(d["log"])
+    assert meta["controller"].lower().startswith("pid") and meta["output"] == "rates", meta
+    assert d["failsafe"] is None and d["plot"] is None
+    # calm air, ideal sensors: measured 0.0002 m total; the windy demo hold (seed 7) is
+    # 0.044-0.058 (tests/app_support.py), so a demo that flew windy fails here
+    assert d["rmse"]["total"] < 0.01, d["rmse"]
