@@ -1,0 +1,95 @@
+"""The user commands that start a real PX4 SITL themselves: `offboard px4-sitl` (PX4 in the
+foreground until Ctrl-C) and `offboard campaign --vehicle px4` (its per-case flight, fly_case,
+on the tests' instances 5-7). Skipped when no PX4 SITL is installed."""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from offboard.px4_sitl import find_px4_sitl, free_instance, group_members
+
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(150)]
+
+#: the tests' PX4 instances (tests/conftest.py's px4 fixture uses the same)
+INSTANCES = range(5, 8)
+
+
+@pytest.fixture
+def launcher():
+    found = find_px4_sitl()
+    if found is None:
+        pytest.skip("no PX4 SITL: set PX4_SITL or provide ../shared/px4-sitl/run")
+    return found
+
+
+def test_px4_sitl_command_serves_mavlink_until_sigint_and_names_its_ulog(tmp_path, launcher):
+    from pymavlink import mavutil
+
+    from offboard.ulog import ulog_complete
+
+    n = free_instance(INSTANCES)
+    proc = subprocess.Popen([sys.executable, "-m", "offboard", "px4-sitl", "--instance", str(n),
+                             "--workdir", str(tmp_path / "w")],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    hb = None
+    try:
+        lines = []
+        t_end = time.monotonic() + 90.0
+        while time.monotonic() < t_end:
+            line = proc.stdout.readline()
+            if not line:
+                break
+            lines.append(line)
+            if line.startswith("connect to:"):
+                break
+        assert lines and lines[-1].strip() == f"connect to: udpin://0.0.0.0:{14540 + n}", lines
+        m = mavutil.mavlink_connection(f"udpin:0.0.0.0:{14540 + n}", source_system=255)
+        try:
+            t_end = time.monotonic() + 15.0
+            while time.monotonic() < t_end and hb is None:
+                msg = m.recv_match(type="HEARTBEAT", blocking=True, timeout=1.0)
+                if msg is not None and msg.get_srcComponent() == 1:
+                    hb = msg
+        finally:
+            m.close()
+        pid = int((tmp_path / "w" / "px4.pid").read_text())
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert hb is not None and hb.get_srcSystem() == n + 1, hb
+    assert hb.autopilot == mavutil.mavlink.MAV_AUTOPILOT_PX4
+    assert proc.returncode == 0, err[-2000:]
+    assert "stopping PX4 SITL" in out
+    assert group_members(pid) == []  # PX4 and every helper it started are gone
+    tail = err.strip().splitlines()[-1]
+    assert tail.startswith("PX4 stopped (status 0); ULog: "), err[-2000:]
+    ulog = Path(tail.split("ULog: ", 1)[1])
+    assert ulog.is_relative_to(tmp_path / "w") and ulog_complete(ulog), ulog
+
+
+def test_campaign_on_px4_nan_position_on_the_wire_lands(tmp_path, launcher):
+    from offboard.campaign import CASES, fly_case
+    from tests.app_support import short_line_mission
+
+    case = next(c for c in CASES if c.name == "nanpos")
+    # the fault comes FAULT_AT (5 s) into the mission: a 9 s short line
+    mission = short_line_mission(tmp_path, final_hold=4.0)
+    row = fly_case(case, "px4", str(mission), tmp_path / "c", seed=1, timeout=120.0,
+                   echo=print, px4_instances=INSTANCES)
+    assert row.end.startswith("failsafe: nan: non-finite position (LOCAL_POSITION_NED)"), row
+    assert row.rc == 1, row
+    assert "disarmed" in row.vehicle, row.vehicle  # PX4's own downlink: it landed
+    assert row.logs_ok, row.logs
+    # from the first corrupt sample: measured 0.017 s (PX4 sends LOCAL_POSITION_NED at ~120 Hz,
+    # the campaign polls events.txt every 5 ms; a loaded host adds its share)
+    assert row.react_s is not None and row.react_s < 0.1, row.react_s
+    events = (Path(row.run_dir) / "events.txt").read_text()
+    assert "(-> Land: Hold needs a position)" in events, events[-2000:]
