@@ -93,3 +93,39 @@ def test_campaign_on_px4_nan_position_on_the_wire_lands(tmp_path, launcher):
     assert row.react_s is not None and row.react_s < 0.1, row.react_s
     events = (Path(row.run_dir) / "events.txt").read_text()
     assert "(-> Land: Hold needs a position)" in events, events[-2000:]
+
+
+def test_compare_on_px4_flies_each_controller_and_scores_it_on_ground_truth(
+        tmp_path, launcher, monkeypatch, capsys):
+    """`offboard compare --vehicle px4` (in-process, its PX4 limited to the tests' instances):
+    a fresh PX4 per controller, each flight scored on the app's log and on the ULog's ground
+    truth, and the improvement of the first over the second."""
+    import functools
+    import json
+
+    import offboard.px4_sitl
+    from offboard.cli import main
+    from tests.app_support import short_line_mission
+
+    monkeypatch.setattr(offboard.px4_sitl, "px4_sitl",
+                        functools.partial(offboard.px4_sitl.px4_sitl, instances=INSTANCES))
+    mission = short_line_mission(tmp_path)
+    rc = main(["compare", "--vehicle", "px4", "--controllers", "ehgo-rls-di,px4-native",
+               "--mission", str(mission), "--log", str(tmp_path / "cmp"), "--json"])
+    s = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert rc == 0, s
+    assert s["vehicle"] == "px4" and s["clock"] == "real time" and s["sim"] is None
+    # total RMSe on the app's log, about 2x measured: EHGO-RLS-DI 0.106-0.119, PX4's own
+    # position controller (it lags the 1 m/s line) 0.494. On the ULog's ground truth the sum
+    # also holds EKF2's drift from the truth (0.2-0.3 m, ../shared/px4-sitl/README.md):
+    # measured 0.174-0.398 and 0.491
+    bounds = {"ehgo-rls-di": (0.25, 1.0), "px4-native": (1.0, 1.5)}
+    for name, (own, gt) in bounds.items():
+        c = s["controllers"][name]
+        assert c["end"] == "complete" and c["failsafe"] is None, (name, c)
+        assert c["rmse"]["total"] < own and c["rmse_ground_truth"]["total"] < gt, (name, c)
+    imp = s["improvement_pct"]["ehgo-rls-di vs px4-native"]
+    assert set(imp) == {"x", "y", "z", "psi", "total"}
+    assert imp["total"] > 30.0, imp  # measured 78.5 %
+    # a fresh PX4 each: two ULogs, one per controller's directory
+    assert all(list((tmp_path / "cmp" / n).glob("*.ulg")) for n in ("ehgo-rls-di", "px4-native"))
