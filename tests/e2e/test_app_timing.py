@@ -1,6 +1,7 @@
 """Real-time loop timing against the bundled vehicle in its own process (spawn_vehicle): a 27 s
-hold / one 20 s circle / hold at 250 Hz through MAVSDK (about 6,700 cycles of tracking: enough
-for a p99; the full 70 s mission added 45 s of suite time and no finding).
+hold / one 20 s circle / hold at 250 Hz through MAVSDK, rates output (the default): about 6,700
+cycles of tracking, enough for a p99 (the full 70 s mission added 45 s of suite time and no
+finding).
 
 Targets (issue 4): p99 |period - 4 ms| <= 0.5 ms, p99 telemetry-to-setpoint latency <= 1.5 ms,
 no cycle over 8 ms. They need an unloaded machine (or `chrt -f` for both processes); a CI
@@ -55,7 +56,8 @@ def test_real_time_loop_timing(tmp_path, capsys):
     req, sent = json.loads(out.strip().splitlines()[-1])[
         "rates_hz_requested_achieved"]["offboard"]["ATTITUDE"]
     with capsys.disabled():
-        print(f"\nreal-time timing: {t}; vehicle sent ATTITUDE at {sent} Hz (asked {req})")
+        print(f"\nreal-time timing: {t}; vehicle sent ATTITUDE at {sent} Hz (asked {req}); "
+              f"RMSe {res.rmse}")
     assert res.end == "complete", res.failsafe
     # bound: samples used vs the samples the vehicle says it sent over the tracking alone (the
     # loop also runs before and after it): 70-82 % measured on a loaded 2-core machine; a loop
