@@ -24,10 +24,9 @@ import time
 
 import numpy as np
 
+from offboard.control.factory import CONTROLLERS, EHGO_CONTROLLERS
 from offboard.types import Measurement, Reference
 
-CONTROLLERS = ("ehgo-rls-di", "ehgo-fl", "dob-csmc", "pid")
-EHGO_CONTROLLERS = ("ehgo-rls-di", "ehgo-fl")
 TARGET_STEP_US = 25.0
 TARGET_STEPS_PER_S = 10_000.0
 

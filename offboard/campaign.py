@@ -579,9 +579,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args) -> int:
     from offboard.fly import new_run_dir
     from offboard.mission import load_mission
+    from offboard.vehicles import VEHICLES
 
-    if args.vehicle not in ("bundled", "px4"):
-        raise ConfigError(f"--vehicle: expected bundled or px4, got {args.vehicle!r}")
+    if args.vehicle not in VEHICLES:
+        raise ConfigError(f"--vehicle: expected one of {', '.join(VEHICLES)}, got "
+                          f"{args.vehicle!r}")
     try:
         seed, timeout = int(args.seed), float(args.timeout)
     except ValueError:

@@ -14,7 +14,7 @@ import json
 import sys
 
 from offboard.authority import Start
-from offboard.output import OUTPUTS
+from offboard.output import CONTROL_OUTPUTS
 
 CHECK_FAILED = 2
 
@@ -26,7 +26,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--airframe", default="paper_hw",
                    help="airframe YAML or name (default paper_hw): its hover thrust is "
                         "checked against the vehicle's")
-    p.add_argument("--output", default="rates", choices=[o for o in OUTPUTS if o != "position"],
+    p.add_argument("--output", default="rates", choices=CONTROL_OUTPUTS,
                    help="the output fly will use (default rates)")
     p.add_argument("--start", default=Start.PILOT.value, choices=[s.value for s in Start],
                    help="pilot (default): a safety pilot takes off and switches to OFFBOARD, "

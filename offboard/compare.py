@@ -15,7 +15,9 @@ import json
 
 from offboard.authority import Start
 from offboard.fly import CONTROLLERS, FlyOptions, new_run_dir, run_flight
+from offboard.output import CONTROL_OUTPUTS
 from offboard.report import AXES, PAPER_TABLE2
+from offboard.vehicles import VEHICLES
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -24,10 +26,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="comma-separated; the first is compared with each other one")
     p.add_argument("--seed", type=int, default=7, help="wind seed (the same for every flight)")
     p.add_argument("--sim", default="windy", help="vehicle environment in config/sim/")
-    p.add_argument("--output", default="actuator", choices=("actuator", "rates"),
+    p.add_argument("--output", default="actuator", choices=CONTROL_OUTPUTS,
                    help="bundled vehicle only (on PX4 every controller flies rates; px4-native "
                         "always flies position setpoints)")
-    p.add_argument("--vehicle", default="bundled", choices=("bundled", "px4"),
+    p.add_argument("--vehicle", default="bundled", choices=VEHICLES,
                    help="bundled (default, lockstep) or px4: PX4 SITL in real time, calm air, "
                         "a fresh PX4 per controller")
     p.add_argument("--speed", type=float, default=None,

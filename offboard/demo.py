@@ -11,39 +11,16 @@ hardware values beside ours, the loop timing against its targets, and writes the
 from __future__ import annotations
 
 import argparse
-import contextlib
 import json
 import sys
 
 from offboard.authority import Start
 from offboard.fly import FlyOptions, exit_code, new_run_dir, run_flight
+from offboard.output import CONTROL_OUTPUTS
 
 DEMO_SEED = 7
 DEMO_SIM = "windy"
 DEMO_MISSION = "hold_circle_hold"
-
-
-@contextlib.contextmanager
-def bundled_vehicle(sim_config: str = DEMO_SIM, seed: int = DEMO_SEED, airframe: str = "paper_hw",
-                    speed: float | None = None, lockstep: bool = False):
-    """The bundled vehicle in a subprocess (its own GIL: real timing). Yields its Endpoints."""
-    from offboard.cli import UserError
-    from sim.vehicle import spawn_vehicle
-
-    args = ["--config", sim_config, "--seed", str(seed), "--airframe", airframe]
-    if lockstep:
-        args += ["--lockstep", "--lockstep-timeout", "0.003"]
-    elif speed is not None:
-        args += ["--speed", str(speed)]
-    try:
-        cm = spawn_vehicle(args)
-        ep = cm.__enter__()
-    except RuntimeError as e:
-        raise UserError(f"cannot start the bundled vehicle: {e}") from None
-    try:
-        yield ep
-    finally:
-        cm.__exit__(None, None, None)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -54,7 +31,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="bundled (default): our PX4-like simulator; px4: PX4 SITL with its SIH "
                         "quad ($PX4_SITL or ../shared/px4-sitl/run), calm air, rates output")
     p.add_argument("--controller", default="ehgo-rls-di", choices=CONTROLLERS)
-    p.add_argument("--output", default="actuator", choices=("actuator", "rates"),
+    p.add_argument("--output", default="actuator", choices=CONTROL_OUTPUTS,
                    help="bundled vehicle only (PX4 v1.14+ flies rates)")
     p.add_argument("--mission", default=DEMO_MISSION, help="mission (default hold_circle_hold)")
     p.add_argument("--sim", default=DEMO_SIM, help="vehicle environment in config/sim/ "

@@ -21,7 +21,9 @@ from offboard.airframe import Airframe
 from offboard.allocation import Normalizer
 from offboard.types import Command
 
-OUTPUTS = ("actuator", "rates", "position")
+#: what our own controllers fly (position setpoints are for PX4's own controller, px4-native)
+CONTROL_OUTPUTS = ("actuator", "rates")
+OUTPUTS = (*CONTROL_OUTPUTS, "position")
 class Output(Protocol):
     name: str
     columns: tuple[str, str, str, str]

@@ -56,6 +56,7 @@ class TuneSpec:
 
 def load_tune(path: str | Path = "tune") -> TuneSpec:
     from offboard.control import CONTROLLERS
+    from offboard.control.factory import EHGO_CONTROLLERS
     from offboard.control.gains import GAINS_DIR
     from offboard.sweep.spec import SWEEP_DIR, load_sweep
 
@@ -64,7 +65,7 @@ def load_tune(path: str | Path = "tune") -> TuneSpec:
     name = s.string("name")
     s.check("name", name.replace("_", "").replace("-", "").isalnum(),
             f"expected a file name of letters, digits, _ and -, got {name!r}")
-    ctrl = s.string("controller", "ehgo-rls-di", choices=("ehgo-rls-di", "ehgo-fl"))
+    ctrl = s.string("controller", "ehgo-rls-di", choices=EHGO_CONTROLLERS)
     base = s.string("base_gains", "paper_hw_ekf")
     try:
         base_data = _merged_gains(base)

@@ -4,7 +4,7 @@
         fly(FlyOptions(url=v.url, airframe=v.airframe, gains=v.gains_for(name), ...))
         v.ground_truth(log)                      # PX4: RMSe against the ULog's ground truth
 
-"bundled": sim/ in its own process (offboard.demo.bundled_vehicle), paper_hw airframe.
+"bundled": sim/ in its own process (bundled_vehicle), paper_hw airframe.
 "px4": PX4's own flight stack with its SIH quadrotor (offboard.px4_sitl: $PX4_SITL, else
 ../shared/px4-sitl/run), airframe and gains px4_sih; the ULog is copied next to the flight log
 when PX4 stops, and ground_truth() reads `vehicle_local_position_groundtruth` from it.
@@ -70,6 +70,28 @@ class Vehicle:
 
 
 @contextlib.contextmanager
+def bundled_vehicle(sim_config: str, seed: int, airframe: str = "paper_hw",
+                    speed: float | None = None, lockstep: bool = False) -> Iterator:
+    """The bundled vehicle in a subprocess (its own GIL: real timing), in real time, at
+    `speed` x real time, or in lockstep. Yields its sim.vehicle.Endpoints; UserError (one line)
+    when it cannot start."""
+    from offboard.cli import UserError
+    from sim.vehicle import spawn_vehicle
+
+    args = ["--config", sim_config, "--seed", str(seed), "--airframe", airframe]
+    if lockstep:
+        args += ["--lockstep", "--lockstep-timeout", "0.003"]
+    elif speed is not None:
+        args += ["--speed", str(speed)]
+    with contextlib.ExitStack() as stack:
+        try:
+            ep = stack.enter_context(spawn_vehicle(args))
+        except RuntimeError as e:
+            raise UserError(f"cannot start the bundled vehicle: {e}") from None
+        yield ep
+
+
+@contextlib.contextmanager
 def open_vehicle(kind: str, run_dir: str | Path, sim: str = "windy", seed: int = 7,
                  lockstep: bool = False, speed: float | None = None,
                  airframe: str | None = None) -> Iterator[Vehicle]:
@@ -78,8 +100,6 @@ def open_vehicle(kind: str, run_dir: str | Path, sim: str = "windy", seed: int =
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     if kind == "bundled":
-        from offboard.demo import bundled_vehicle
-
         af = airframe or "paper_hw"
         with bundled_vehicle(sim, seed, airframe=af, speed=speed, lockstep=lockstep) as ep:
             yield Vehicle("bundled", ep.offboard_url, af, run_dir)

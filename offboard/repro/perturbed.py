@@ -43,6 +43,7 @@ from offboard import model
 from offboard.control.dob_csmc import DobCsmc, _guard
 from offboard.control.ehgo import Ehgo
 from offboard.control.ehgo_fl import EhgoFl
+from offboard.control.factory import EHGO_CONTROLLERS
 from offboard.control.rls_di import EhgoRlsDi
 
 JACOBIAN_PLACEMENTS = ("plant", "controller", "both")
@@ -194,6 +195,6 @@ def build_perturbed(name: str, airframe, gains, D: np.ndarray, p: float,
                                                    placement.p0_rule), dt)
     else:
         ctrl = build_controller(name, airframe, gains=gains, dt=dt)
-    if placement.in_observer and name in ("ehgo-rls-di", "ehgo-fl"):
+    if placement.in_observer and name in EHGO_CONTROLLERS:
         _perturb_observer(ctrl, D)
     return ctrl

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from offboard.config import CONFIG_DIR, Section, resolve
+from offboard.control.factory import CONTROLLERS
 from offboard.repro.continuous import SolverSettings
 from offboard.repro.perturbed import (
     JACOBIAN_PLACEMENTS,
@@ -19,7 +20,6 @@ from offboard.repro.perturbed import (
 )
 
 REPRO_DIR = CONFIG_DIR / "reproduce"
-CONTROLLERS = ("ehgo-rls-di", "ehgo-fl", "dob-csmc", "pid")
 
 
 def _window(s: Section, key: str, w) -> tuple[float, float]:

@@ -16,12 +16,11 @@ from dataclasses import replace
 
 import numpy as np
 
+from offboard.control.factory import EHGO_CONTROLLERS
 from offboard.repro.continuous import SolverSettings, Trajectory, rmse_terms, simulate_continuous
 from offboard.repro.perturbed import PLANT, Placement, build_perturbed, rotational_gain
 from offboard.repro.plant_adapter import PlantAdapter
 from offboard.repro.settings import Table1Settings
-
-EHGO_CONTROLLERS = ("ehgo-rls-di", "ehgo-fl")
 
 
 def perturbation_vector(airframe, p: float) -> np.ndarray:

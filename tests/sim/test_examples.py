@@ -9,6 +9,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[2]
 
 
@@ -22,6 +24,7 @@ def _readme_blocks() -> tuple[str, str]:
     return m.group(1), m.group(3)
 
 
+@pytest.mark.slow
 def test_readme_library_example_is_the_shipped_file_and_prints_what_it_says():
     code, printed = _readme_blocks()
     src = (ROOT / "examples" / "library_api.py").read_text()

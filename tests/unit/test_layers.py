@@ -1,0 +1,141 @@
+"""The import rules the tree keeps (issue 19), read from the source with ast (imports inside
+functions count: they hide the graph, they do not remove an edge):
+
+- no import cycle among the modules of offboard/ and sim/;
+- the library core (controllers, model, rotations, missions, airframe, mixer, metrics, config)
+  imports no other part of the project and no I/O: no app (loop, link, safety, output, logs),
+  no command, no simulator, no MAVSDK / pymavlink / asyncio / sockets / processes / threads.
+
+KNOWN lists where the tree still breaks the second rule, each with its reason; the test also
+fails when one of them is gone (then strike it here), so the list only shrinks."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+
+#: the library core: pure (no I/O, no clock), what a controller, model or mission needs
+CORE = ("offboard/control", "offboard/mission", "offboard/model.py", "offboard/rotation.py",
+        "offboard/types.py", "offboard/airframe.py", "offboard/allocation.py",
+        "offboard/metrics.py", "offboard/lookahead.py", "offboard/config.py")
+#: what the core may not import: I/O and concurrency
+IO = ("mavsdk", "pymavlink", "asyncio", "socket", "subprocess", "threading", "multiprocessing")
+#: (module, what it imports): known breaks of the core rule, to be moved out
+KNOWN = {
+    # `offboard missions` is a command that lives in the mission package
+    ("offboard/mission/cli.py", "offboard.cli"),
+    # rmse() also takes a flight.csv path and reads it
+    ("offboard/metrics.py", "offboard.log"),
+}
+
+
+def _modules() -> dict[str, Path]:
+    out = {}
+    for f in sorted([*ROOT.glob("offboard/**/*.py"), *ROOT.glob("sim/**/*.py")]):
+        name = ".".join(f.relative_to(ROOT).with_suffix("").parts)
+        out[name.removesuffix(".__init__")] = f
+    return out
+
+
+MODULES = _modules()
+
+
+def _imports(path: Path) -> set[str]:
+    """Every module path imported anywhere in the file (absolute imports; `from a import b`
+    counts a.b when b is a module)."""
+    names = set()
+    for n in ast.walk(ast.parse(path.read_text())):
+        if isinstance(n, ast.Import):
+            names |= {a.name for a in n.names}
+        elif isinstance(n, ast.ImportFrom) and n.module and n.level == 0:
+            subs = {f"{n.module}.{a.name}" for a in n.names if f"{n.module}.{a.name}" in MODULES}
+            names |= subs or {n.module}  # `from offboard import model` is offboard.model
+    return names
+
+
+def _project(name: str) -> str | None:
+    """The project module an import name resolves to (its longest known prefix), or None."""
+    while name and name not in MODULES:
+        name = name.rpartition(".")[0]
+    return name or None
+
+
+def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """Strongly connected components of more than one module (Tarjan, iterative)."""
+    index, low, stack, on, out, counter = {}, {}, [], set(), [], [0]
+    for root in graph:
+        if root in index:
+            continue
+        work = [(root, iter(sorted(graph[root])))]
+        index[root] = low[root] = counter[0]
+        counter[0] += 1
+        stack.append(root)
+        on.add(root)
+        while work:
+            v, it = work[-1]
+            w = next(it, None)
+            if w is not None:
+                if w not in index:
+                    index[w] = low[w] = counter[0]
+                    counter[0] += 1
+                    stack.append(w)
+                    on.add(w)
+                    work.append((w, iter(sorted(graph[w]))))
+                elif w in on:
+                    low[v] = min(low[v], index[w])
+                continue
+            work.pop()
+            if work:
+                low[work[-1][0]] = min(low[work[-1][0]], low[v])
+            if low[v] == index[v]:
+                comp = []
+                while True:
+                    w = stack.pop()
+                    on.discard(w)
+                    comp.append(w)
+                    if w == v:
+                        break
+                if len(comp) > 1:
+                    out.append(sorted(comp))
+    return out
+
+
+def _in_core(path: Path) -> bool:
+    rel = path.relative_to(ROOT).as_posix()
+    return any(rel == c or rel.startswith(c + "/") for c in CORE)
+
+
+def test_no_import_cycle():
+    graph = {}
+    for name, path in MODULES.items():
+        deps = {_project(m) for m in _imports(path)} - {None, name}
+        # a package's __init__ is imported with its modules: not an edge back to them
+        graph[name] = {d for d in deps if not name.startswith(d + ".")}
+    assert _cycles(graph) == []
+
+
+def test_the_core_imports_no_app_command_simulator_or_io():
+    found = set()
+    for path in MODULES.values():
+        if not _in_core(path):
+            continue
+        rel = path.relative_to(ROOT).as_posix()
+        for m in _imports(path):
+            target = _project(m)
+            if target is not None:
+                if not _in_core(MODULES[target]):
+                    found.add((rel, target))
+            elif m.split(".")[0] in IO:
+                found.add((rel, m))
+    assert found - KNOWN == set(), sorted(found - KNOWN)
+    assert KNOWN - found == set(), f"gone, strike from KNOWN: {sorted(KNOWN - found)}"
+
+
+def test_the_rules_catch_what_they_name(tmp_path):
+    """The checks themselves: a cycle is found, an I/O import in the core is found."""
+    assert _cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
+    f = tmp_path / "m.py"
+    f.write_text("def f():\n    import asyncio\n    from offboard.fly import fly\n")
+    assert {"asyncio", "offboard.fly"} <= _imports(f)
