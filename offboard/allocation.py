@@ -46,7 +46,6 @@ Sender (app) and receiver (vehicle) both use Normalizer, so this scale is one so
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
@@ -181,19 +180,6 @@ def px4_torque_scale(airframe: Airframe) -> np.ndarray:
     d, c, f = float(airframe.arm_length), float(airframe.yaw_coefficient), float(
         airframe.rotor_max_thrust)
     return np.array([2.0 * math.sqrt(2.0) * d * f, 2.0 * math.sqrt(2.0) * d * f, 4.0 * c * f])
-
-
-@dataclass(frozen=True)
-class ActuatorControls:
-    """Normalised MAVLink actuator controls: roll, pitch, yaw in [-1, 1]; thrust in [0, 1]."""
-
-    roll: float
-    pitch: float
-    yaw: float
-    thrust: float
-
-    def as_array(self) -> np.ndarray:
-        return np.array([self.roll, self.pitch, self.yaw, self.thrust])
 
 
 class Normalizer:

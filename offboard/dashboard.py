@@ -14,6 +14,8 @@ import math
 import multiprocessing as mp
 import time
 
+from offboard.rotation import wrap_angle
+
 
 class Dashboard:
     """Context manager; update()/event() are cheap and never raise."""
@@ -107,7 +109,7 @@ def _render(title: str, st: dict | None, events: list):
         for i, ax in enumerate("xyz"):
             tab.add_row(f"{ax} (m)", f"{pos[i]:8.3f}", f"{ref[i]:8.3f}",
                         f"{pos[i] - ref[i]:+8.3f}", _fmt(rm[i]))
-        epsi = (st["psi"] - st["psir"] + math.pi) % (2 * math.pi) - math.pi
+        epsi = wrap_angle(st["psi"] - st["psir"])
         tab.add_row("psi (rad)", f"{st['psi']:8.3f}", f"{st['psir']:8.3f}", f"{epsi:+8.3f}",
                     _fmt(rm[3]))
         tot = sum(rm) if st.get("rmse") else math.nan

@@ -15,18 +15,14 @@ the step instant.
 
 from __future__ import annotations
 
-import math
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
 
+from offboard.rotation import wrap_angles
+
 AXES = ("x", "y", "z", "psi")
-
-
-def wrap_pi(a) -> np.ndarray:
-    """Angles wrapped to [-pi, pi)."""
-    return (np.asarray(a, dtype=float) + math.pi) % (2.0 * math.pi) - math.pi
 
 
 def _arrays(data) -> dict[str, np.ndarray]:
@@ -57,7 +53,7 @@ def errors(data, t0: float | None = None, t1: float | None = None) -> dict[str, 
         "x": np.asarray(d["x"], float)[m] - np.asarray(d["xr"], float)[m],
         "y": np.asarray(d["y"], float)[m] - np.asarray(d["yr"], float)[m],
         "z": np.asarray(d["z"], float)[m] - np.asarray(d["zr"], float)[m],
-        "psi": wrap_pi(np.asarray(d["psir"], float)[m] - np.asarray(d["psi"], float)[m]),
+        "psi": wrap_angles(np.asarray(d["psir"], float)[m] - np.asarray(d["psi"], float)[m]),
     }
 
 

@@ -186,8 +186,3 @@ def body_rates_from_euler_rates(euler, euler_rate) -> np.ndarray:
 def euler_rates_from_body_rates(euler, omega) -> np.ndarray:
     """Theta_2 = Psi omega, rad/s."""
     return np.array(euler_rates(float(euler[0]), float(euler[1]), *map(float, omega)))
-
-
-def wrap_angle(a: float) -> float:
-    """Wrap an angle to [-pi, pi) rad (for yaw errors and yaw innovations)."""
-    return (a + math.pi) % (2.0 * math.pi) - math.pi

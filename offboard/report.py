@@ -14,6 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
+from offboard.rotation import wrap_angles
+
 #: Table 2 of the paper (hardware flight, hold/circle/hold), RMSe per axis and total.
 PAPER_TABLE2 = {
     "ehgo-rls-di": {"x": 0.1664, "y": 0.1497, "z": 0.1399, "psi": 0.0215, "total": 0.4776},
@@ -126,7 +128,7 @@ def plot_flight(data: dict, path: str | Path, title: str = "") -> Path:
     a = ax[0, 1]
     for k, c in (("x", "C0"), ("y", "C1"), ("z", "C2")):
         a.plot(t, data[k][sel] - data[k + "r"][sel], c, lw=0.9, label=f"e_{k}")
-    epsi = (data["psi"][sel] - data["psir"][sel] + np.pi) % (2 * np.pi) - np.pi
+    epsi = wrap_angles(data["psi"][sel] - data["psir"][sel])
     a.plot(t, epsi, "C3", lw=0.9, label="e_psi [rad]")
     a.set_ylabel("error [m, rad]")
     a.legend(fontsize=8, ncol=4)

@@ -40,6 +40,7 @@ import numpy as np
 
 from offboard.authority import End, Phase, Start, Takeover, TakeoverKind
 from offboard.link.probe import LinkProbe
+from offboard.rotation import wrap_angle
 from offboard.safety import (
     SafetyLimits,
     SafetyMonitor,
@@ -605,7 +606,7 @@ class ControlLoop:
         cmd = cmd or _NO_COMMAND
         sp = _NO_SETPOINT if sp is None else sp
         e = np.array([*(meas.position - ref.position),
-                      (meas.euler[2] - ref.yaw + math.pi) % (2 * math.pi) - math.pi])
+                      wrap_angle(meas.euler[2] - ref.yaw)])
         if tracking and np.all(np.isfinite(e)):
             self.sq_err += e * e
             self.n_err += 1

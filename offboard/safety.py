@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from offboard.config import CONFIG_DIR, Section, resolve
-from offboard.model import wrap_angle
+from offboard.rotation import wrap_angle
 from offboard.types import Command, Measurement
 
 APP_DIR = CONFIG_DIR / "app"

@@ -52,7 +52,7 @@ import numpy as np
 
 from offboard.airframe import Airframe
 from offboard.allocation import Mixer, Normalizer
-from offboard.control.cascade import quat_to_euler
+from offboard.rotation import euler_from_quat
 from offboard.types import Measurement, Reference
 
 #: the controllers a shadow can run: those whose observer takes the applied input
@@ -171,7 +171,7 @@ class Px4Outputs:
             thrust = float(f["thrust"])
         except (KeyError, TypeError, ValueError):
             return
-        att = tuple(float(v) for v in quat_to_euler(q)) if np.linalg.norm(q) > 0.5 else _NAN3
+        att = tuple(float(v) for v in euler_from_quat(q)) if np.linalg.norm(q) > 0.5 else _NAN3
         self.target = _Stamped((thrust, att, rates), time.perf_counter())
         self.counts["target"] += 1
 

@@ -46,6 +46,7 @@ import numpy as np
 
 from offboard.log import FIXED_COLUMNS, FlightLog
 from offboard.metrics import rmse as paper_rmse
+from offboard.rotation import wrap_angle
 
 #: columns of SimResult.arrays beyond the flight-log ones: the plant's truth
 TRUTH_COLUMNS = ("x_true", "y_true", "z_true", "phi_true", "theta_true", "psi_true",
@@ -335,8 +336,7 @@ def simulate(controller, mission, airframe=None, env=None, t_end: float | None =
     if scenario is not None:
         init["position"] = np.asarray(init["position"], dtype=float) + scenario.position_offset
         e0 = np.asarray(init["euler"], dtype=float).copy()
-        e0[2] = (e0[2] + math.radians(scenario.heading_error_deg) + math.pi) % (2 * math.pi) \
-            - math.pi
+        e0[2] = wrap_angle(e0[2] + math.radians(scenario.heading_error_deg))
         init["euler"] = e0
         delay = int(scenario.delay_periods)
     plant = Plant(airframe, env, rng_seed=seed, position=init["position"],

@@ -50,6 +50,7 @@ import numpy as np
 
 from offboard.log import read_log
 from offboard.metrics import AXES, rmse
+from offboard.rotation import wrap_angles
 
 EARTH_RADIUS = 6371000.0  # m, the radius PX4's map projection uses
 LPOS = "vehicle_local_position"
@@ -179,7 +180,7 @@ def gt_yaw(ulog, t: np.ndarray) -> np.ndarray:
     psi = np.unwrap(np.arctan2(2 * (q0 * q3 + q1 * q2), 1 - 2 * (q2 * q2 + q3 * q3)))
     out = np.interp(t, a["t_sample"], psi)
     out[(t < a["t_sample"][0]) | (t > a["t_sample"][-1])] = np.nan
-    return (out + math.pi) % (2 * math.pi) - math.pi
+    return wrap_angles(out)
 
 
 def alignment(log: dict[str, np.ndarray], ulog, max_lag: float = 0.02, rows=None) -> dict:

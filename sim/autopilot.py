@@ -79,10 +79,9 @@ from offboard.control.cascade import (
     PositionController,
     RateController,
     gains_from_params,
-    quat_normalize,
-    quat_to_euler,
     thrust_to_attitude,
 )
+from offboard.rotation import euler_from_quat, quat_normalize
 from sim.battery import BatteryReading, BatteryWarning, SimBattery
 from sim.streams import HOME_ALT
 
@@ -381,7 +380,7 @@ class Autopilot:
         if self._state is not None:
             self.home = self._state.position.copy()
             self._hold_pos = self._state.position.copy()
-            self._hold_yaw = float(quat_to_euler(self._state.quaternion)[2])
+            self._hold_yaw = float(euler_from_quat(self._state.quaternion)[2])
         self._reset_loops()
         self._text(INFO, "Armed by external command")
         return CommandResult.ACCEPTED
@@ -533,7 +532,7 @@ class Autopilot:
         if first:
             self.landed = bool(state.on_ground)
             self._hold_pos = state.position.copy()
-            self._hold_yaw = float(quat_to_euler(state.quaternion)[2])
+            self._hold_yaw = float(euler_from_quat(state.quaternion)[2])
         if now - self._gains_checked >= 0.1 or now < self._gains_checked:
             self._gains_checked = now  # PARAM_SET takes effect within 0.1 s
             self._build_loops()
@@ -581,18 +580,18 @@ class Autopilot:
         st = self._state
         if st is not None:
             if mode == "AUTO.TAKEOFF":
-                self._hold_yaw = float(quat_to_euler(st.quaternion)[2])  # climb on the heading
+                self._hold_yaw = float(euler_from_quat(st.quaternion)[2])  # climb on the heading
             elif mode in ("POSCTL", "ALTCTL", "AUTO.LOITER", "AUTO.LAND"):
                 self._hold_pos = st.position.copy()
                 if mode == "AUTO.LOITER" and self.mode == "AUTO.TAKEOFF" and (
                         self._tko_target is not None):
                     self._hold_pos = self._tko_target.copy()  # loiter at the takeoff point
-                self._hold_yaw = float(quat_to_euler(st.quaternion)[2])
+                self._hold_yaw = float(euler_from_quat(st.quaternion)[2])
         if mode == "OFFBOARD" and self.mode != "OFFBOARD":
             self._sp_yaw = None
             if st is not None:  # only flown with ignore_offboard_setpoints
                 self._hold_pos = st.position.copy()
-                self._hold_yaw = float(quat_to_euler(st.quaternion)[2])
+                self._hold_yaw = float(euler_from_quat(st.quaternion)[2])
         if mode in MANUAL_MODES:
             self._man_hold_xy = None
             self._man_hold_z = None
@@ -773,7 +772,7 @@ class Autopilot:
         self._rtl_alt = self.rtl_altitude(dist, alt_now)
         self._rtl_phase = RtlPhase.CLIMB
         self._rtl_sp = st.position.copy()
-        self._hold_yaw = float(quat_to_euler(st.quaternion)[2])
+        self._hold_yaw = float(euler_from_quat(st.quaternion)[2])
         amsl = HOME_ALT - float(home[2]) + self._rtl_alt
         self._text(INFO, f"RTL: start return at {int(amsl)} m ({int(self._rtl_alt)} m above "
                          "destination)")
@@ -866,7 +865,7 @@ class Autopilot:
     def _control(self, dt: float, st: VehicleState) -> tuple[float, np.ndarray]:
         """Thrust N and torque N m for the current mode."""
         q = quat_normalize(st.quaternion)
-        yaw = float(quat_to_euler(q)[2])
+        yaw = float(euler_from_quat(q)[2])
         mode = self.mode
         if mode == "OFFBOARD" and self.ignore_offboard_setpoints:
             return self._position(dt, st, q, self._hold_pos, None, self._hold_yaw)

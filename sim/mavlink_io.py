@@ -270,10 +270,6 @@ class RawClient:
         self.sock.sendto(msg.pack(self.mav), self.peer)
         self.mav.seq = (self.mav.seq + 1) % 256
 
-    def send_raw(self, data: bytes) -> None:
-        if self.peer is not None:
-            self.sock.sendto(data, self.peer)
-
     def command(self, cmd: int, *params: float, target: int = 1, timeout: float = 3.0):
         """COMMAND_LONG, returns the COMMAND_ACK (or None on timeout)."""
         p = list(params) + [0.0] * (7 - len(params))

@@ -50,6 +50,7 @@ import math
 import numpy as np
 
 from offboard.airframe import Airframe
+from offboard.rotation import dcm_from_quat, euler_from_quat, quat_from_euler
 from offboard.types import Measurement
 from sim.environment import Environment
 from sim.wind import WindField
@@ -258,39 +259,6 @@ def _step(x, u, prm, sigs, wind, h, n, on_ground, work):
     return on_ground
 
 
-def quat_from_euler(phi: float, theta: float, psi: float) -> np.ndarray:
-    """ZYX Euler angles (rad) -> unit quaternion (w, x, y, z), body FRD -> world NED."""
-    cr, sr = math.cos(phi / 2), math.sin(phi / 2)
-    cp, sp = math.cos(theta / 2), math.sin(theta / 2)
-    cy, sy = math.cos(psi / 2), math.sin(psi / 2)
-    return np.array([
-        cr * cp * cy + sr * sp * sy,
-        sr * cp * cy - cr * sp * sy,
-        cr * sp * cy + sr * cp * sy,
-        cr * cp * sy - sr * sp * cy,
-    ])
-
-
-def rotation_from_quat(q) -> np.ndarray:
-    """Rotation matrix (3, 3) body -> NED of a unit quaternion (w, x, y, z)."""
-    w, x, y, z = (float(v) for v in q)
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-    ])
-
-
-def euler_from_quat(q) -> np.ndarray:
-    """(phi, theta, psi) ZYX, rad, of a unit quaternion (w, x, y, z)."""
-    w, x, y, z = q.tolist() if isinstance(q, np.ndarray) else (float(v) for v in q)
-    phi = math.atan2(2 * (y * z + w * x), 1 - 2 * (x * x + y * y))
-    s = max(-1.0, min(1.0, 2 * (w * y - x * z)))
-    theta = math.asin(s)
-    psi = math.atan2(2 * (x * y + w * z), 1 - 2 * (y * y + z * z))
-    return np.array([phi, theta, psi])
-
-
 class Plant:
     """The simulated quadrotor. Time is owned by the caller: step(t, dt, ...) advances from t.
 
@@ -357,7 +325,7 @@ class Plant:
         """A state vector (17,) from physical quantities (euler ZYX rad, rates FRD rad/s)."""
         x = np.zeros(NX)
         x[P], x[V] = position, velocity
-        x[Q] = quat_from_euler(*np.asarray(euler, dtype=float))
+        x[Q] = quat_from_euler(euler)
         x[W], x[F] = body_rates, rotor_thrust
         return x
 
@@ -415,7 +383,7 @@ class Plant:
 
     @property
     def rotation(self) -> np.ndarray:
-        return rotation_from_quat(self.x[Q])
+        return dcm_from_quat(self.x[Q])
 
     def applied_wrench(self, thrust: float = 0.0, torque=(0.0, 0.0, 0.0)) -> tuple[float,
                                                                               np.ndarray]:
@@ -538,6 +506,3 @@ class Plant:
         m.position, m.euler, m.velocity, m.body_rates = pos, eul, vel, rates
         return m
 
-    def wind_velocity(self, t: float | None = None) -> np.ndarray:
-        """Wind (air velocity) at t, NED m/s."""
-        return self.wind(self.t if t is None else t)

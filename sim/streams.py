@@ -14,8 +14,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
+from offboard.rotation import dcm_from_quat
 from sim.battery import BatteryReading, BatteryWarning
-from sim.plant import rotation_from_quat
 
 M = mavlink
 
@@ -154,7 +154,7 @@ def b_local_position_ned(s: Snapshot) -> M.MAVLink_message:
 def b_odometry(s: Snapshot) -> M.MAVLink_message:
     # PX4: pose in MAV_FRAME_LOCAL_NED, velocity in the body frame (MAV_FRAME_BODY_FRD)
     w, x, y, z = map(float, s.quaternion)
-    Rt = rotation_from_quat(s.quaternion).T
+    Rt = dcm_from_quat(s.quaternion).T
     vb = Rt @ s.velocity
     r = s.body_rates
     cov = [NAN] + [0.0] * 20

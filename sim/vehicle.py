@@ -38,11 +38,11 @@ import numpy as np
 from pymavlink.dialects.v20 import common as M
 
 from offboard.airframe import Airframe, load_airframe
+from offboard.rotation import dcm_from_quat, quat_from_euler
 from sim import streams
 from sim.command_log import ReceivedCommand
 from sim.mavlink_io import Link, PortInUse
 from sim.params import ParamError, load_params
-from sim.plant import rotation_from_quat
 
 __all__ = ["VehicleOptions", "Endpoints", "Vehicle", "start_vehicle", "run_vehicle",
            "spawn_vehicle", "free_udp_port", "PortInUse"]
@@ -193,14 +193,6 @@ class TimingStats:
     wall_end: float = 0.0
 
 
-def _quat_from_euler(e: np.ndarray) -> np.ndarray:
-    cr, sr = math.cos(e[0] / 2), math.sin(e[0] / 2)
-    cp, sp = math.cos(e[1] / 2), math.sin(e[1] / 2)
-    cy, sy = math.cos(e[2] / 2), math.sin(e[2] / 2)
-    return np.array([cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
-                     cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy])
-
-
 def _warm_up(plant_mod, airframe, env) -> None:
     """Step a throwaway plant once so a JIT-compiled plant (numba) compiles before the clock
     starts instead of making the first real-time step ~0.4 s late."""
@@ -334,7 +326,7 @@ class Vehicle:
     def _vehicle_state(self, meas):
         pos, vel, q, w, on_ground = self._truth()
         VS = self._ap_mod.VehicleState
-        mq = _quat_from_euler(meas.euler)
+        mq = quat_from_euler(meas.euler)
         mvel = vel if meas.velocity is None else meas.velocity
         mw = w if meas.body_rates is None else meas.body_rates
         return VS(position=meas.position.copy(), velocity=np.asarray(mvel, float).copy(),
@@ -360,7 +352,7 @@ class Vehicle:
 
     def snapshot(self) -> streams.Snapshot:
         meas = self._meas
-        q = _quat_from_euler(meas.euler)
+        q = quat_from_euler(meas.euler)
         pos, vel, _, w, _ = self._truth()
         mvel = vel if meas.velocity is None else meas.velocity
         mw = w if meas.body_rates is None else meas.body_rates
@@ -403,7 +395,7 @@ class Vehicle:
         # specific force in body axes for HIGHRES_IMU: R^T (a - g)
         a = (vel - self._prev_vel) / self.dt
         self._prev_vel = vel.copy()
-        R = rotation_from_quat(q)
+        R = dcm_from_quat(q)
         self._accel = R.T @ (a - np.array([0.0, 0.0, self.airframe.g]))
         if on_ground:
             self._accel = R.T @ np.array([0.0, 0.0, -self.airframe.g])

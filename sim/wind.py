@@ -192,6 +192,3 @@ class WindField:
         self._ensure(n)
         return np.arange(n) * self.sample_dt, self._buf[:n].copy()
 
-    def gust_series(self, t: np.ndarray) -> np.ndarray:
-        """Gusts at many times, (n, 3) NED m/s (for plots and statistics)."""
-        return np.array([self.gust(float(x)) for x in t])

@@ -23,88 +23,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from offboard.rotation import quat_from_dcm_elements
+
 # --------------------------------------------------------------------------------------------
-# Quaternion / rotation helpers (w, x, y, z), body -> NED.
-
-
-def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton product a * b."""
-    aw, ax, ay, az = a
-    bw, bx, by, bz = b
-    return np.array([
-        aw * bw - ax * bx - ay * by - az * bz,
-        aw * bx + ax * bw + ay * bz - az * by,
-        aw * by - ax * bz + ay * bw + az * bx,
-        aw * bz + ax * by - ay * bx + az * bw,
-    ])
+# Vector helpers (rotations: offboard.rotation)
 
 
 def cross(a, b) -> np.ndarray:
     """3-vector cross product (np.cross is ~10x slower on tiny arrays)."""
     return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
                      a[0] * b[1] - a[1] * b[0]])
-
-
-def quat_conj(q: np.ndarray) -> np.ndarray:
-    return np.array([q[0], -q[1], -q[2], -q[3]])
-
-
-def quat_normalize(q: np.ndarray) -> np.ndarray:
-    q = np.asarray(q, dtype=float)
-    return q / np.linalg.norm(q)
-
-
-def quat_to_dcm(q: np.ndarray) -> np.ndarray:
-    """Rotation matrix R (body -> NED) of a unit quaternion."""
-    w, x, y, z = q
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-    ])
-
-
-def dcm_to_quat(R: np.ndarray) -> np.ndarray:
-    """Unit quaternion (w >= 0) of a rotation matrix (Shepperd's method, robust near 180 deg)."""
-    return _dcm_to_quat(*np.asarray(R, dtype=float).reshape(9).tolist())
-
-
-def euler_to_quat(euler: np.ndarray) -> np.ndarray:
-    """ZYX Euler (phi, theta, psi), rad -> quaternion (w, x, y, z)."""
-    phi, theta, psi = (0.5 * float(a) for a in euler)
-    cr, sr = math.cos(phi), math.sin(phi)
-    cp, sp = math.cos(theta), math.sin(theta)
-    cy, sy = math.cos(psi), math.sin(psi)
-    return np.array([
-        cr * cp * cy + sr * sp * sy,
-        sr * cp * cy - cr * sp * sy,
-        cr * sp * cy + sr * cp * sy,
-        cr * cp * sy - sr * sp * cy,
-    ])
-
-
-def quat_to_euler(q: np.ndarray) -> np.ndarray:
-    """Quaternion -> ZYX Euler (phi, theta, psi), rad."""
-    w, x, y, z = q
-    phi = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    theta = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
-    psi = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-    return np.array([phi, theta, psi])
-
-
-def _shortest_rotation(v1: np.ndarray, v2: np.ndarray) -> np.ndarray:
-    """Quaternion of the smallest rotation taking unit vector v1 onto v2."""
-    cr = cross(v1, v2)
-    dt = float(np.dot(v1, v2))
-    if dt < -1.0 + 1e-7:
-        # opposite vectors: rotate pi about any axis orthogonal to v1
-        axis = cross(v1, [1.0, 0.0, 0.0])
-        if np.linalg.norm(axis) < 1e-6:
-            axis = cross(v1, [0.0, 1.0, 0.0])
-        axis /= np.linalg.norm(axis)
-        return np.array([0.0, *axis])
-    q = np.array([1.0 + dt, *cr])
-    return q / np.linalg.norm(q)
 
 
 def _lowpass_alpha(dt: float, cutoff_hz: float) -> float:
@@ -306,11 +234,6 @@ def _limit_tilt(x: float, y: float, z: float, tilt_max: float) -> tuple[float, f
     return x * s, y * s, math.cos(tilt_max)
 
 
-def limit_tilt(body_z: np.ndarray, tilt_max: float) -> np.ndarray:
-    """Rotate unit vector body_z towards world z (0, 0, 1) until its tilt is <= tilt_max rad."""
-    return np.array(_limit_tilt(*_f3(body_z), tilt_max))
-
-
 def thrust_to_attitude(thrust_ned: np.ndarray, yaw: float) -> tuple[np.ndarray, float]:
     """Normalised NED thrust vector + yaw setpoint (rad) -> (attitude quaternion, collective).
 
@@ -334,27 +257,7 @@ def thrust_to_attitude(thrust_ned: np.ndarray, yaw: float) -> tuple[np.ndarray, 
     xx, xy, xz = xx / n, xy / n, xz / n
     yx, yy, yz = zy * xz - zz * xy, zz * xx - zx * xz, zx * xy - zy * xx  # body_z x body_x
     # R = [body_x body_y body_z] as columns
-    return _dcm_to_quat(xx, yx, zx, xy, yy, zy, xz, yz, zz), collective
-
-
-def _dcm_to_quat(r00, r01, r02, r10, r11, r12, r20, r21, r22) -> np.ndarray:
-    """Unit quaternion (w >= 0) of a rotation matrix given row by row (Shepperd's method)."""
-    tr = r00 + r11 + r22
-    if tr > 0:
-        s = 2.0 * math.sqrt(tr + 1.0)
-        q = (0.25 * s, (r21 - r12) / s, (r02 - r20) / s, (r10 - r01) / s)
-    elif r00 > r11 and r00 > r22:
-        s = 2.0 * math.sqrt(1.0 + r00 - r11 - r22)
-        q = ((r21 - r12) / s, 0.25 * s, (r01 + r10) / s, (r02 + r20) / s)
-    elif r11 > r22:
-        s = 2.0 * math.sqrt(1.0 + r11 - r00 - r22)
-        q = ((r02 - r20) / s, (r01 + r10) / s, 0.25 * s, (r12 + r21) / s)
-    else:
-        s = 2.0 * math.sqrt(1.0 + r22 - r00 - r11)
-        q = ((r10 - r01) / s, (r02 + r20) / s, (r12 + r21) / s, 0.25 * s)
-    n = math.sqrt(q[0] ** 2 + q[1] ** 2 + q[2] ** 2 + q[3] ** 2)
-    sign = -1.0 if q[0] < 0 else 1.0
-    return np.array([sign * q[0] / n, sign * q[1] / n, sign * q[2] / n, sign * q[3] / n])
+    return quat_from_dcm_elements(xx, yx, zx, xy, yy, zy, xz, yz, zz), collective
 
 
 # --------------------------------------------------------------------------------------------

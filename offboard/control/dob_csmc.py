@@ -59,7 +59,7 @@ from offboard.config import CONFIG_DIR, Section, resolve
 from offboard.control.ehgo import THETA_GUARD
 from offboard.control.timing import sample_interval
 from offboard.control.translational import invert
-from offboard.model import wrap_angle
+from offboard.rotation import wrap_angle
 from offboard.types import Command, Measurement, Reference
 
 CONTROLLERS_DIR = CONFIG_DIR / "controllers"

@@ -39,12 +39,11 @@ from offboard.control.cascade import (
     AttitudeController,
     PositionController,
     RateController,
-    euler_to_quat,
     gains_from_params,
-    quat_to_euler,
     thrust_to_attitude,
 )
 from offboard.control.timing import MAX_STEP_PERIODS, sample_interval
+from offboard.rotation import euler_from_quat, quat_from_euler, wrap_angle
 from offboard.types import Command, Measurement, Reference
 
 CONTROLLERS_DIR = CONFIG_DIR / "controllers"
@@ -192,7 +191,7 @@ class PidController:
             rates = self._rates if self._rates is not None else np.zeros(3)
         else:
             d = meas.euler - prev.euler
-            d[2] = (d[2] + math.pi) % (2 * math.pi) - math.pi  # psi wraps at +-pi
+            d[2] = wrap_angle(d[2])  # psi wraps at +-pi
             phi, theta = meas.euler[0], meas.euler[1]
             dphi, dtheta, dpsi = d / h
             raw = np.array([
@@ -212,7 +211,7 @@ class PidController:
         dt = sample_interval(meas.t, None if self._prev is meas else self._prev.t, self.dt,
                              MAX_STEP_PERIODS * self.dt)
         self._prev = meas
-        q = euler_to_quat(meas.euler)
+        q = quat_from_euler(meas.euler)
         thr = self.pos.update(dt, meas.position, vel, ref.position, ref.velocity,
                               ref.acceleration)
         q_sp, collective = thrust_to_attitude(thr, ref.yaw)
@@ -222,7 +221,7 @@ class PidController:
         # actuator saturation (as the vehicle's mixer would clip) freezes the rate integrators
         _, tau_out = self.mixer.saturate_wrench(thrust, torque)
         self._sat = (tau_out + 1e-9 < torque, tau_out - 1e-9 > torque)
-        att = quat_to_euler(q_sp)
+        att = euler_from_quat(q_sp)
         att[2] = ref.yaw
         return Command(
             thrust=thrust,

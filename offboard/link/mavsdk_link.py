@@ -117,33 +117,6 @@ class Latest:
         return (time.perf_counter() if now is None else now) - self.sample.t_arrival
 
 
-class NewSampleWaiter:
-    """Wakes the control loop when a stream delivers a new sample (no queue, no backlog)."""
-
-    def __init__(self, loop: asyncio.AbstractEventLoop) -> None:
-        self.loop = loop
-        self._fut: asyncio.Future | None = None
-        self.pending: set[str] = set()
-
-    def notify(self, name: str) -> None:  # on the loop thread
-        self.pending.add(name)
-        if self._fut is not None and not self._fut.done():
-            self._fut.set_result(True)
-
-    async def wait(self, timeout: float) -> bool:
-        """Wait until some stream delivered a sample (True) or timeout seconds (False)."""
-        if self.pending:
-            return True
-        fut = self.loop.create_future()
-        self._fut = fut
-        handle = self.loop.call_later(timeout, lambda: fut.done() or fut.set_result(False))
-        try:
-            return await fut
-        finally:
-            handle.cancel()
-            self._fut = None
-
-
 @dataclass
 class Attitude:
     """Euler attitude from ATTITUDE: t vehicle time s (time_boot), euler (phi, theta, psi) rad."""

@@ -17,6 +17,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from offboard.rotation import wrap_angle
+
 Vec3 = tuple[float, float, float]
 ZERO: Vec3 = (0.0, 0.0, 0.0)
 
@@ -34,11 +36,6 @@ class Sample:
     yaw_rate: float = 0.0
     yaw_accel: float = 0.0
     excitation: tuple[float, float, float, float] | None = None
-
-
-def wrap_pi(a: float) -> float:
-    """Angle wrapped to [-pi, pi)."""
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
 # ----------------------------------------------------------------------------------------------
@@ -396,6 +393,6 @@ def mismatch(prev: Sample, nxt: Sample) -> tuple[Vec3, Vec3, Vec3, tuple[float, 
     d = tuple(tuple(a - b for a, b in zip(pa, pb, strict=True)) for pa, pb in
               ((prev.position, nxt.position), (prev.velocity, nxt.velocity),
                (prev.acceleration, nxt.acceleration)))
-    dy = (wrap_pi(prev.yaw - nxt.yaw), prev.yaw_rate - nxt.yaw_rate,
+    dy = (wrap_angle(prev.yaw - nxt.yaw), prev.yaw_rate - nxt.yaw_rate,
           prev.yaw_accel - nxt.yaw_accel)
     return d[0], d[1], d[2], dy

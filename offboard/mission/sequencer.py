@@ -29,7 +29,8 @@ from typing import Protocol
 
 import numpy as np
 
-from offboard.mission.segments import ZERO, Blend, Sample, Segment, mismatch, wrap_pi
+from offboard.mission.segments import ZERO, Blend, Sample, Segment, mismatch
+from offboard.rotation import wrap_angle
 from offboard.types import Excitation, Reference
 
 BLEND_TOL = 1e-9  # a mismatch below this is numerical noise, not a join to blend
@@ -170,7 +171,7 @@ class Mission:
         e = smp.excitation
         return Reference(np.array((p[0] + o[0], p[1] + o[1], p[2] + o[2])),
                          np.array(smp.velocity), np.array(smp.acceleration),
-                         wrap_pi(smp.yaw), smp.yaw_rate, smp.yaw_accel,
+                         wrap_angle(smp.yaw), smp.yaw_rate, smp.yaw_accel,
                          None if e is None else Excitation((e[0], e[1], e[2]), e[3]))
 
     def sample(self, t: float) -> Sample:
@@ -181,7 +182,7 @@ class Mission:
         smp = self._sample_local(t)
         p, o = smp.position, self.origin
         return Sample((p[0] + o[0], p[1] + o[1], p[2] + o[2]), smp.velocity, smp.acceleration,
-                      wrap_pi(smp.yaw), smp.yaw_rate, smp.yaw_accel, smp.excitation)
+                      wrap_angle(smp.yaw), smp.yaw_rate, smp.yaw_accel, smp.excitation)
 
     def reference(self, t: float) -> Reference:
         """Reference at mission time t s (NED position m, velocity m/s, acceleration m/s^2,

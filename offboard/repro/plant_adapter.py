@@ -8,8 +8,9 @@ from __future__ import annotations
 import numpy as np
 
 from offboard import model
+from offboard.rotation import euler_from_quat
 from offboard.types import Measurement
-from sim.plant import NX, Plant, euler_from_quat
+from sim.plant import NX, Plant
 
 N_RIGID = 13  # position, velocity, quaternion, body rates
 

@@ -123,11 +123,6 @@ class WarmUp(WorkerPlugin):
         worker.offboard_warm_up_s = warm_up()
 
 
-def worker_warm_up_s(dask_worker=None) -> float:
-    """(client.run) seconds the warm-up took on this worker."""
-    return float(getattr(dask_worker, "offboard_warm_up_s", float("nan")))
-
-
 # ---------------------------------------------------------------------- table file
 def read_table(path: Path) -> list[dict]:
     """Rows of flights.csv as dicts of strings ([] if the file does not exist)."""

@@ -1,33 +1,24 @@
-"""The edit loop's flight (`pytest -m "not slow"` runs it): the app, through MAVSDK, flies a 4 s
-hold and a 1 m step on the bundled vehicle in lockstep, with the defaults a user gets
-(EHGO-RLS-DI, rates output, the auto start of `offboard demo`), then lands and disarms. About
-20 s; the full missions, both outputs and PX4 SITL are in the slow flights."""
+"""The edit loop's flight (`pytest -m "not slow"` runs it): the app, through MAVSDK, flies a 2 s
+hold, 2 m north and a 2 s hold (app_support.short_line_mission) on the bundled vehicle in
+lockstep, with the defaults a user gets (EHGO-RLS-DI, rates output, the auto start of
+`offboard demo`), then lands and disarms. About 20 s; the full missions, both outputs and PX4
+SITL are in the slow flights."""
 
 import math
 
 import numpy as np
 import pytest
-from app_support import assert_log_intact, fly_against, vehicle
+from app_support import assert_log_intact, fly_against, short_line_mission, vehicle
 
 from offboard.authority import End
 
 pytestmark = pytest.mark.timeout(120)
 
-MISSION = """name: quick
-frame: relative
-start_altitude: 1.5
-segments:
-  - {type: hold, duration: 2.0}
-  - {type: line, by: [1.0, 0.0, 0.0], speed: 1.0, accel: 1.0}
-  - {type: hold, duration: 2.0}
-"""
-
 
 def test_quick_lockstep_flight_through_mavsdk(tmp_path):
-    mission = tmp_path / "quick.yaml"
-    mission.write_text(MISSION)
+    mission = short_line_mission(tmp_path)
     with vehicle() as ep:
-        res = fly_against(ep, tmp_path, mission=str(mission), output="rates")
+        res = fly_against(ep, tmp_path, mission=str(mission))  # the default output: rates
         ap = ep.vehicle.autopilot
         landed = not ap.armed
         end_pos = ep.vehicle.plant.position
@@ -38,9 +29,9 @@ def test_quick_lockstep_flight_through_mavsdk(tmp_path):
     assert r["total"] < 0.06 and r["x"] < 0.06 and r["z"] < 0.01 and r["psi"] < 0.01, r
     d = assert_log_intact(res.log)
     tr = d["phase"] == "tracking"
-    # the mission ended 1 m north of where tracking began (mm-level at the end of the hold)
+    # the mission ended 2 m north of where tracking began (mm-level at the end of the hold)
     x0, xe = d["x"][tr][0], d["x"][tr][-1]
-    assert abs(xe - x0 - 1.0) < 0.05, (x0, xe)
+    assert abs(xe - x0 - 2.0) < 0.05, (x0, xe)
     assert np.all(np.isfinite(d["thrust"][tr]))
     # landed where the mission ended, on the ground (NED z 0 = home)
     assert math.hypot(end_pos[0] - xe, end_pos[1] - d["y"][tr][-1]) < 0.3, end_pos

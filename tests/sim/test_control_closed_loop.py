@@ -11,9 +11,10 @@ from scipy.integrate import solve_ivp
 from offboard.airframe import load_airframe
 from offboard.control import build_controller, load_gains
 from offboard.mission import load_mission
+from offboard.rotation import euler_from_quat
 from offboard.types import Measurement, Reference
 from sim.environment import load_environment
-from sim.plant import Plant, euler_from_quat
+from sim.plant import Plant
 
 
 def fly(controller, gains, airframe, env, mission, duration, start=(0.0, 0.0, -5.0),

@@ -12,6 +12,7 @@ from offboard import model
 from offboard.airframe import load_airframe
 from offboard.config import ConfigError
 from offboard.control.dob_csmc import DEFAULT_GAINS, build, load_gains
+from offboard.rotation import wrap_angle
 from offboard.types import Measurement, Reference
 
 HW = load_airframe("paper_hw")
@@ -89,7 +90,7 @@ def test_yaw_step_takes_the_short_way():
     ref = Reference([0.0, 0.0, -2.0], yaw=-3.0)
     ts, xs, _ = fly(HW, lambda t: ref, 4.0, start([0.0, 0.0, -2.0], (0, 0, 3.0)))
     assert xs[:, 8].max() > 3.0                  # moved up through pi
-    assert abs(model.wrap_angle(xs[-1, 8] + 3.0)) < 0.01
+    assert abs(wrap_angle(xs[-1, 8] + 3.0)) < 0.01
 
 
 def test_disturbance_observer_converges_to_constant():
@@ -245,7 +246,7 @@ def fly_plant(airframe, env, mission, duration, start, dt=0.004, seed=0):
         assert cmd.is_finite(), f"non-finite command at t = {t}"
         plant.step(t, dt, thrust=cmd.thrust, torque=cmd.torque)
         err.append([*(plant.position - ref.position),
-                    model.wrap_angle(float(plant.euler[2]) - ref.yaw)])
+                    wrap_angle(float(plant.euler[2]) - ref.yaw)])
     return np.array(err)
 
 

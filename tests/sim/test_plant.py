@@ -7,6 +7,7 @@ from scipy.integrate import solve_ivp
 from offboard.airframe import load_airframe
 from offboard.allocation import ROTOR_POSITIONS, ROTOR_SPIN
 from offboard.config import ConfigError
+from offboard.rotation import dcm_from_quat, euler_from_quat, quat_from_euler
 from sim.environment import (
     Environment,
     NoiseSpec,
@@ -14,7 +15,7 @@ from sim.environment import (
     paper_sigma_theta,
     paper_sigma_x,
 )
-from sim.plant import Plant, euler_from_quat, quat_from_euler, rotation_from_quat
+from sim.plant import Plant
 
 HW = load_airframe("paper_hw")
 SIM = load_airframe("paper_sim")
@@ -23,7 +24,7 @@ IDEAL = Environment()  # calm, wrench input, no ground
 
 def test_euler_quaternion_round_trip_and_rotation_matches_paper_R():
     phi, th, psi = 0.3, -0.4, 2.5
-    q = quat_from_euler(phi, th, psi)
+    q = quat_from_euler((phi, th, psi))
     assert np.allclose(euler_from_quat(q), [phi, th, psi])
     c, s = math.cos, math.sin
     # R as printed in Section 2 (ZYX, body -> world)
@@ -35,7 +36,7 @@ def test_euler_quaternion_round_trip_and_rotation_matches_paper_R():
         [-s(th), s(phi) * c(th), c(phi) * c(th)],
     ])
     # the paper's R has a typo in R12 (c theta instead of c phi); compare the rest exactly
-    Rq = rotation_from_quat(q)
+    Rq = dcm_from_quat(q)
     mask = np.ones((3, 3), bool)
     mask[0, 1] = False
     assert np.allclose(Rq[mask], R[mask])

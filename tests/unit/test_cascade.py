@@ -21,15 +21,17 @@ from offboard.control.cascade import (
     PositionGains,
     RateController,
     RateGains,
-    dcm_to_quat,
-    euler_to_quat,
     gains_from_params,
-    quat_mul,
-    quat_to_dcm,
-    quat_to_euler,
     thrust_to_attitude,
 )
 from offboard.control.pid import load_gains
+from offboard.rotation import (
+    dcm_from_quat,
+    euler_from_quat,
+    quat_from_dcm,
+    quat_from_euler,
+    quat_mul,
+)
 from offboard.types import Measurement, Reference
 from sim.environment import Environment
 from sim.plant import Plant
@@ -54,7 +56,7 @@ class Body:
         J = AF.inertia
         tau = np.asarray(torque, float) + np.asarray(dist_torque, float)
         for _ in range(n):
-            acc = np.array([0.0, 0.0, AF.g]) + quat_to_dcm(self.q) @ [0.0, 0.0, -thrust / AF.mass]
+            acc = np.array([0.0, 0.0, AF.g]) + dcm_from_quat(self.q) @ [0.0, 0.0, -thrust / AF.mass]
             self.w = self.w + h * (tau - np.cross(self.w, J * self.w)) / J
             self.v = self.v + h * acc
             self.p = self.p + h * self.v
@@ -74,23 +76,23 @@ def test_quaternion_euler_dcm_round_trip():
     rng = np.random.default_rng(3)
     for _ in range(50):
         e = rng.uniform([-1.4, -1.4, -3.1], [1.4, 1.4, 3.1])
-        q = euler_to_quat(e)
-        assert np.allclose(quat_to_euler(q), e, atol=1e-9)
-        assert np.allclose(dcm_to_quat(quat_to_dcm(q)) * np.sign(q[0]), q, atol=1e-9)
-        R = quat_to_dcm(q)
+        q = quat_from_euler(e)
+        assert np.allclose(euler_from_quat(q), e, atol=1e-9)
+        assert np.allclose(quat_from_dcm(dcm_from_quat(q)) * np.sign(q[0]), q, atol=1e-9)
+        R = dcm_from_quat(q)
         assert np.allclose(R @ R.T, np.eye(3), atol=1e-12)
 
 
 def test_thrust_to_attitude_hover_yaw_and_tilt():
     q, c = thrust_to_attitude(np.array([0.0, 0.0, -0.4]), 0.7)
     assert c == pytest.approx(0.4)
-    assert np.allclose(quat_to_euler(q), [0.0, 0.0, 0.7], atol=1e-12)
+    assert np.allclose(euler_from_quat(q), [0.0, 0.0, 0.7], atol=1e-12)
     # accelerate north: thrust tilts north, i.e. nose down (theta < 0 in FRD/NED)
     q, _ = thrust_to_attitude(np.array([0.1, 0.0, -0.4]), 0.0)
-    phi, theta, psi = quat_to_euler(q)
+    phi, theta, psi = euler_from_quat(q)
     assert theta == pytest.approx(-math.atan2(0.1, 0.4)) and abs(phi) < 1e-12
     # and body z is exactly opposite the thrust vector
-    assert np.allclose(quat_to_dcm(q)[:, 2], -np.array([0.1, 0, -0.4]) / math.hypot(0.1, 0.4))
+    assert np.allclose(dcm_from_quat(q)[:, 2], -np.array([0.1, 0, -0.4]) / math.hypot(0.1, 0.4))
 
 
 # ------------------------------------------------------------------------------- position
@@ -167,15 +169,15 @@ def test_attitude_loop_converges_tilt_first():
     rc = RateController(RateGains(), Normalizer(AF).torque_scale)
     b = Body()
     target = np.array([0.35, -0.2, 1.0])
-    q_sp = euler_to_quat(target)
+    q_sp = quat_from_euler(target)
     tilt_err_05 = yaw_err_05 = None
     for k in range(int(4.0 / DT)):
         tau = rc.update(DT, b.w, ac.update(b.q, q_sp))
         b.step(DT, AF.mass * AF.g, tau)
         if k == int(0.5 / DT):
-            e = quat_to_euler(b.q) - target
+            e = euler_from_quat(b.q) - target
             tilt_err_05, yaw_err_05 = np.abs(e[:2]).max(), abs(e[2])
-    assert np.allclose(quat_to_euler(b.q), target, atol=0.01)
+    assert np.allclose(euler_from_quat(b.q), target, atol=0.01)
     # yaw weight 0.4: roll/pitch converge before yaw does
     assert tilt_err_05 < 0.1 and yaw_err_05 > tilt_err_05
 
@@ -183,14 +185,14 @@ def test_attitude_loop_converges_tilt_first():
 def test_yaw_rate_feedforward_is_projected_into_body_axes():
     ac = AttitudeController(AttitudeGains())
     phi = 0.3
-    q = euler_to_quat([phi, 0.0, 0.4])
+    q = quat_from_euler([phi, 0.0, 0.4])
     rates = ac.update(q, q, yaw_rate_ff=0.5)  # no attitude error: only the feedforward
     assert np.allclose(rates, [0.0, 0.5 * math.sin(phi), 0.5 * math.cos(phi)], atol=1e-12)
 
 
 def test_rate_setpoints_are_limited():
     ac = AttitudeController(AttitudeGains())
-    rates = ac.update(np.array([1.0, 0, 0, 0]), euler_to_quat([3.0, 0.0, 0.0]))
+    rates = ac.update(np.array([1.0, 0, 0, 0]), quat_from_euler([3.0, 0.0, 0.0]))
     assert np.all(np.abs(rates) <= AttitudeGains().rate_max + 1e-12)
 
 

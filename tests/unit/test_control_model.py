@@ -8,6 +8,7 @@ import pytest
 from offboard import model
 from offboard.airframe import load_airframe
 from offboard.control.translational import desired_accel, invert
+from offboard.rotation import wrap_angle
 
 EUL = (0.3, -0.2, 1.1)
 RATES = (0.4, -0.7, 0.25)
@@ -80,5 +81,5 @@ def test_translational_guards():
 
 
 def test_wrap_angle():
-    assert math.isclose(model.wrap_angle(3 * math.pi / 2), -math.pi / 2)
-    assert math.isclose(model.wrap_angle(-0.1), -0.1)
+    assert math.isclose(wrap_angle(3 * math.pi / 2), -math.pi / 2)
+    assert math.isclose(wrap_angle(-0.1), -0.1)

@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from offboard.log import FIXED_COLUMNS, FlightLog, read_log, read_meta
-from offboard.metrics import improvement, rmse, step_response, wrap_pi
+from offboard.metrics import improvement, rmse, step_response
+from offboard.rotation import wrap_angles
 from offboard.types import Command, Measurement, Reference
 
 
@@ -108,7 +109,7 @@ def test_rmse_reads_a_log_path(tmp_path):
 
 
 def test_wrap_and_improvement():
-    assert wrap_pi(3 * math.pi / 2) == pytest.approx(-math.pi / 2)
+    assert wrap_angles(3 * math.pi / 2) == pytest.approx(-math.pi / 2)
     # the paper's Table 1: 3.1233 vs 3.7084 is 15.78 %
     assert improvement(3.1233, 3.7084) == pytest.approx(15.78, abs=0.01)
 
