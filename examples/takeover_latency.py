@@ -21,7 +21,7 @@ import time
 
 import offboard.link.mavsdk_link as ml
 from offboard.authority import Start
-from offboard.fly import FlyOptions, fly
+from offboard.flight import FlyOptions, fly
 from offboard.px4_sitl import px4_sitl
 from sim.pilot import Pilot
 

@@ -577,7 +577,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args) -> int:
-    from offboard.fly import new_run_dir
+    from offboard.flight import new_run_dir
     from offboard.mission import load_mission
     from offboard.vehicles import VEHICLES
 

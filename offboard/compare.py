@@ -14,9 +14,9 @@ import argparse
 import json
 
 from offboard.authority import Start
-from offboard.fly import CONTROLLERS, FlyOptions, new_run_dir, run_flight
+from offboard.flight import CONTROLLERS, FlyOptions, new_run_dir, run_flight
 from offboard.output import CONTROL_OUTPUTS
-from offboard.report import AXES, PAPER_TABLE2
+from offboard.results import AXES, PAPER_TABLE2
 from offboard.vehicles import VEHICLES
 
 

@@ -125,7 +125,7 @@ def profile(load: int = LOAD_DEFAULT, tlog: bool = True, out_dir: str | None = N
     busy processes beside it; returns the numbers (see the module docstring)."""
     import tempfile
 
-    from offboard.fly import FlyOptions, fly
+    from offboard.flight import FlyOptions, fly
     from offboard.log import read_log
     from sim.vehicle import spawn_vehicle
 

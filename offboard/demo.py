@@ -15,7 +15,7 @@ import json
 import sys
 
 from offboard.authority import Start
-from offboard.fly import FlyOptions, exit_code, new_run_dir, run_flight
+from offboard.flight import FlyOptions, exit_code, new_run_dir, run_flight
 from offboard.output import CONTROL_OUTPUTS
 
 DEMO_SEED = 7
@@ -48,8 +48,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args) -> int:
     from rich.console import Console
 
-    from offboard.fly import set_rt_priority, use_dashboard
-    from offboard.report import plot_flight, print_rmse_table, print_timing
+    from offboard.flight import set_rt_priority, use_dashboard
+    from offboard.results import plot_flight, print_rmse_table, print_timing
 
     con = Console(stderr=True)
     run_dir = new_run_dir(args.log_dir, tag="demo")

@@ -719,7 +719,7 @@ async def check_before_arming(link, url: str, airframe, output: str, start: Star
                               mission=None, log=None, config: PreflightConfig | None = None
                               ) -> PreflightReport:
     """The refusal `fly` needs before it arms (or waits for the pilot): budgeted_preflight(),
-    every row to log (a callable taking one line, e.g. offboard.fly.Events), and on any FAIL
+    every row to log (a callable taking one line, e.g. offboard.flight.Events), and on any FAIL
     (or a link that cannot carry the streams) the link closed and LinkError raised (one line:
     the CLI prints it, exit 2). mission: an offboard.mission Mission (its extent is checked
     against PX4's fence) or None."""

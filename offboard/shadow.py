@@ -37,7 +37,7 @@ PX4's side is logged as it comes: px4_thrust / px4_tau_* from the motors (NaN wi
 them), px4_thrust_sp, PX4's attitude setpoint (from the ATTITUDE_TARGET quaternion) and
 PX4's body-rate setpoint (vehicle_rates_setpoint, from mc_att_control).
 The shadow's rates setpoint is the one it would send with --output rates (the rate lookahead
-fitted from the autopilot's MC_*RATE_* as for a flight, offboard.fly).
+fitted from the autopilot's MC_*RATE_* as for a flight, offboard.flight).
 """
 
 from __future__ import annotations

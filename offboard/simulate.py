@@ -456,7 +456,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def _paper_values(controller: str, mission: str) -> dict | None:
     if mission.startswith("hold_circle_hold"):
-        from offboard.report import PAPER_TABLE2
+        from offboard.results import PAPER_TABLE2
 
         return PAPER_TABLE2.get(controller)
     if mission == "paper_sim" and isinstance(PAPER_TABLE1.get(controller), float):
@@ -531,7 +531,7 @@ def run(args) -> int:
     except OSError as e:
         raise UserError(f"--log: cannot write {args.log}: {e.strerror}") from None
     if args.plot:
-        from offboard.report import plot_flight
+        from offboard.results import plot_flight
 
         plot_flight(res.arrays, args.plot, title=f"{res.controller} / {res.mission} (offline)")
     if args.json:

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from offboard.authority import Start
-from offboard.fly import FlyOptions, fly
+from offboard.flight import FlyOptions, fly
 from offboard.log import read_log
 from sim.vehicle import VehicleOptions, start_vehicle
 

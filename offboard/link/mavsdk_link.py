@@ -580,7 +580,7 @@ class MavsdkLink:
 
     async def kill(self) -> None:
         """Force disarm (MAV_CMD_COMPONENT_ARM_DISARM, param2 21196): the motors stop at once,
-        in the air too. Only for a vehicle that is already down (offboard.fly)."""
+        in the air too. Only for a vehicle that is already down (offboard.flight)."""
         await self._act("kill (force disarm)", self.action.kill)
 
     async def takeoff(self, altitude: float) -> None:

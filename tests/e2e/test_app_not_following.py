@@ -161,7 +161,7 @@ def test_vehicle_whose_heading_runs_away_fails_safe(tmp_path):
 
 @pytest.mark.slow
 def test_px4_1_17_ignoring_actuator_fails_safe(tmp_path, monkeypatch):
-    import offboard.fly
+    import offboard.flight
     import offboard.preflight
 
     async def no_refusal(link, output):  # what the app did before the version check
@@ -170,7 +170,7 @@ def test_px4_1_17_ignoring_actuator_fails_safe(tmp_path, monkeypatch):
     async def no_preflight(*args, **kw):  # (its PX4 version row refuses the same way)
         return None
 
-    monkeypatch.setattr(offboard.fly, "_refuse_ignored_output", no_refusal)
+    monkeypatch.setattr(offboard.flight, "_refuse_ignored_output", no_refusal)
     monkeypatch.setattr(offboard.preflight, "check_before_arming", no_preflight)
     with vehicle(px4_version="1.17.0") as ep:
         res = fly_against(ep, tmp_path, mission="square", output="actuator")

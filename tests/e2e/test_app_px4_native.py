@@ -7,7 +7,7 @@ import pytest
 from app_support import assert_log_intact, fly_against, vehicle
 
 from offboard.config import ConfigError
-from offboard.fly import FlyOptions, prepare
+from offboard.flight import FlyOptions, prepare
 from offboard.simulate import simulate
 
 pytestmark = pytest.mark.timeout(120)

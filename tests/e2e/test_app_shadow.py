@@ -14,7 +14,7 @@ import pytest
 from app_support import assert_log_intact, fly_against, vehicle
 
 from offboard.config import ConfigError
-from offboard.fly import FlyOptions, prepare
+from offboard.flight import FlyOptions, prepare
 from offboard.shadow import AppliedSource, compare_log
 
 pytestmark = pytest.mark.timeout(240)
@@ -94,7 +94,7 @@ def test_shadow_flight_on_px4_sitl(px4, tmp_path):
                       start="auto", fc_log=False)
     import asyncio
 
-    from offboard.fly import fly
+    from offboard.flight import fly
 
     res = asyncio.run(fly(opts))
     assert res.end == "complete" and res.failsafe is None, res.failsafe

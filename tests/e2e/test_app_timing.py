@@ -15,7 +15,7 @@ import json
 import pytest
 
 from offboard.authority import Start
-from offboard.fly import FlyOptions, fly
+from offboard.flight import FlyOptions, fly
 from offboard.safety import APP_DIR, load_safety
 from sim.vehicle import spawn_vehicle
 

@@ -1,5 +1,5 @@
 """End-to-end flights through the link fault injector: the real bundled vehicle in its own
-process in real time (so delays are real), the real MAVSDK app (offboard.fly.fly), and
+process in real time (so delays are real), the real MAVSDK app (offboard.flight.fly), and
 sim/linkfault.py between them. No mocks. A short mission (2 m line) keeps each flight ~20 s."""
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from offboard.authority import Start
-from offboard.fly import Events, FlyOptions, fly
+from offboard.flight import Events, FlyOptions, fly
 from sim.linkfault import DirectionFaults, LinkFaultProxy, first_msgid
 from sim.vehicle import free_udp_port, spawn_vehicle
 from tests.app_support import assert_log_intact, short_line_mission, wait_until

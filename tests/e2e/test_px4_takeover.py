@@ -17,7 +17,7 @@ import pytest
 from app_support import assert_log_intact
 
 from offboard.authority import End, Start, TakeoverKind
-from offboard.fly import FlyOptions, fly
+from offboard.flight import FlyOptions, fly
 from offboard.px4_sitl import find_px4_sitl, load_sitl_params, px4_sitl
 from sim.command_log import AUTHORITY_COMMANDS, PILOT_SYSTEM, first, from_app, from_ulog
 from sim.pilot import Pilot

@@ -16,7 +16,7 @@ import time
 
 import pytest
 
-from offboard.fly import FlyOptions, fly
+from offboard.flight import FlyOptions, fly
 from offboard.px4_sitl import find_px4_sitl
 from sim.serial_bridge import px4_mavlink_on, serial_bridge
 from sim.vehicle import free_udp_port, spawn_vehicle

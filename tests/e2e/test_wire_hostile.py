@@ -1,5 +1,5 @@
 """Hostile telemetry from the wire, end to end: the bundled vehicle in its own process (real
-time), the real MAVSDK app (offboard.fly.fly), and between them the link fault injector with no
+time), the real MAVSDK app (offboard.flight.fly), and between them the link fault injector with no
 link faults but a rewriting downlink (sim/wire_hostile.py) or a second autopilot talking with
 the vehicle's system id. Each case ends in a clear failsafe, or is ignored with a logged
 reason, and the log is intact. The corruption starts 2 s after "OFFBOARD active"."""
@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from offboard.authority import Start
-from offboard.fly import Events, FlyOptions, fly
+from offboard.flight import Events, FlyOptions, fly
 from offboard.safety import SafetyLimits, SafetyMonitor
 from offboard.types import Measurement
 from sim.linkfault import LinkFaultProxy

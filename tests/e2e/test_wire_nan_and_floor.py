@@ -25,7 +25,7 @@ from app_support import (
 
 from offboard.authority import Start
 from offboard.config import CONFIG_DIR
-from offboard.fly import Events, FlyOptions, fly
+from offboard.flight import Events, FlyOptions, fly
 from sim.linkfault import LinkFaultProxy
 from sim.vehicle import free_udp_port, spawn_vehicle
 from sim.wire_hostile import WireRewriter

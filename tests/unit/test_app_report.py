@@ -8,7 +8,7 @@ import sys
 import pytest
 
 from offboard.log import FlightLog
-from offboard.report import PAPER_TABLE2, log_rmse, print_rmse_table
+from offboard.results import PAPER_TABLE2, log_rmse, print_rmse_table
 
 pytestmark = pytest.mark.timeout(60)
 

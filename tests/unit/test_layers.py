@@ -4,10 +4,14 @@ functions count: they hide the graph, they do not remove an edge):
 - no import cycle among the modules of offboard/ and sim/;
 - the library core (controllers, model, rotations, missions, airframe, mixer, metrics, config)
   imports no other part of the project and no I/O: no app (loop, link, safety, output, logs),
-  no command, no simulator, no MAVSDK / pymavlink / asyncio / sockets / processes / threads.
+  no command, no simulator, no MAVSDK / pymavlink / asyncio / sockets / processes / threads;
+- a command (a module of offboard.cli.COMMANDS) imports no other command: what two commands
+  share lives in a library module (demo and compare fly through offboard.flight and print
+  through offboard.results, not through `offboard fly` and `offboard report`).
 
-KNOWN lists where the tree still breaks the second rule, each with its reason; the test also
-fails when one of them is gone (then strike it here), so the list only shrinks."""
+KNOWN and KNOWN_COMMAND_IMPORTS list where the tree still breaks a rule, each with its reason;
+the test also fails when one of them is gone (then strike it here), so the lists only
+shrink."""
 
 from __future__ import annotations
 
@@ -28,6 +32,16 @@ KNOWN = {
     ("offboard/mission/cli.py", "offboard.cli"),
     # rmse() also takes a flight.csv path and reads it
     ("offboard/metrics.py", "offboard.log"),
+}
+
+
+#: (command, command it imports): modules that are a library and a command at once, to split
+KNOWN_COMMAND_IMPORTS = {
+    ("offboard.bench", "offboard.simulate"),  # simulate() is the offline closed loop
+    ("offboard.sweep.cli", "offboard.simulate"),
+    ("offboard.campaign", "offboard.px4_sitl"),  # px4_sitl() starts PX4 SITL
+    ("offboard.campaign", "sim.linkfault"),  # the fault proxy
+    ("offboard.tune", "offboard.sweep.cli"),  # the sweep runner's entry
 }
 
 
@@ -131,6 +145,21 @@ def test_the_core_imports_no_app_command_simulator_or_io():
                 found.add((rel, m))
     assert found - KNOWN == set(), sorted(found - KNOWN)
     assert KNOWN - found == set(), f"gone, strike from KNOWN: {sorted(KNOWN - found)}"
+
+
+def test_no_command_imports_another():
+    from offboard.cli import COMMANDS
+
+    commands = {module for module, _ in COMMANDS.values()}
+    found = set()
+    for name in commands:
+        for m in _imports(MODULES[name]):
+            target = _project(m)
+            if target in commands and target != name:
+                found.add((name, target))
+    assert found - KNOWN_COMMAND_IMPORTS == set(), sorted(found - KNOWN_COMMAND_IMPORTS)
+    assert KNOWN_COMMAND_IMPORTS - found == set(), \
+        f"gone, strike from KNOWN_COMMAND_IMPORTS: {sorted(KNOWN_COMMAND_IMPORTS - found)}"
 
 
 def test_the_rules_catch_what_they_name(tmp_path):
