@@ -26,7 +26,7 @@ PX4_GAINS = "px4_sih"
 
 
 @dataclass
-class Vehicle:
+class RunningVehicle:
     """A running vehicle: url to connect MAVSDK to, its airframe, where its logs go."""
 
     kind: str
@@ -94,7 +94,7 @@ def bundled_vehicle(sim_config: str, seed: int, airframe: str = "paper_hw",
 @contextlib.contextmanager
 def open_vehicle(kind: str, run_dir: str | Path, sim: str = "windy", seed: int = 7,
                  lockstep: bool = False, speed: float | None = None,
-                 airframe: str | None = None) -> Iterator[Vehicle]:
+                 airframe: str | None = None) -> Iterator[RunningVehicle]:
     """Start the vehicle, yield it, stop it (always). ConfigError for an unknown kind or a
     PX4 SITL that cannot be found or started (one line)."""
     run_dir = Path(run_dir)
@@ -102,7 +102,7 @@ def open_vehicle(kind: str, run_dir: str | Path, sim: str = "windy", seed: int =
     if kind == "bundled":
         af = airframe or "paper_hw"
         with bundled_vehicle(sim, seed, airframe=af, speed=speed, lockstep=lockstep) as ep:
-            yield Vehicle("bundled", ep.offboard_url, af, run_dir)
+            yield RunningVehicle("bundled", ep.offboard_url, af, run_dir)
         return
     if kind != "px4":
         raise ConfigError(f"--vehicle: expected one of {', '.join(VEHICLES)}, got {kind!r}")
@@ -112,7 +112,7 @@ def open_vehicle(kind: str, run_dir: str | Path, sim: str = "windy", seed: int =
     if launcher is None:
         raise ConfigError("--vehicle px4: no PX4 SITL found; set PX4_SITL to a PX4-Autopilot "
                           "checkout built with `make px4_sitl sihsim_quadx` (or a launcher)")
-    v = Vehicle("px4", "", airframe or PX4_AIRFRAME, run_dir)
+    v = RunningVehicle("px4", "", airframe or PX4_AIRFRAME, run_dir)
     try:
         # PX4 stops (and its ULog is copied into run_dir) when the block ends; ground_truth()
         # is for after the `with`

@@ -177,7 +177,7 @@ class Endpoints:
 
 
 @dataclass
-class TimingStats:
+class StepTiming:
     """Real-time bookkeeping (wall clock: time.perf_counter)."""
 
     steps: int = 0
@@ -250,7 +250,7 @@ class Vehicle:
         self._motors: np.ndarray | None = None  # motor commands 0..1 of the last step
         self.links: list[Link] = []
         self.tables: dict[str, streams.StreamTable] = {}
-        self.timing = TimingStats()
+        self.timing = StepTiming()
         self.counters: dict[str, int] = {
             "setpoints": 0, "setpoints_rejected": 0, "setpoints_ignored": 0, "commands": 0,
             "commands_unsupported": 0, "param_sets": 0, "param_sets_rejected": 0, "statustexts": 0}
@@ -707,7 +707,7 @@ class Vehicle:
             link.reply(m, M.MAVLink_timesync_message(int(self.t * 1e9), int(m.ts1)))
 
     # --- the loop -------------------------------------------------------------------------
-    def run(self, stop: threading.Event | None = None) -> TimingStats:
+    def run(self, stop: threading.Event | None = None) -> StepTiming:
         """Run until stop is set (or request_stop()). Returns the timing statistics."""
         stop = stop or self._stop
         tm = self.timing
