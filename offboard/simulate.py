@@ -51,6 +51,22 @@ from offboard.rotation import wrap_angle
 #: columns of SimResult.arrays beyond the flight-log ones: the plant's truth
 TRUTH_COLUMNS = ("x_true", "y_true", "z_true", "phi_true", "theta_true", "psi_true",
                  "vx_true", "vy_true", "vz_true", "wind_x", "wind_y", "wind_z")
+
+
+def _divergence(t: float, thrust: float, torque, position, euler, velocity, ref_position,
+                bound: float) -> str:
+    """Why the offline flight counts as diverged at t s, or "": a non-finite command (N, N m)
+    or true state, a true position more than `bound` m from the reference on an axis, or a
+    true roll / pitch beyond 90 deg (flipped over)."""
+    values = (thrust, *torque, *position, *euler, *velocity)
+    if not all(math.isfinite(float(v)) for v in values):
+        return f"non-finite command or state at t = {t:.3f} s"
+    err = max(abs(float(a) - float(b)) for a, b in zip(position, ref_position, strict=True))
+    if err > bound:
+        return f"position error {err:.1f} m > {bound:g} m at t = {t:.3f} s"
+    if abs(euler[0]) > math.pi / 2 or abs(euler[1]) > math.pi / 2 - 1e-6:
+        return f"tilt beyond 90 deg at t = {t:.3f} s"
+    return ""
 _NUM_COLUMNS = tuple(c for c in FIXED_COLUMNS if c != "segment") + TRUTH_COLUMNS
 
 #: Table 1 of the paper (Section 5, total RMSe under the Jacobian perturbation).
@@ -386,17 +402,9 @@ def simulate(controller, mission, airframe=None, env=None, t_end: float | None =
                                                               strict=True)))
                 else:
                     log.write(meas, ref, cmd, seg)
-            # divergence: non-finite numbers, runaway position, flipped over
-            if not math.isfinite(sum(row[14:18]) + sum(row[23:32])):
-                diverged, reason = True, f"non-finite command or state at t = {t:.3f} s"
-                break
-            err = max(abs(row[23] - row[4]), abs(row[24] - row[5]), abs(row[25] - row[6]))
-            if err > diverge_bound:
-                diverged, reason = True, (f"position error {err:.1f} m > {diverge_bound:g} m "
-                                          f"at t = {t:.3f} s")
-                break
-            if abs(row[26]) > math.pi / 2 or abs(row[27]) > math.pi / 2 - 1e-6:
-                diverged, reason = True, f"tilt beyond 90 deg at t = {t:.3f} s"
+            reason = _divergence(t, thrust, tq, x[0:3], etrue, x[3:6], rp, diverge_bound)
+            if reason:
+                diverged = True
                 break
             if k == n:
                 break
