@@ -2,9 +2,9 @@
 jitters, reorders and duplicates datagrams and cuts the link on a schedule, seeded.
 
 It lives in sim/ because it is part of the test vehicle's world (a bad radio), not of the flight
-software: nothing in offboard/ imports it, so it never ships into the companion computer's
-flight path; `offboard linkfault` and `offboard campaign` use it the way `offboard sim` uses the
-bundled vehicle.
+software: the flight path (offboard/flight.py and all it imports) never imports sim/
+(tests/unit/test_layers.py); the commands `offboard linkfault` and `offboard campaign` use it
+the way `offboard sim` uses the bundled vehicle.
 
 Wiring (the vehicle sends to a fixed port, the app listens with MAVSDK's udpin://):
 

@@ -5,6 +5,8 @@ functions count: they hide the graph, they do not remove an edge):
 - the library core (controllers, model, rotations, missions, airframe, mixer, metrics, config)
   imports no other part of the project and no I/O: no app (loop, link, safety, output, logs),
   no command, no simulator, no MAVSDK / pymavlink / asyncio / sockets / processes / threads;
+- the flight path (offboard.flight and everything it imports, transitively) imports nothing
+  from sim/: the simulator and the test tools never ship into the companion computer's flight;
 - a command (a module of offboard.cli.COMMANDS) imports no other command: what two commands
   share lives in a library module (demo and compare fly through offboard.flight and print
   through offboard.results, not through `offboard fly` and `offboard report`).
@@ -145,6 +147,17 @@ def test_the_core_imports_no_app_command_simulator_or_io():
                 found.add((rel, m))
     assert found - KNOWN == set(), sorted(found - KNOWN)
     assert KNOWN - found == set(), f"gone, strike from KNOWN: {sorted(KNOWN - found)}"
+
+
+def test_the_flight_path_never_imports_the_simulator():
+    seen, todo = set(), ["offboard.flight"]
+    while todo:
+        name = todo.pop()
+        if name not in seen:
+            seen.add(name)
+            todo += [t for t in map(_project, _imports(MODULES[name])) if t and t not in seen]
+    assert len(seen) > 20  # the closure was walked: the app, the link, the controllers
+    assert sorted(m for m in seen if m.split(".")[0] == "sim") == []
 
 
 def test_no_command_imports_another():
