@@ -79,19 +79,10 @@ def followed_outputs(version: tuple[int, int, int] | None) -> tuple[str, ...]:
     """The outputs an autopilot with flight software `version` (major, minor, patch from
     AUTOPILOT_VERSION; None = not reported) actually follows in offboard mode.
 
-    PX4 <= 1.13: both. PX4 >= 1.14: "rates" only. Evidence: PX4 commit 27658354da14
-    ("MavlinkReceiver: remove support for SET_ACTUATOR_CONTROL_TARGET", S. Fuhrer, 2023-03-06,
-    on main between the v1.13 and v1.14 release branches) deleted
-    MavlinkReceiver::handle_message_set_actuator_control_target from
-    src/modules/mavlink/mavlink_receiver.cpp, the only code that published
-    offboard_control_mode.actuator and actuator_controls from that message; PX4 main
-    (v1.17dev, 2026-03) still has no handler (direct actuator offboard is ROS 2 only:
-    ActuatorMotors). Measured on PX4 SITL v1.17dev: with only SET_ACTUATOR_CONTROL_TARGET
-    streaming, offboard start is ACKed ACCEPTED and then TEMPORARILY_REJECTED ("Switching to
-    Offboard is currently not available") and the vehicle stays in Hold; MAVSDK reports
-    success. Unknown version: rates only (fail closed: actuator offboard needs a known
-    PX4 <= 1.13; ArduPilot has no handler for the message either).
-    Position setpoints (SET_POSITION_TARGET_LOCAL_NED, px4-native) are followed by every PX4."""
+    PX4 <= 1.13: actuator and rates; PX4 >= 1.14: rates only (its MAVLink handler of
+    SET_ACTUATOR_CONTROL_TARGET is gone, and PX4 ACKs an actuator offboard start it then
+    refuses: evidence in docs/px4.md, "Outputs PX4 follows"). Unknown version: rates only (fail
+    closed). Position setpoints (px4-native) are followed by every PX4."""
     if version is not None and tuple(version[:2]) <= (1, 13):
         return ("actuator", "rates", "position")
     return ("rates", "position")

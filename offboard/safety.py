@@ -157,13 +157,8 @@ class FollowCheck:
        a reversed yaw motor) turns away while roll and pitch look fine.
 
     update() returns None or a pilot-readable reason; `stat` holds the last filtered error
-    (rad, roll, pitch and heading), for logs and margins.
-
-    Measured margins (largest filtered error held for 1 s in the tracking window, replayed
-    from flight.csv): PX4 SITL v1.17dev, rates output, hold_circle_hold 3.3 deg; bundled
-    vehicle, windy (3.2 m/s + gusts), actuator, hold_circle_hold 1.5 deg; default 12 deg.
-    Short peaks are much larger (14.8 / 20.6 deg at the circle's end, where phi_v saturates
-    for a moment), hence the hold time."""
+    (rad, roll, pitch and heading), for logs and margins. Measured margins against the default
+    thresholds: docs/px4.md, "Outputs PX4 follows, and the not-following failsafe"."""
 
     def __init__(self, limits: SafetyLimits) -> None:
         self.limits = limits
