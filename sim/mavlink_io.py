@@ -3,14 +3,17 @@
 Like PX4 SITL, each link binds its own local port and sends to a configured remote
 (127.0.0.1:14540 for the offboard API, 127.0.0.1:14550 for the ground station); as soon as a
 peer sends something, the link answers that peer's source address instead (PX4 does the same
-for a UDP partner). pymavlink's generated classes pack and parse; the parser is reset for every
-datagram, so a truncated packet can never swallow the start of the next datagram, and runs in
-robust mode, so bad CRCs and garbage become counted `bad_data` instead of exceptions.
+for a UDP partner). pymavlink's generated classes pack and decode. Each datagram is split into
+frames first (frames_of: magic, header, length and CRC, as the MAVLink C library that PX4 runs
+checks them), so a truncated packet can never swallow the start of the next datagram, garbage
+is rejected at C speed and counted in `rx_bad`, and only whole, CRC-checked frames reach
+pymavlink's decoder.
 """
 
 from __future__ import annotations
 
 import errno
+import re
 import socket
 import time
 from collections import deque
@@ -20,6 +23,62 @@ from pymavlink.dialects.v20 import common as mavlink
 
 MAX_DATAGRAM = 65535
 PEER_TIMEOUT = 2.0  # s wall: a silent partner can be replaced by another sender
+
+_MAGIC = re.compile(rb"[\xfd\xfe]")
+V2, V1 = 0xFD, 0xFE
+V2_HEADER, V1_HEADER = 10, 6      # bytes from the magic to the payload
+SIGNATURE_LEN = 13                # MAVLink 2 signature block after the CRC
+IFLAG_SIGNED = 0x01               # the only incompatibility flag MAVLink 2 defines
+
+
+def _crc_ok(data: bytes, start: int, end: int, msgid: int) -> bool:
+    """X.25 CRC of data[start + 1:end] plus the message's CRC_EXTRA equals the two bytes at
+    data[end:end + 2] (little endian). An unknown message id has no CRC_EXTRA: not ours."""
+    cls = mavlink.mavlink_map.get(msgid)
+    if cls is None:
+        return False
+    crc = mavlink.x25crc(data[start + 1:end] + bytes((cls.crc_extra,))).crc
+    return crc == data[end] | (data[end + 1] << 8)
+
+
+def frames_of(data: bytes) -> tuple[list[bytes], int]:
+    """Split one datagram into the MAVLink 1/2 frames it holds, as the MAVLink C library's
+    parser that PX4 runs accepts them: a magic byte, a header that fits, no unknown MAVLink 2
+    incompatibility flag, the whole frame inside the datagram, a known message id and a good
+    CRC. Returns (frames, number of rejected byte runs: garbage, truncated, broken). Anything
+    rejected is skipped one byte at a time from its magic, so a frame after junk still counts;
+    the scan for the next magic runs at C speed (re)."""
+    frames: list[bytes] = []
+    bad = 0
+    n = len(data)
+    pos = 0        # where the next frame may start
+    accepted = 0   # end of the last accepted frame (or 0): bytes between are one bad run
+    while True:
+        m = _MAGIC.search(data, pos)
+        if m is None:
+            break
+        j = m.start()
+        if data[j] == V2:
+            end = j + V2_HEADER + (data[j + 1] if j + 1 < n else 0)
+            ok = (j + V2_HEADER <= n and not data[j + 2] & ~IFLAG_SIGNED
+                  and end + 2 + (SIGNATURE_LEN if data[j + 2] & IFLAG_SIGNED else 0) <= n
+                  and _crc_ok(data, j, end,
+                              data[j + 7] | (data[j + 8] << 8) | (data[j + 9] << 16)))
+            total = end + 2 + (SIGNATURE_LEN if ok and data[j + 2] & IFLAG_SIGNED else 0)
+        else:
+            end = j + V1_HEADER + (data[j + 1] if j + 1 < n else 0)
+            ok = j + V1_HEADER <= n and end + 2 <= n and _crc_ok(data, j, end, data[j + 5])
+            total = end + 2
+        if not ok:
+            pos = j + 1
+            continue
+        if j > accepted:
+            bad += 1
+        frames.append(data[j:total])
+        pos = accepted = total
+    if accepted < n:
+        bad += 1
+    return frames, bad
 
 
 class PortInUse(OSError):
@@ -132,27 +191,24 @@ class Link:
             self._peer_last = now
 
     def _parse(self, data: bytes) -> list[mavlink.MAVLink_message]:
-        # skip a garbage prefix at C speed (pymavlink would walk it byte by byte in Python)
-        starts = [i for i in (data.find(b"\xfd"), data.find(b"\xfe")) if i >= 0]
-        if not starts:
-            self.stats.rx_bad += 1
-            return []
-        if min(starts) > 0:
-            self.stats.rx_bad += 1
-            data = data[min(starts):]
-        p = self._rx
-        p.buf = bytearray()
-        p.buf_index = 0
-        p.expected_length = mavlink.HEADER_LEN_V1 + 2
-        try:
-            msgs = p.parse_buffer(data) or []
-        except Exception:  # pymavlink can still raise on exotic garbage; survive and count
-            self.stats.rx_exceptions += 1
-            return []
-        if p.buf_len() > 0:
-            self.stats.rx_bad += 1  # truncated packet at the end of the datagram
+        """The messages of one datagram that are for us. Framing first (frames()): only a
+        frame whose magic, length, header and CRC make a MAVLink packet reaches pymavlink, so
+        garbage costs a few C-speed scans instead of pymavlink's per-byte Python state machine
+        (PX4's C parser rejects it for free; here it cost the vehicle a third of a core at
+        2,000 datagrams/s). Each run of rejected bytes counts once in rx_bad."""
+        frames, bad = frames_of(data)
+        self.stats.rx_bad += bad
         good = []
-        for m in msgs:
+        p = self._rx
+        for f in frames:
+            try:
+                m = p.decode(bytearray(f))
+            except mavlink.MAVError:  # framing passed, payload did not (signature, length)
+                self.stats.rx_bad += 1
+                continue
+            except Exception:  # pymavlink can still raise on exotic input; survive and count
+                self.stats.rx_exceptions += 1
+                continue
             t = m.get_type()
             if t in ("BAD_DATA", "UNKNOWN"):
                 self.stats.rx_bad += 1

@@ -4,6 +4,8 @@ stream scheduling (SET_MESSAGE_INTERVAL semantics), message builders, link parsi
 from __future__ import annotations
 
 import math
+import random
+import socket
 import time
 
 import numpy as np
@@ -115,6 +117,76 @@ def test_every_builder_packs_and_carries_sim_time_and_values():
     assert gp.relative_alt == 3000 and gp.lat > streams.HOME_LAT * 1e7
     hb = parser.parse_buffer(streams.b_heartbeat(s).pack(mav))[0]
     assert hb.custom_mode == 6 << 16 and hb.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED
+
+
+def _malformed(n: int, seed: int = 5) -> list[bytes]:
+    """n datagrams no MAVLink parser may accept: random bytes, truncated packets, packets with
+    flipped bits, a valid header followed by random bytes (test_vehicle_robustness's kinds)."""
+    rng = random.Random(seed)
+    mav = M.MAVLink(None, srcSystem=9, srcComponent=1)
+    good = M.MAVLink_set_attitude_target_message(0, 1, 1, 128, [1, 0, 0, 0], 0.1, 0, 0,
+                                                  0.5).pack(mav)
+    out: list[bytes] = []
+    while len(out) < n:
+        k = len(out) % 4
+        if k == 0:
+            out.append(bytes(rng.randrange(256) for _ in range(rng.randrange(1, 600))))
+        elif k == 1:
+            out.append(good[:rng.randrange(1, len(good))])
+        elif k == 2:
+            b = bytearray(good)
+            b[rng.randrange(len(b))] ^= 1 << rng.randrange(8)
+            out.append(bytes(b))
+        else:
+            out.append(good[:3] + bytes(rng.randrange(256) for _ in range(rng.randrange(300))))
+    return out
+
+
+def test_link_rejects_malformed_datagrams_cheaply():
+    """Issue 20: garbage costs less than a real message (PX4's C parser rejects it for free).
+    Measured in one run, best of 3 (sim/mavlink_io.py frames_of): malformed 3.0-4.2 us against
+    13 us for a valid SET_ATTITUDE_TARGET (0.23-0.32x); pymavlink's per-byte parser took
+    17-25 us for the same garbage (1.33-1.47x), a third of a core at 2,000 datagrams/s."""
+    link = Link("t", "127.0.0.1", 0, None, sysid=1)
+    try:
+        bad = _malformed(2000)
+        mav = M.MAVLink(None, srcSystem=9, srcComponent=1)
+        sp = M.MAVLink_set_attitude_target_message(0, 1, 1, 128, [1, 0, 0, 0], 0.1, 0, 0,
+                                                   0.5).pack(mav)
+        t_bad = t_good = math.inf
+        for _ in range(3):
+            t0 = time.perf_counter()
+            assert not any(link._parse(d) for d in bad)
+            t_bad = min(t_bad, (time.perf_counter() - t0) / len(bad))
+            t0 = time.perf_counter()
+            for _ in range(len(bad)):
+                link._parse(sp)
+            t_good = min(t_good, (time.perf_counter() - t0) / len(bad))
+        # bound: 0.6x, about twice the 0.23-0.32 measured and half of the old parser's 1.33
+        assert t_bad <= 0.6 * t_good, (f"malformed {t_bad * 1e6:.1f} us vs valid "
+                                       f"{t_good * 1e6:.1f} us per datagram")
+    finally:
+        link.close()
+
+
+def test_garbage_with_an_unknown_message_id_is_not_a_message_nor_a_partner():
+    """pymavlink hands back a frame with an unknown id as UNKNOWN_<id> without checking its CRC
+    (it has no CRC_EXTRA for it); the MAVLink C library in PX4 checks the CRC anyway, so random
+    bytes never pass. Such garbage must not become the link's partner (where telemetry goes)."""
+    link = Link("t", "127.0.0.1", 0, None, sysid=1)
+    tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        junk = bytes([0xFD, 4, 0, 0, 0, 7, 1, 0xEF, 0xCD, 0xAB, 1, 2, 3, 4, 0x55, 0xAA])
+        assert link._parse(junk) == [] and link.stats.rx_bad == 1
+        tx.sendto(junk, ("127.0.0.1", link.local_port))
+        deadline = time.monotonic() + 1.0
+        while link.stats.rx_datagrams == 0 and time.monotonic() < deadline:
+            assert link.receive() == []
+            time.sleep(0.01)
+        assert link.stats.rx_datagrams == 1 and link.peer is None and link.stats.rx_messages == 0
+    finally:
+        tx.close()
+        link.close()
 
 
 def test_link_counts_garbage_truncated_crc_bad_and_foreign_packets():
