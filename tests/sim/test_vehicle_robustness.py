@@ -85,17 +85,23 @@ def _fuzz_pool(n: int, seed: int = 1) -> list[bytes]:
     return pool
 
 
+FUZZ_HZ = 2000.0  # hostile datagrams per wall second (issue 20's load, PX4 measured under it)
+
+
 def _fuzz(port: int, seconds: float, pool: list[bytes], counter: list[int]) -> None:
+    """Send pool's datagrams at FUZZ_HZ (batches of 8, paced on the wall clock) for seconds."""
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    end = time.monotonic() + seconds
+    t0 = time.monotonic()
     i = 0
     try:
-        while time.monotonic() < end:
-            for _ in range(20):  # 20 datagrams every ~4 ms: ~5000 per second
+        while time.monotonic() - t0 < seconds:
+            for _ in range(8):
                 sock.sendto(pool[i % len(pool)], ("127.0.0.1", port))
                 i += 1
             counter[0] = i
-            time.sleep(0.004)
+            pause = t0 + i / FUZZ_HZ - time.monotonic()
+            if pause > 0:
+                time.sleep(pause)
     finally:
         sock.close()
 
@@ -113,9 +119,10 @@ def test_fuzz_does_not_crash_or_slow_the_telemetry():
             c.recv(0.5)
             # quiet and fuzzed windows interleaved in one run, so machine load hits both alike
             sent = [0]
-            quiet: list[float] = []  # wall times of the ATTITUDE received, per kind of window
-            fuzzed: list[float] = []
-            win = {"quiet": 0.0, "fuzzed": 0.0}  # wall s spent in each kind of window
+            # per kind of window: ATTITUDE received, wall s and vehicle-clock s spanned
+            got = {"quiet": 0, "fuzzed": 0}
+            win = {"quiet": 0.0, "fuzzed": 0.0}
+            span = {"quiet": 0.0, "fuzzed": 0.0}
             times = []
             walls = []
             last_hb = time.monotonic()
@@ -128,6 +135,7 @@ def test_fuzz_does_not_crash_or_slow_the_telemetry():
                                               args=(ep.local_offboard_port, 1.0, pool, n0))
                         fz.start()
                     w0 = time.perf_counter()
+                    boots = []
                     t_end = time.monotonic() + 1.0
                     while time.monotonic() < t_end:
                         for m in c.recv(0.05):
@@ -135,12 +143,14 @@ def test_fuzz_does_not_crash_or_slow_the_telemetry():
                                 now = time.perf_counter()
                                 times.append(m.time_boot_ms)
                                 walls.append(now)
-                                (fuzzed if fz else quiet).append(now)
+                                boots.append(m.time_boot_ms)
                         if time.monotonic() - last_hb > 0.5:
                             c.send(M.MAVLink_heartbeat_message(6, 8, 0, 0, 0, 3))
                             last_hb = time.monotonic()
                         c.pending.clear()
                     win[kind] += time.perf_counter() - w0
+                    got[kind] += len(boots) - 1
+                    span[kind] += (boots[-1] - boots[0]) * 1e-3
                     if fz is not None:
                         fz.join()
                         sent[0] += n0[0]
@@ -153,16 +163,23 @@ def test_fuzz_does_not_crash_or_slow_the_telemetry():
         ep.process.terminate()
         out, err = ep.process.communicate(timeout=20)
     assert ep.process.returncode == 0, err[-2000:]
-    assert sent[0] > 2000
-    rate_quiet = len(quiet) / win["quiet"]
-    rate_fuzzed = len(fuzzed) / win["fuzzed"]
-    # bound: fuzzed vs quiet windows of this same run: 0.87 idle, 0.66 with 2 CPU hogs (parsing
-    # costs CPU a loaded machine lacks); a fuzz that costs over half the telemetry fails
-    assert rate_fuzzed >= 0.4 * rate_quiet, (
-        f"ATTITUDE {rate_fuzzed:.1f} Hz fuzzed vs {rate_quiet:.1f} Hz quiet (wall)")
+    assert sent[0] > 0.8 * FUZZ_HZ * 3  # three 1 s fuzzed windows at FUZZ_HZ
+    # rates per second of the vehicle's clock (its time_boot_ms), the clock it keeps its
+    # streams in: a starved vehicle is not faster in it, a wall-clock count would blur the two
+    rate_quiet = got["quiet"] / span["quiet"]
+    rate_fuzzed = got["fuzzed"] / span["fuzzed"]
+    # bound: fuzzed vs quiet windows of this same run, 2,000 datagrams/s, ATTITUDE asked 250 Hz.
+    # PX4 SITL under the same pool, in its clock (2 s windows): 182-192 Hz fuzzed vs 185-189
+    # quiet, 0.97-1.02. The bundled vehicle, this test (2026-12-20, load 3-4, also with the
+    # whole test on one core): 0.91-0.99, with pymavlink's per-byte parser before the framing
+    # check 0.93-0.99 (its cost then went into CPU a host may lack, test_vehicle_units
+    # test_link_rejects_malformed_datagrams_cheaply); was 0.4, in wall time
+    assert rate_fuzzed >= 0.85 * rate_quiet, (
+        f"ATTITUDE {rate_fuzzed:.1f} Hz fuzzed vs {rate_quiet:.1f} Hz quiet (vehicle clock; "
+        f"wall {got['fuzzed'] / win['fuzzed']:.1f} vs {got['quiet'] / win['quiet']:.1f})")
     # bound: never faster than asked (sim/streams.py due(): no bursts), in the vehicle's clock
-    span = (times[-1] - times[0]) * 1e-3
-    assert (len(times) - 1) / span <= 250.0 * 1.01, f"{len(times)} ATTITUDE in {span:.2f} s"
+    whole = (times[-1] - times[0]) * 1e-3
+    assert (len(times) - 1) / whole <= 250.0 * 1.01, f"{len(times)} ATTITUDE in {whole:.2f} s"
     # bound: the stream kept flowing; a gap longer than PX4's COM_OF_LOSS_T (1 s) would make
     # a real offboard client fail over (load costs a few ms per gap, not a second)
     gap = max(b - a for a, b in zip(walls, walls[1:], strict=False))
@@ -172,11 +189,17 @@ def test_fuzz_does_not_crash_or_slow_the_telemetry():
     link = stats["links"]["offboard"]
     assert link["rx_bad"] > 100 and link["rx_other_system"] > 10
     assert link["peer_changes"] == 0  # the fuzzer never stole the telemetry stream
+    # bound: the receive path keeps up. A poll that hits its 2 ms parsing budget leaves the
+    # rest queued (the telemetry holds, setpoints and commands wait): measured 3 with the
+    # framing check, 35 with pymavlink's per-byte parser, 1,235 with a rejection costing
+    # 0.4 ms, over three fuzzed seconds; a preempted poll can hit it too on a busy host
+    assert link["rx_deferred"] < 150, link
     assert stats["counters"]["setpoints_rejected"] > 100
     assert "Vehicle 1" in err and "ignored" in err  # the exit summary
     print(f"fuzz: {sent[0]} packets, ATTITUDE {rate_fuzzed:.1f} Hz fuzzed / {rate_quiet:.1f} Hz "
-          f"quiet (wall), max gap {gap * 1e3:.0f} ms, "
-          f"link {link}")
+          f"quiet (vehicle clock), ratio {rate_fuzzed / rate_quiet:.3f} (wall "
+          f"{got['fuzzed'] / win['fuzzed'] / (got['quiet'] / win['quiet']):.3f}), max gap "
+          f"{gap * 1e3:.0f} ms, link {link}")
 
 
 def test_nan_setpoints_are_refused_and_counted():
