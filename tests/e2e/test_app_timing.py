@@ -70,4 +70,6 @@ def test_real_time_loop_timing(tmp_path, capsys):
     # bound: the loop answers the sample that woke it, not a sample late (latency >= one
     # period); ratio to this run's period, measured 0.5 on a loaded machine
     assert t["latency_p50_ms"] < t["period_mean_ms"], t
-    assert res.rmse["total"] <= 0.8
+    # a sanity bound, not the tracking test (test_app_flight_*): total 0.0525 measured on a
+    # quiet machine (x 0.038, y 0.008, z 0.006, psi 0.0005); 4x for a starved real-time loop
+    assert res.rmse["total"] <= 0.2, res.rmse

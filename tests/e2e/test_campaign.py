@@ -13,6 +13,7 @@ import pytest
 
 pytestmark = pytest.mark.slow  # every test here flies a vehicle
 
+
 @pytest.mark.timeout(400)
 def test_campaign_loss10_completes_and_outage2_fails_safe_with_logs_intact(tmp_path):
     out = tmp_path / "c"
