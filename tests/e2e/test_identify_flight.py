@@ -31,9 +31,10 @@ def _identify(log, out, mass, arm, izz) -> subprocess.CompletedProcess:
                            "--out", str(out)], capture_output=True, text=True, timeout=120)
 
 
-def _check(got, want: dict[str, float]) -> None:
-    bad = {k: (round(got[k], 5), v) for k, v in want.items() if abs(got[k] / v - 1) > 0.10}
-    assert not bad, bad
+def _off(got, want: dict[str, float]) -> dict:
+    """The identified quantities more than 10 % (the issue's bar) from the truth:
+    {name: (identified, true)}."""
+    return {k: (round(got[k], 5), v) for k, v in want.items() if abs(got[k] / v - 1) > 0.10}
 
 
 @pytest.mark.timeout(200)
@@ -48,10 +49,11 @@ def test_identify_bundled_vehicle_from_flight_csv(tmp_path):
     assert r.returncode == 0, r.stderr
     af = load_airframe(tmp_path / "t.yaml")
     true = load_airframe("px4_sih")
-    _check({"ixx": af.inertia[0], "iyy": af.inertia[1], "c": af.yaw_coefficient,
-            "f": af.rotor_max_thrust, "tau": af.motor_time_constant, "hover": af.hover_thrust},
-           {"ixx": 0.025, "iyy": 0.025, "c": 0.02, "f": 5.0, "tau": 0.05,
-            "hover": true.hover_thrust})
+    bad = _off({"ixx": af.inertia[0], "iyy": af.inertia[1], "c": af.yaw_coefficient,
+                "f": af.rotor_max_thrust, "tau": af.motor_time_constant, "hover": af.hover_thrust},
+               {"ixx": 0.025, "iyy": 0.025, "c": 0.02, "f": 5.0, "tau": 0.05,
+                "hover": true.hover_thrust})
+    assert not bad, bad
     # the same log cut before the first doublet has no excitation: one line naming it, exit 2
     text = open(res.log).read()
     cut = tmp_path / "hover.csv"
@@ -92,7 +94,8 @@ def px4_light_quad(tmp_path_factory):
 @pytest.mark.timeout(420)
 def test_identify_px4_sitl_light_quad_motor_lag_and_delay(px4_light_quad):
     af, _ = px4_light_quad
-    _check({"tau": af.motor_time_constant}, {"tau": LIGHT["SIH_T_TAU"]})
+    bad = _off({"tau": af.motor_time_constant}, {"tau": LIGHT["SIH_T_TAU"]})
+    assert not bad, bad
     assert not math.isnan(af.delay) and af.delay < 0.02
 
 
@@ -108,8 +111,9 @@ def test_identify_px4_sitl_light_quad_motor_lag_and_delay(px4_light_quad):
 def test_identify_px4_sitl_light_quad_within_10_percent(px4_light_quad):
     af, _ = px4_light_quad
     m, g = LIGHT["SIH_MASS"], 9.81
-    _check({"ixx": af.inertia[0], "iyy": af.inertia[1], "c": af.yaw_coefficient,
-            "f": af.rotor_max_thrust, "hover": af.hover_thrust},
-           {"ixx": LIGHT["SIH_IXX"], "iyy": LIGHT["SIH_IYY"],
-            "c": LIGHT["SIH_Q_MAX"] / LIGHT["SIH_T_MAX"], "f": LIGHT["SIH_T_MAX"],
-            "hover": m * g / (4 * LIGHT["SIH_T_MAX"])})
+    bad = _off({"ixx": af.inertia[0], "iyy": af.inertia[1], "c": af.yaw_coefficient,
+                "f": af.rotor_max_thrust, "hover": af.hover_thrust},
+               {"ixx": LIGHT["SIH_IXX"], "iyy": LIGHT["SIH_IYY"],
+                "c": LIGHT["SIH_Q_MAX"] / LIGHT["SIH_T_MAX"], "f": LIGHT["SIH_T_MAX"],
+                "hover": m * g / (4 * LIGHT["SIH_T_MAX"])})
+    assert not bad, bad
