@@ -116,7 +116,8 @@ PREFLIGHT_FILE = CONFIG_DIR / "app" / "preflight.yaml"
 @dataclass(frozen=True)
 class PreflightConfig:
     """config/app/preflight.yaml: of_loss_max s; battery fractions 0..1 and cell voltage V;
-    stream_margin (x the lowest usable rate); sample_time / settle_time s; request_hz Hz;
+    stream_margin (x the lowest usable rate); sample_time / settle_time / arm_wait s;
+    request_hz Hz;
     rtt_warn_ms / rtt_fail_ms (median round trip); hover_warn / hover_fail (relative hover
     thrust difference); hover_speed m/s."""
 
@@ -127,6 +128,7 @@ class PreflightConfig:
     stream_margin: float = 1.2
     sample_time: float = 2.0
     settle_time: float = 0.5
+    arm_wait: float = 10.0
     request_hz: float = 250.0
     rtt_warn_ms: float = 40.0
     rtt_fail_ms: float = 100.0
@@ -165,6 +167,7 @@ def load_preflight(path: str | Path = PREFLIGHT_FILE) -> PreflightConfig:
         stream_margin=s.number("stream_margin", min=1.0, max=5.0),
         sample_time=s.number("sample_time", positive=True, max=30.0),
         settle_time=s.number("settle_time", min=0.0, max=10.0),
+        arm_wait=s.number("arm_wait", min=0.0, max=120.0),
         request_hz=s.number("request_hz", positive=True, max=1000.0),
         rtt_warn_ms=rtt_w, rtt_fail_ms=rtt_f, hover_warn=hw, hover_fail=hf, hover_speed=hs,
         source=str(p))
@@ -404,15 +407,19 @@ def row_estimator(flags: int | None, local_position_ok: bool | None) -> Row:
     return Row(name, Status.PASS, seen, expected)
 
 
-def row_arming(armable: bool | None, armed: bool) -> Row:
-    """PX4's own arming checks (SYS_STATUS pre-arm bit, MAVSDK health.is_armable)."""
+def row_arming(armable: bool | None, armed: bool, problems: list[str] | None = None) -> Row:
+    """PX4's own arming checks (SYS_STATUS pre-arm bit, MAVSDK health.is_armable); problems:
+    PX4's reasons (its health-and-arming-checks report), None when it sent none."""
     name = "arming checks"
     if armed:
         return Row(name, Status.PASS, "armed", "PX4 can arm")
     if armable:
         return Row(name, Status.PASS, "armable", "PX4 can arm")
-    return Row(name, Status.FAIL, "PX4 refuses to arm" if armable is not None else "unknown",
-               "PX4 can arm", "read PX4's arming messages (QGroundControl > Messages); "
+    seen = "PX4 refuses to arm" if armable is not None else "unknown"
+    if problems:
+        seen += ": " + "; ".join(problems)
+    return Row(name, Status.FAIL, seen, "PX4 can arm",
+               "read PX4's arming messages (QGroundControl > Messages); "
                "a joystick that stopped streaming also blocks arming")
 
 
@@ -529,7 +536,8 @@ def evaluate(params: dict, *, start: Start, output: str, airframe, stale_hold: f
              version: tuple[int, int, int] | None = None, battery: tuple | None = None,
              estimator_flags: int | None = None, local_position_ok: bool | None = None,
              armable: bool | None = None, armed: bool = False,
-             manual_control: bool | None = None, rates: tuple[float, float] | None = None,
+             arming_problems: list[str] | None = None, manual_control: bool | None = None,
+             rates: tuple[float, float] | None = None,
              probes: tuple[int, list[float]] | None = None,
              hover_measured: float | None = None,
              mission_extent: tuple[float, float] | None = None) -> PreflightReport:
@@ -545,7 +553,7 @@ def evaluate(params: dict, *, start: Start, output: str, airframe, stale_hold: f
         row_low_battery_action(params),
         row_battery(*(battery or (None, None)), params, cfg),
         row_estimator(estimator_flags, local_position_ok),
-        row_arming(armable, armed),
+        row_arming(armable, armed, arming_problems),
         row_manual_control(manual_control, start),
     ]
     if rates is not None:
@@ -658,6 +666,7 @@ async def preflight(link, airframe, output: str, start: Start, limits,
     b = batt[-1] if batt else None
     battery = (None, None) if b is None or not math.isfinite(b.remaining_percent) else \
         (b.remaining_percent / 100.0, b.voltage_v)
+    armable, problems = await _arming_readiness(link, cfg.arm_wait)
     health = link.value("health")
     est = link.value("estimator")
     pv = link.value("posvel")
@@ -671,11 +680,30 @@ async def preflight(link, airframe, output: str, start: Start, limits,
         max_loss=limits.link_max_loss, cfg=cfg, version=version, battery=battery,
         estimator_flags=None if est is None else est.flags,
         local_position_ok=None if health is None else health.is_local_position_ok,
-        armable=None if health is None else health.is_armable,
-        armed=bool(link.value("armed", False)), manual_control=rc, rates=rates,
+        armable=armable, armed=bool(link.value("armed", False)), arming_problems=problems,
+        manual_control=rc, rates=rates,
         probes=(probe.sent, [x * 1e3 for x in rtts]),
         hover_measured=(sum(thrust) / len(thrust)) if (hovering and thrust) else None,
         mission_extent=mission_extent)
+
+
+async def _arming_readiness(link, wait: float) -> tuple[bool | None, list[str] | None]:
+    """(PX4 can arm, its reasons when it cannot). PX4's checks can fail for a few seconds
+    after "Ready for takeoff!" (seen once in CI on a fresh SITL), after
+    an estimator reset or a lost joystick: wait up to `wait` s for them to pass, as a pilot
+    watching QGroundControl would, and only then refuse, naming PX4's reasons."""
+    t_end = time.perf_counter() + wait
+    while True:
+        health = link.value("health")
+        armable = None if health is None else bool(health.is_armable)
+        if armable or link.value("armed", False) or time.perf_counter() >= t_end:
+            break
+        await asyncio.sleep(0.1)
+    if armable is not False or link.value("armed", False):
+        return armable, None
+    # only now: MAVSDK's Events plugin first downloads PX4's events metadata, which on a
+    # 57600 baud line would crowd out the streams the preflight has just measured
+    return armable, await link.arming_problems(timeout=5.0)
 
 
 def mission_extent(mission, samples: int = 1000) -> tuple[float, float]:

@@ -11,6 +11,7 @@ battery:
 stream_margin: 1.2          # WARN when a stream delivers less than this x its lowest usable rate
 sample_time: 2.0            # s over which stream rates and link round trips are measured (also lets PX4's arming checks settle after a boot or a new joystick)
 settle_time: 0.5            # s after asking for the rates before counting (PX4 applies them at once; the first samples are old ones)
+arm_wait: 10.0              # s to wait for PX4's arming checks to pass before refusing (they can fail for a few s after boot, an estimator reset or a lost joystick)
 request_hz: 250.0           # telemetry rate asked for, Hz (what `fly` asks for)
 round_trip:                 # TIMESYNC round trip (offboard/link/probe.py), median over sample_time
   warn_ms: 40.0             # the attitude loop was tested with 20 ms each way (README, fault campaign)

@@ -517,6 +517,40 @@ class MavsdkLink:
                 return None
             await asyncio.sleep(0.1)
 
+    def watch_arming_checks(self) -> None:
+        """Start collecting PX4's health-and-arming-checks report (MAVSDK's Events plugin first
+        fetches PX4's events metadata by MAVLink FTP, ~1 s on UDP)."""
+        from mavsdk.asyncio.plugins.events import EventsAsync
+
+        if getattr(self, "_events", None) is None:
+            self._events = EventsAsync(self.system)
+
+    async def arming_problems(self, timeout: float = 2.0) -> list[str] | None:
+        """PX4's own reasons it will not arm in its current mode, as QGroundControl shows them
+        (its health-and-arming-checks report: MAVLink events, MAVSDK Events plugin); [] when
+        that report says it can arm; None when the autopilot sends no such report within
+        timeout s (the bundled vehicle, older PX4, a link that drops the events metadata)."""
+        from mavsdk.asyncio.plugins.events import EventsError
+
+        self.watch_arming_checks()
+        t_end = time.perf_counter() + timeout
+        while True:
+            try:
+                report = await self._events.get_health_and_arming_checks_report()
+                break
+            except EventsError:  # NOT_AVAILABLE until the first report (and metadata) is in
+                if time.perf_counter() >= t_end:
+                    return None
+                await asyncio.sleep(0.1)
+        mode = report.current_mode_intention
+        if mode.can_arm_or_run:
+            return []
+        # which problem blocks arming is not marked (PX4 measured: "No manual control input"
+        # blocks Position mode at log level warning): name every warning or worse (MAVLink log
+        # levels 0 emergency .. 4 warning), else all of them
+        worst = [p.message for p in mode.problems if int(p.log_level) <= 4]
+        return worst or [p.message for p in mode.problems]
+
     def send_position(self, position, velocity, acceleration, yaw: float) -> None:
         """SET_POSITION_TARGET_LOCAL_NED: NED position m, velocity m/s, acceleration m/s^2,
         yaw rad (deg to MAVSDK); PX4's position controller takes all three as setpoint and

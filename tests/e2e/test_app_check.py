@@ -64,7 +64,11 @@ def test_check_passes_on_default_px4_and_needs_a_joystick_for_a_pilot_start(px4)
     time.sleep(1.5)
     after = check(px4.offboard_url, "--start", "auto", "--airframe", "px4_sih", "--json")
     assert after.returncode == 2
-    assert rows(after)["arming checks"]["status"] == "FAIL"
+    arming = rows(after)["arming checks"]
+    # after waiting arm_wait for the checks to pass, the row names PX4's own reason (its
+    # health-and-arming-checks report, measured), not only that it refuses
+    assert arming["status"] == "FAIL", arming
+    assert arming["seen"] == "PX4 refuses to arm: No manual control input", arming
 
 
 @pytest.mark.slow

@@ -15,6 +15,7 @@ from offboard.preflight import (
     load_preflight,
     lowest_rates,
     mission_extent,
+    row_arming,
     row_battery,
     row_datalink_loss,
     row_estimator,
@@ -144,6 +145,16 @@ def test_estimator():
     assert row_estimator(0x3FF | 1024, True).status is Status.FAIL  # GPS glitch
     assert row_estimator(None, True).status is Status.WARN
     assert row_estimator(None, False).status is Status.FAIL
+
+
+def test_arming_refusal_names_px4s_reasons():
+    assert row_arming(True, False).status is Status.PASS
+    assert row_arming(False, True).status is Status.PASS  # already armed (a pilot start)
+    row = row_arming(False, False, ["No manual control input", "Battery low"])
+    assert row.status is Status.FAIL
+    assert row.seen == "PX4 refuses to arm: No manual control input; Battery low"
+    assert row_arming(False, False, None).seen == "PX4 refuses to arm"  # no report sent
+    assert row_arming(None, False).seen == "unknown"
 
 
 def test_manual_control_required_for_a_pilot_start():
