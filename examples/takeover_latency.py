@@ -1,8 +1,8 @@
 """How soon does the app know that the pilot took over? A measurement on PX4 SITL.
 
-The app flies `square` (auto start); 6 s into OFFBOARD a simulated pilot (sim/pilot.py, on PX4's
+The app flies `square` (auto start); 6 s into OFFBOARD a simulated pilot (tools/pilot.py, on PX4's
 ground-station link) switches to POSCTL. Printed: the pilot's COMMAND_ACK and the moment the
-app's authority (offboard/authority.py) saw the takeover, both after the pilot sent the command.
+app's authority (offboard/app/authority.py) saw the takeover, both after the pilot sent the command.
 NO_CM=1 ignores CURRENT_MODE, leaving the HEARTBEAT alone to tell the mode.
 
     .venv/bin/python examples/takeover_latency.py          # PX4 instance 0 (UDP 14540)
@@ -19,11 +19,11 @@ import os
 import threading
 import time
 
-import offboard.link.mavsdk_link as ml
-from offboard.authority import Start
-from offboard.flight import FlyOptions, fly
+import offboard.app.link.mavsdk_link as ml
+from offboard.app.authority import Start
+from offboard.app.flight import FlyOptions, fly
 from offboard.px4_sitl import px4_sitl
-from sim.pilot import Pilot
+from tools.pilot import Pilot
 
 
 def main(instance: int = 0) -> None:

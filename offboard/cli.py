@@ -6,30 +6,47 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import math
 import sys
 
 from offboard.config import ConfigError
 
-# name -> (module, one-line help)
-COMMANDS: dict[str, tuple[str, str]] = {
-    "simulate": ("offboard.simulate", "fly a mission offline against the sim/ plant"),
-    "reproduce": ("offboard.reproduce", "the paper's Table 1, Section 6.1 and hardware results"),
-    "bench": ("offboard.bench", "controller step time and offline simulation speed"),
-    "sim": ("sim.cli", "run the bundled PX4-like MAVLink vehicle"),
-    "fly": ("offboard.fly", "fly a mission on a MAVLink vehicle through MAVSDK"),
-    "check": ("offboard.check", "preflight check of a vehicle: parameters, battery, links"),
-    "demo": ("offboard.demo", "start a vehicle (bundled or PX4 SITL), fly hold/circle/hold"),
-    "missions": ("offboard.mission.cli", "list the bundled missions"),
-    "report": ("offboard.report", "RMSe table and plots from a flight log"),
-    "compare": ("offboard.compare", "fly several controllers on the bundled vehicle or PX4"),
-    "px4-sitl": ("offboard.px4_sitl", "run a real PX4 SITL (SIH quadrotor) in the foreground"),
-    "linkfault": ("sim.linkfault", "UDP proxy that injects link faults between app and vehicle"),
-    "campaign": ("offboard.campaign", "fly a mission through the link fault injector, per fault"),
-    "sweep": ("offboard.sweep.cli", "robustness maps: a grid of scenarios x controllers, on Dask"),
-    "tune": ("offboard.tune", "gains search for EHGO-RLS-DI over a sweep grid, on Dask"),
-    "identify": ("offboard.identify.cli", "identify an airframe from a PX4 ULog of a flight"),
-    "gains": ("offboard.gains_design", "design EHGO-RLS-DI gains from an airframe (gains design)"),
+#: command name -> one-line help; the command is offboard/commands/<name, - as _>.py
+COMMANDS: dict[str, str] = {
+    "simulate": "fly a mission offline against the sim/ plant",
+    "reproduce": "the paper's Table 1, Section 6.1 and hardware results",
+    "bench": "controller step time and offline simulation speed",
+    "sim": "run the bundled PX4-like MAVLink vehicle",
+    "fly": "fly a mission on a MAVLink vehicle through MAVSDK",
+    "check": "preflight check of a vehicle: parameters, battery, links",
+    "demo": "start a vehicle (bundled or PX4 SITL), fly hold/circle/hold",
+    "missions": "list the bundled missions",
+    "report": "RMSe table and plots from a flight log",
+    "compare": "fly several controllers on the bundled vehicle or PX4",
+    "px4-sitl": "run a real PX4 SITL (SIH quadrotor) in the foreground",
+    "linkfault": "UDP proxy that injects link faults between app and vehicle",
+    "campaign": "fly a mission through the link fault injector, per fault",
+    "sweep": "robustness maps: a grid of scenarios x controllers, on Dask",
+    "tune": "gains search for EHGO-RLS-DI over a sweep grid, on Dask",
+    "identify": "identify an airframe from a PX4 ULog of a flight",
+    "gains": "design EHGO-RLS-DI gains from an airframe (gains design)",
 }
+
+
+def command_module(name: str) -> str:
+    """The module of command `name` (offboard.commands.X)."""
+    return "offboard.commands." + name.replace("-", "_")
+
+
+def json_safe(v):
+    """NaN / inf -> null so the output is strict JSON."""
+    if isinstance(v, dict):
+        return {k: json_safe(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [json_safe(x) for x in v]
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    return v
 
 
 class UserError(Exception):
@@ -40,13 +57,8 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict[str, object]]:
     parser = argparse.ArgumentParser(prog="offboard", description=__doc__.split("\n")[0])
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     modules: dict[str, object] = {}
-    for name, (modname, help_) in COMMANDS.items():
-        try:
-            mod = importlib.import_module(modname)
-        except ModuleNotFoundError as e:
-            if e.name and modname.startswith(e.name):
-                continue  # capability not built yet
-            raise
+    for name, help_ in COMMANDS.items():
+        mod = importlib.import_module(command_module(name))
         p = sub.add_parser(name, help=help_, description=help_)
         mod.add_arguments(p)
         modules[name] = mod

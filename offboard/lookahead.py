@@ -22,7 +22,7 @@ t_r; roll and pitch, with 6.7 dB at 20 ms, fly it well). Adding the link's measu
 (40 ms there) to T predicts -1.8 dB on roll and pitch; the t_r shortened to keep 6 dB then
 tracked 5x worse than the full one, so the model is too pessimistic for that (the EHGO's
 disturbance estimate is not in it) and the app only reports the round trip its link probes
-measure (offboard.link.probe).
+measure (offboard.app.link.probe).
 """
 
 from __future__ import annotations

@@ -178,7 +178,7 @@ def step_plot(curves: dict[str, tuple[np.ndarray, np.ndarray]], path: str | Path
 
 
 def shadow_figure(data: dict, path: str | Path, title: str = "") -> Path:
-    """A shadow flight (offboard.shadow): the tracking PX4 flew, and the shadow's commands
+    """A shadow flight (offboard.app.shadow): the tracking PX4 flew, and the shadow's commands
     beside PX4's: collective thrust (shadow; PX4's motors and its setpoint), the body-rate
     setpoints p, q, r (shadow; PX4's mc_att_control), the torques (shadow; PX4's motors), the
     roll/pitch attitude setpoints (shadow's phi_v, theta_v of (12); PX4's), and the shadow's

@@ -2,7 +2,7 @@
 
 Frames and units (everywhere in this project): world NED (x north, y east, z down), body FRD,
 Euler angles ZYX as (phi, theta, psi) in rad, SI units. MAVSDK's degrees are converted only in
-offboard/link/.
+offboard/app/link/.
 """
 
 from __future__ import annotations

@@ -38,7 +38,7 @@ class RunningVehicle:
 
     def gains_for(self, controller: str, gains: str | None = None) -> str | None:
         """--gains as given, else PX4's own set for the EHGO controllers on PX4, else None
-        (offboard.flight.flight_gains picks the default)."""
+        (offboard.app.flight.flight_gains picks the default)."""
         from offboard.control.factory import EHGO_CONTROLLERS
 
         if gains is None and self.kind == "px4" and controller in EHGO_CONTROLLERS:

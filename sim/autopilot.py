@@ -23,7 +23,7 @@ What a client sees, and why:
   6 Terminate, 7 Disarm. PX4 first holds for COM_FAIL_ACT_T s, then runs the action. 0-2 (the
   manual modes) switch to POSCTL / ALTCTL / POSCTL at once while a joystick is live and
   return at once without one (PX4 SITL measured: "COM_OBL_RC_ACT 0 without RC -> Return, at
-  once", sim/conformance.py); 3 holds, then returns (the failsafe framework below); 4 is
+  once", tools/conformance.py); 3 holds, then returns (the failsafe framework below); 4 is
   hold-then-land; 5 holds; 6 and 7 cut the motors. The failsafe latches: it ends when a client
   sets a mode (or lands/disarms), as PX4's "once the action started" behaviour.
 - Landed state (EXTENDED_SYS_STATE): ground contact for LNDMC_TRIG_TIME s means landed; lift-off
@@ -32,7 +32,7 @@ Setpoints with NaN / inf or absurd values are rejected (counted in `stats`, neve
 not counted as proof of life); slightly out-of-range ones are clamped (counted).
 
 The pilot's side (PX4 main 02e73e3b6f48: commander, failsafe/failsafe.cpp, navigator rtl.cpp and
-geofence.cpp, mc_pos_control's position mode; measured on PX4 SITL with sim/pilot.py):
+geofence.cpp, mc_pos_control's position mode; measured on PX4 SITL with tools/pilot.py):
 - MANUAL_CONTROL (`manual_control()`) is the joystick. POSCTL / ALTCTL need one that was heard
   within COM_RC_LOSS_T: armed without it -> TEMPORARILY_REJECTED, "Switching to Position is
   currently not available" (measured). Centred sticks (inside MAN_DEADZONE) hold position (and

@@ -28,13 +28,13 @@ from pathlib import Path
 
 from pymavlink.dialects.v20 import common as M
 
-#: the simulated pilot's ids (sim/pilot.py)
+#: the simulated pilot's ids (tools/pilot.py)
 PILOT_SYSTEM, PILOT_COMPONENT = 255, 190
 
 
 def app_ids() -> tuple[int, int]:
-    """(system, component) the app sends with (config/app/link.yaml, offboard.link.identity)."""
-    from offboard.link.identity import load_identity
+    """(system, component) the app sends with (config/app/link.yaml, offboard.app.link.identity)."""
+    from offboard.app.link.identity import load_identity
 
     ident = load_identity()
     return ident.system_id, ident.component_id

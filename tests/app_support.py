@@ -10,8 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
-from offboard.authority import Start
-from offboard.flight import FlyOptions, fly
+from offboard.app.authority import Start
+from offboard.app.flight import FlyOptions, fly
 from offboard.log import read_log
 from sim.vehicle import VehicleOptions, start_vehicle
 

@@ -1,4 +1,4 @@
-"""Test helpers for flights with a pilot (sim/pilot.py): a stand-in for the app on the vehicle's
+"""Test helpers for flights with a pilot (tools/pilot.py): a stand-in for the app on the vehicle's
 offboard link, for the bundled vehicle and PX4 SITL alike."""
 
 from __future__ import annotations

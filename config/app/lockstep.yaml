@@ -14,13 +14,13 @@ land_on_failsafe: true  # after leaving offboard to Hold: land and disarm
 takeoff_timeout: 30.0   # s to reach the mission start altitude
 land_timeout: 60.0      # s to land and disarm at the end
 prestream_time: 1.5     # s of setpoints before offboard start (PX4 needs > 1 s)
-following:              # the vehicle follows our setpoints (offboard/safety.py FollowCheck), while tracking
+following:              # the vehicle follows our setpoints (offboard/app/safety.py FollowCheck), while tracking
   attitude_error: 12.0  # deg, low-pass filtered |commanded - measured| roll or pitch (normal: <= 3.3 held 1 s)
   filter_time: 0.3      # s, time constant of that low-pass
   hold_time: 1.0        # s above attitude_error -> failsafe "vehicle not following setpoints"
   mode_time: 2.0        # s tracking while the autopilot reports a mode other than OFFBOARD (PX4 heartbeat 1 Hz)
   yaw_error: 30.0       # deg, low-pass filtered |commanded - measured| heading, same filter and hold_time (normal: <= 2.6 held 1 s, PX4 SITL literal mission)
-link_quality:           # round trips to the autopilot (TIMESYNC, offboard/link/probe.py), any phase of the loop
+link_quality:           # round trips to the autopilot (TIMESYNC, offboard/app/link/probe.py), any phase of the loop
   probe_rate: 20.0      # Hz (0: off)
   window: 3.0           # s of probes judged together
   reply_timeout: 1.5    # s; lockstep: the vehicle answers only when the host gives it CPU

@@ -1,4 +1,4 @@
-# Preflight check thresholds (offboard/preflight.py, `offboard check`). Parameter meanings and
+# Preflight check thresholds (offboard/app/preflight.py, `offboard check`). Parameter meanings and
 # enum values are PX4 main 2026-03 (the PX4 SITL we run): commander_params.c, failsafe.cpp,
 # geofence_params.c, lib/battery/module.yaml. Fractions are 0..1, times s, voltages V.
 offboard_loss:
@@ -13,7 +13,7 @@ sample_time: 2.0            # s over which stream rates and link round trips are
 settle_time: 0.5            # s after asking for the rates before counting (PX4 applies them at once; the first samples are old ones)
 arm_wait: 10.0              # s to wait for PX4's arming checks to pass before refusing (they can fail for a few s after boot, an estimator reset or a lost joystick)
 request_hz: 250.0           # telemetry rate asked for, Hz (what `fly` asks for)
-round_trip:                 # TIMESYNC round trip (offboard/link/probe.py), median over sample_time
+round_trip:                 # TIMESYNC round trip (offboard/app/link/probe.py), median over sample_time
   warn_ms: 40.0             # the attitude loop was tested with 20 ms each way (README, fault campaign)
   fail_ms: 100.0            # 50 ms each way: 2.5x the delay where the offline stand-in diverged
 hover_thrust:               # airframe's m g / (4 f_max) against PX4's MPC_THR_HOVER / ATTITUDE_TARGET.thrust

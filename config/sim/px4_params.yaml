@@ -26,7 +26,7 @@ params:
                    description: "landing descent speed"}
   LNDMC_TRIG_TIME: {default: 1.0, type: float, min: 0.1, max: 10.0, unit: s,
                     description: "ground contact this long -> landed"}
-  # --- read by `offboard check` (offboard/preflight.py) only; PX4 main 2026-03 meaning
+  # --- read by `offboard check` (offboard/app/preflight.py) only; PX4 main 2026-03 meaning
   NAV_DLL_ACT: {default: 0, type: int, min: 0, max: 6,
                 description: "ground station link loss action: 0 disabled, 1 hold, 2 return, 3 land, 5 terminate, 6 disarm"}
   # --- multicopter position control (normalised thrust, accelerations in m/s^2)

@@ -239,7 +239,7 @@ class EhgoController:
         """One control period: Measurement (position m, euler rad) and Reference -> Command.
 
         applied: the input the vehicle really gets over this period, (u1 N, tau (3,) N m),
-        when it is not this controller's own (a shadow that is never flown, offboard.shadow);
+        when it is not this controller's own (a shadow that is never flown, offboard.app.shadow);
         the observer is stepped with it instead of the computed command, so sigma books only
         what the model does not explain, not the difference between our command and the
         vehicle's. None (flying): the computed (clamped) command, as (26) assumes."""

@@ -2,7 +2,7 @@
 
 Not a controller of ours: each cycle it hands PX4's position controller (mc_pos_control ->
 mc_att_control -> mc_rate_control) the mission reference -- position, velocity and
-acceleration feed-forward and yaw -- as one SET_POSITION_TARGET_LOCAL_NED (offboard.output
+acceleration feed-forward and yaw -- as one SET_POSITION_TARGET_LOCAL_NED (offboard.app.output
 PositionOutput). Everything else is the same flight as for our controllers: the same loop,
 mission clock, safety monitor, log and RMSe, so the comparison is like for like.
 

@@ -214,3 +214,32 @@ def run_flights(client, flights: Iterable[Flight], writer: TableWriter,
         client.cancel(futures)
         raise
     return n, time.perf_counter() - t0
+
+
+def progress_bar():
+    """A rich progress bar for a run of flights (flights done, rate, time left)."""
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
+
+    return Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+                    TextColumn("{task.fields[rate]}"), TimeElapsedColumn(),
+                    TimeRemainingColumn())
+
+
+def sigterm_is_interrupt() -> None:
+    """SIGTERM ends a sweep like Ctrl-C: finished flights kept, cluster closed, summary
+    written (a batch system or `kill` stops it cleanly)."""
+    import signal
+    import threading
+
+    def handler(signum, frame):
+        raise KeyboardInterrupt
+
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, handler)

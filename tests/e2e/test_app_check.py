@@ -15,7 +15,7 @@ import time
 import pytest
 
 from offboard.px4_sitl import find_px4_sitl, load_sitl_params, px4_sitl
-from sim.pilot import Pilot
+from tools.pilot import Pilot
 
 TEST_INSTANCES = range(5, 8)  # tests/conftest.py: the instances tests may start
 
@@ -53,7 +53,7 @@ def test_check_passes_on_default_px4_and_needs_a_joystick_for_a_pilot_start(px4)
     assert rows(pilot)["RC / joystick"]["status"] == "FAIL"
     assert "RC / joystick absent" in pilot.stderr.strip().splitlines()[-1]
 
-    with Pilot.for_px4(px4.instance) as p:  # a ground station with a joystick (sim/pilot.py)
+    with Pilot.for_px4(px4.instance) as p:  # a ground station with a joystick (tools/pilot.py)
         p.joystick(True)
         time.sleep(2.0)  # PX4 reports manual control present within ~1 s (SYS_STATUS)
         joy = check(px4.offboard_url, "--start", "pilot", "--airframe", "px4_sih", "--json")
@@ -140,9 +140,9 @@ def test_preflight_in_a_hover_measures_the_thrust_px4_commands(px4):
     import asyncio
 
     from offboard.airframe import load_airframe
-    from offboard.link.mavsdk_link import MavsdkLink
-    from offboard.preflight import Start, Status, preflight
-    from offboard.safety import load_safety
+    from offboard.app.link.mavsdk_link import MavsdkLink
+    from offboard.app.preflight import Start, Status, preflight
+    from offboard.app.safety import load_safety
 
     async def fly_up_and_check():
         link = await MavsdkLink.connect(px4.offboard_url, 20.0)
@@ -187,10 +187,10 @@ def test_check_before_arming_refuses_in_one_line_and_logs_every_row(bundled_real
     from mavsdk.asyncio.plugins.param import ParamAsync
 
     from offboard.airframe import load_airframe
-    from offboard.link.mavsdk_link import LinkError, MavsdkLink
+    from offboard.app.link.mavsdk_link import LinkError, MavsdkLink
+    from offboard.app.preflight import Start, check_before_arming
+    from offboard.app.safety import load_safety
     from offboard.mission import load_mission
-    from offboard.preflight import Start, check_before_arming
-    from offboard.safety import load_safety
 
     args = (load_airframe("paper_hw"), "actuator", Start.AUTO, load_safety("default"))
     lines: list[str] = []

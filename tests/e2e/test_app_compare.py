@@ -15,7 +15,7 @@ HOLD = "name: hold3\nframe: relative\nstart_altitude: 2.0\nsegments:\n" \
        "  - {type: hold, duration: 3.0}\n"
 
 
-#: failsafe reasons of an app loop that cannot keep up with the telemetry (offboard/runtime.py)
+#: failsafe reasons of an app loop that cannot keep up with the telemetry (offboard/app/runtime.py)
 STARVED = ("stale telemetry", "stale position")
 
 

@@ -151,11 +151,11 @@ def test_default_limits_stale_failsafe_in_real_time(tmp_path):
 
 
 def test_link_lost_exits_3_through_the_cli(tmp_path):
-    """A real cut of both directions (sim/linkfault.py) longer than link_lost_time: the stop
+    """A real cut of both directions (tools/linkfault.py) longer than link_lost_time: the stop
     command cannot get through either, so the app ends "link lost" and exits 3. (The vehicle's
     pause_telemetry hook is not enough: its command ACKs still arrive, so that ends in Hold.)"""
-    from sim.linkfault import DirectionFaults, LinkFaultProxy
     from sim.vehicle import free_udp_port, spawn_vehicle
+    from tools.linkfault import DirectionFaults, LinkFaultProxy
 
     safety = _safety(tmp_path, base="default", link_lost_time=2.0)
     app_port = free_udp_port()

@@ -1,4 +1,4 @@
-"""The in-flight not-following check (offboard.safety.FollowCheck), end to end against the
+"""The in-flight not-following check (offboard.app.safety.FollowCheck), end to end against the
 bundled vehicle (lockstep) through MAVSDK:
 
 - a vehicle that enters OFFBOARD but holds position instead of flying our setpoints
@@ -16,9 +16,9 @@ import numpy as np
 import pytest
 from app_support import assert_log_intact, fly_against, vehicle, vehicle_safe
 
+from offboard.app.safety import FollowCheck, SafetyLimits, load_safety
 from offboard.config import CONFIG_DIR, ConfigError
 from offboard.log import read_log
-from offboard.safety import FollowCheck, SafetyLimits, load_safety
 
 pytestmark = pytest.mark.timeout(150)
 
@@ -161,8 +161,8 @@ def test_vehicle_whose_heading_runs_away_fails_safe(tmp_path):
 
 @pytest.mark.slow
 def test_px4_1_17_ignoring_actuator_fails_safe(tmp_path, monkeypatch):
-    import offboard.flight
-    import offboard.preflight
+    import offboard.app.flight
+    import offboard.app.preflight
 
     async def no_refusal(link, output):  # what the app did before the version check
         return None
@@ -170,8 +170,8 @@ def test_px4_1_17_ignoring_actuator_fails_safe(tmp_path, monkeypatch):
     async def no_preflight(*args, **kw):  # (its PX4 version row refuses the same way)
         return None
 
-    monkeypatch.setattr(offboard.flight, "_refuse_ignored_output", no_refusal)
-    monkeypatch.setattr(offboard.preflight, "check_before_arming", no_preflight)
+    monkeypatch.setattr(offboard.app.flight, "_refuse_ignored_output", no_refusal)
+    monkeypatch.setattr(offboard.app.preflight, "check_before_arming", no_preflight)
     with vehicle(px4_version="1.17.0") as ep:
         res = fly_against(ep, tmp_path, mission="square", output="actuator")
         assert vehicle_safe(ep)

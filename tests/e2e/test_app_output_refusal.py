@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 from app_support import vehicle
 
-from offboard.output import followed_outputs
+from offboard.app.output import followed_outputs
 from sim.vehicle import VehicleOptions
 
 pytestmark = pytest.mark.timeout(120)

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from app_support import assert_log_intact, fly_against, vehicle
 
+from offboard.app.flight import FlyOptions, prepare
 from offboard.config import ConfigError
-from offboard.flight import FlyOptions, prepare
 from offboard.simulate import simulate
 
 pytestmark = pytest.mark.timeout(120)

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from app_support import assert_log_intact, fly_against, short_line_mission, vehicle
 
-from offboard.authority import End
+from offboard.app.authority import End
 
 pytestmark = pytest.mark.timeout(120)
 

@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 from app_support import assert_log_intact, fly_against, vehicle
 
+from offboard.app.flight import FlyOptions, prepare
+from offboard.app.shadow import AppliedSource, compare_log
 from offboard.config import ConfigError
-from offboard.flight import FlyOptions, prepare
-from offboard.shadow import AppliedSource, compare_log
 
 pytestmark = pytest.mark.timeout(240)
 
@@ -94,7 +94,7 @@ def test_shadow_flight_on_px4_sitl(px4, tmp_path):
                       start="auto", fc_log=False)
     import asyncio
 
-    from offboard.flight import fly
+    from offboard.app.flight import fly
 
     res = asyncio.run(fly(opts))
     assert res.end == "complete" and res.failsafe is None, res.failsafe
@@ -150,7 +150,7 @@ def test_a_failing_shadow_never_ends_the_flight(tmp_path, monkeypatch):
     """A shadow that raises is switched off with an event; PX4's flight goes on to the end."""
     from app_support import short_line_mission
 
-    from offboard.shadow import Shadow
+    from offboard.app.shadow import Shadow
 
     real, calls = Shadow.step, {"n": 0}
 

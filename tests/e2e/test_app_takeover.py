@@ -1,6 +1,6 @@
-"""The pilot and PX4 stay in charge (offboard/authority.py): a mode change the app did not ask
+"""The pilot and PX4 stay in charge (offboard/app/authority.py): a mode change the app did not ask
 for ends the app's authority at once, on the bundled vehicle and on PX4 SITL. The pilot is
-sim.pilot.Pilot, a second MAVLink client on the vehicle's ground-station link, as PX4 sees a
+tools.pilot.Pilot, a second MAVLink client on the vehicle's ground-station link, as PX4 sees a
 ground station with a joystick. Each test flies the real app through MAVSDK."""
 
 from __future__ import annotations
@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 from app_support import assert_log_intact, fly_against, vehicle, wait_until
 
-from offboard.authority import End, Start, TakeoverKind
+from offboard.app.authority import End, Start, TakeoverKind
 from sim.command_log import AUTHORITY_COMMANDS, from_app
-from sim.pilot import Pilot
+from tools.pilot import Pilot
 
 pytestmark = pytest.mark.slow
 
@@ -219,7 +219,7 @@ def test_bundled_battery_failsafe_of_the_vehicle_is_yielded_to(tmp_path):
     """The same battery with the app's limit off and PX4's on (COM_LOW_BAT_ACT 2: land at
     BAT_CRIT_THR): the vehicle's failsafe lands it, the app yields."""
     safety = tmp_path / "safety.yaml"
-    from offboard.safety import APP_DIR
+    from offboard.app.safety import APP_DIR
 
     text = (APP_DIR / "lockstep.yaml").read_text()
     safety.write_text(text + "battery: {min_remaining: 0.0}\n")

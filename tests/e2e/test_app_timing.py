@@ -14,9 +14,9 @@ import json
 
 import pytest
 
-from offboard.authority import Start
-from offboard.flight import FlyOptions, fly
-from offboard.safety import APP_DIR, load_safety
+from offboard.app.authority import Start
+from offboard.app.flight import FlyOptions, fly
+from offboard.app.safety import APP_DIR, load_safety
 from sim.vehicle import spawn_vehicle
 
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(200)]

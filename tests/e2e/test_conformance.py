@@ -1,4 +1,4 @@
-"""sim/conformance.py: the same client scenario against the bundled vehicle and real PX4 SITL.
+"""tools/conformance.py: the same client scenario against the bundled vehicle and real PX4 SITL.
 
 Both vehicles must meet the same expectations (`expectations`), and where the scenario says
 they must agree (`compare`: exact for ACK results and modes, tolerance for times; stream
@@ -15,8 +15,8 @@ import re
 import pytest
 
 from offboard.px4_sitl import DEFAULT_LAUNCHER, launcher_from_path, px4_sitl
-from sim import conformance as cf
 from sim.vehicle import _ftp_error, _ftp_reply, spawn_vehicle
+from tools import conformance as cf
 
 PX4_INSTANCE = 4
 

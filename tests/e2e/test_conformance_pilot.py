@@ -1,4 +1,4 @@
-"""sim/conformance.py's pilot scenario on both vehicles: a pilot on the GCS link (sim/pilot.py)
+"""tools/conformance.py's pilot scenario on both vehicles: a pilot on the GCS link (tools/pilot.py)
 takes over from a client flying OFFBOARD: POSCTL refused without a joystick and accepted with
 one, Hold, a stick moved in Hold. Both are held to what PX4 SITL does, and agree row by row.
 Real time: about 50 s each (PX4 boot included)."""
@@ -7,9 +7,9 @@ from __future__ import annotations
 
 import pytest
 
-from sim import conformance as cf
-from sim.pilot import Pilot
 from sim.vehicle import VehicleOptions, start_vehicle
+from tools import conformance as cf
+from tools.pilot import Pilot
 
 pytestmark = pytest.mark.slow
 

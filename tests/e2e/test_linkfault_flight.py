@@ -1,6 +1,6 @@
 """End-to-end flights through the link fault injector: the real bundled vehicle in its own
-process in real time (so delays are real), the real MAVSDK app (offboard.flight.fly), and
-sim/linkfault.py between them. No mocks. A short mission (2 m line) keeps each flight ~20 s."""
+process in real time (so delays are real), the real MAVSDK app (offboard.app.flight.fly), and
+tools/linkfault.py between them. No mocks. A short mission (2 m line) keeps each flight ~20 s."""
 
 from __future__ import annotations
 
@@ -11,11 +11,11 @@ from pathlib import Path
 
 import pytest
 
-from offboard.authority import Start
-from offboard.flight import Events, FlyOptions, fly
-from sim.linkfault import DirectionFaults, LinkFaultProxy, first_msgid
+from offboard.app.authority import Start
+from offboard.app.flight import Events, FlyOptions, fly
 from sim.vehicle import free_udp_port, spawn_vehicle
 from tests.app_support import assert_log_intact, short_line_mission, wait_until
+from tools.linkfault import DirectionFaults, LinkFaultProxy, first_msgid
 
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(150)]
 

@@ -3,9 +3,9 @@
 One real flight (~60 s): PX4 SITL (SIH) behind the link fault injector with no link faults,
 `offboard fly` in a subprocess (the campaign's own fly_case, so the test and the campaign's
 row measure the same thing), SIM_GPS_USED set to 0 five seconds into the mission (SIH has no
-GPS failure injection; see offboard/campaign.py). EKF2 dead-reckons for EKF2_NOAID_TOUT, then
-declares local position invalid; from that moment the app must leave offboard within 1 s with
-a reason a pilot understands, land, and leave readable logs."""
+GPS failure injection; see offboard/commands/campaign.py). EKF2 dead-reckons for
+EKF2_NOAID_TOUT, then declares local position invalid; from that moment the app must leave
+offboard within 1 s with a reason a pilot understands, land, and leave readable logs."""
 
 from __future__ import annotations
 
@@ -13,15 +13,15 @@ import warnings
 
 import pytest
 
-from offboard.campaign import CASES, fly_case, px4_estimate_timeline, read_events
-from offboard.safety import position_lost
+from offboard.app.safety import position_lost
+from offboard.commands.campaign import CASES, fly_case, px4_estimate_timeline, read_events
 from tests.conftest import TEST_INSTANCES
 
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(300)]
 
 
 #: ms: |period - 4 ms| p99 of a loop that could not keep its rate (no-work floor on these hosts
-#: ~3.5 ms, python -m sim.jitter; the starved GPS-loss flights had 61-123 ms)
+#: ~3.5 ms, python -m tools.jitter; the starved GPS-loss flights had 61-123 ms)
 STARVED_P99_MS = 20.0
 
 

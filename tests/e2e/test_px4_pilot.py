@@ -1,4 +1,4 @@
-"""PX4 SITL with a pilot on its ground-station link (sim/pilot.py) and a stand-in for the app on
+"""PX4 SITL with a pilot on its ground-station link (tools/pilot.py) and a stand-in for the app on
 the offboard link: the facts the bundled vehicle copies (tests/sim/test_vehicle_pilot.py) and
 the app's authority rules rest on, measured where they come from.
 
@@ -18,7 +18,7 @@ from pilot_support import APP, App
 from pymavlink.dialects.v20 import common as M
 
 from sim.command_log import AUTHORITY_COMMANDS, PILOT_SYSTEM, from_ulog, select
-from sim.pilot import Pilot
+from tools.pilot import Pilot
 
 pytestmark = pytest.mark.slow
 

@@ -156,7 +156,7 @@ def test_px4_heartbeat_identity(px4):
 async def _record_on_ground(url: str, seconds: float) -> dict[str, np.ndarray]:
     """A flight.csv-like dict through the app's own link: one row per new attitude sample,
     t_vehicle its time, x y z the newest LOCAL_POSITION_NED (as the runtime logs them)."""
-    from offboard.link.mavsdk_link import MavsdkLink
+    from offboard.app.link.mavsdk_link import MavsdkLink
 
     link = await MavsdkLink.connect(url, 30.0)
     rows = []

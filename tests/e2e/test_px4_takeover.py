@@ -1,7 +1,7 @@
 """The pilot and PX4 stay in charge, on real PX4 SITL (SIH quad): a pilot's switch to Position
 mode, a ground station's Hold and PX4's own geofence failsafe each end the app's authority for
 good; a pilot-engaged flight (the pilot arms, takes off and switches to OFFBOARD) flies the
-mission. The pilot is sim.pilot.Pilot on PX4's ground-station link; what the app sent is counted
+mission. The pilot is tools.pilot.Pilot on PX4's ground-station link; what the app sent is counted
 at the vehicle, in PX4's ULog (vehicle_command, sim.command_log). Real time, ~2 min each."""
 
 from __future__ import annotations
@@ -16,12 +16,12 @@ import numpy as np
 import pytest
 from app_support import assert_log_intact
 
-from offboard.authority import End, Start, TakeoverKind
-from offboard.flight import FlyOptions, fly
+from offboard.app.authority import End, Start, TakeoverKind
+from offboard.app.flight import FlyOptions, fly
 from offboard.px4_sitl import find_px4_sitl, load_sitl_params, px4_sitl
 from sim.command_log import AUTHORITY_COMMANDS, PILOT_SYSTEM, first, from_app, from_ulog
-from sim.pilot import Pilot
 from tests.conftest import TEST_INSTANCES
+from tools.pilot import Pilot
 
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(420)]
 

@@ -1,5 +1,5 @@
 """Flights over a serial line: the app connects with MAVSDK `serial:///dev/pts/N:BAUD` to the
-serial bridge (sim/serial_bridge.py: baud/10 bytes/s each way), which carries the line to the
+serial bridge (tools/serial_bridge.py: baud/10 bytes/s each way), which carries the line to the
 bundled vehicle (UDP) or to PX4 SITL's mavlink module started on a pseudo-terminal. Real time
 (lockstep cannot run through a rate-limited line), so the missions are short."""
 
@@ -16,10 +16,10 @@ import time
 
 import pytest
 
-from offboard.flight import FlyOptions, fly
+from offboard.app.flight import FlyOptions, fly
 from offboard.px4_sitl import find_px4_sitl
-from sim.serial_bridge import px4_mavlink_on, serial_bridge
 from sim.vehicle import free_udp_port, spawn_vehicle
+from tools.serial_bridge import px4_mavlink_on, serial_bridge
 
 pytestmark = pytest.mark.slow
 
@@ -144,8 +144,8 @@ def test_app_is_an_onboard_computer_and_shares_the_line_with_a_ground_station(tm
 
 
 async def _download_over(url: str, run_dir) -> str:
-    from offboard.link.fc_log import download_flight_log
-    from offboard.link.mavsdk_link import MavsdkLink
+    from offboard.app.link.fc_log import download_flight_log
+    from offboard.app.link.mavsdk_link import MavsdkLink
 
     link = await MavsdkLink.connect(url, 10.0)
     try:

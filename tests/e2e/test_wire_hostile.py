@@ -1,8 +1,8 @@
 """Hostile telemetry from the wire, end to end: the bundled vehicle in its own process (real
-time), the real MAVSDK app (offboard.flight.fly), and between them the link fault injector with no
-link faults but a rewriting downlink (sim/wire_hostile.py) or a second autopilot talking with
-the vehicle's system id. Each case ends in a clear failsafe, or is ignored with a logged
-reason, and the log is intact. The corruption starts 2 s after "OFFBOARD active"."""
+time), the real MAVSDK app (offboard.app.flight.fly), and between them the link fault injector
+with no link faults but a rewriting downlink (tools/wire_hostile.py) or a second autopilot
+talking with the vehicle's system id. Each case ends in a clear failsafe, or is ignored with a
+logged reason, and the log is intact. The corruption starts 2 s after "OFFBOARD active"."""
 
 from __future__ import annotations
 
@@ -15,14 +15,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from offboard.authority import Start
-from offboard.flight import Events, FlyOptions, fly
-from offboard.safety import SafetyLimits, SafetyMonitor
+from offboard.app.authority import Start
+from offboard.app.flight import Events, FlyOptions, fly
+from offboard.app.safety import SafetyLimits, SafetyMonitor
 from offboard.types import Measurement
-from sim.linkfault import LinkFaultProxy
 from sim.vehicle import free_udp_port, spawn_vehicle
-from sim.wire_hostile import SecondAutopilot, WireRewriter
 from tests.app_support import assert_log_intact, short_line_mission, wait_until
+from tools.linkfault import LinkFaultProxy
+from tools.wire_hostile import SecondAutopilot, WireRewriter
 
 START_AFTER = 2.0  # s after "OFFBOARD active"
 
@@ -119,7 +119,7 @@ def test_replayed_old_attitude_is_ignored_and_logged(tmp_path):
 def test_nan_position_names_the_message():
     # the wire case flies in `offboard campaign` (nanpos); here the reason's wording and the
     # Land choice (a NaN position leaves no position for Hold)
-    from offboard.safety import position_lost
+    from offboard.app.safety import position_lost
 
     mon = SafetyMonitor(SafetyLimits(), np.zeros(3))
     r = mon.check_measurement(Measurement(0.0, np.array([math.nan, 0.0, -3.0]), np.zeros(3)))
@@ -144,7 +144,7 @@ def test_out_of_range_attitude_is_invalid_telemetry_not_tilt():
 
 
 def test_clock_check_flags_restart_and_jump_but_not_a_stall():
-    from offboard.safety import ClockCheck
+    from offboard.app.safety import ClockCheck
 
     c = ClockCheck()
     assert c.update(30.0, 100.0) is None

@@ -1,5 +1,5 @@
 """Two failsafes flown, not only unit-tested: NaN in LOCAL_POSITION_NED on the wire (the
-rewriting proxy of sim/wire_hostile.py between the app and the bundled vehicle) and the
+rewriting proxy of tools/wire_hostile.py between the app and the bundled vehicle) and the
 geofence floor (altitude_min). Both in lockstep, on short missions. The wire flight's vehicle is
 `python -m sim` (the `offboard sim` command) with --wind and --bind, whose effects it checks
 too: the vehicle leans into the wind, and its datagrams come from the bound address."""
@@ -23,12 +23,12 @@ from app_support import (
     wait_until,
 )
 
-from offboard.authority import Start
+from offboard.app.authority import Start
+from offboard.app.flight import Events, FlyOptions, fly
 from offboard.config import CONFIG_DIR
-from offboard.flight import Events, FlyOptions, fly
-from sim.linkfault import LinkFaultProxy
 from sim.vehicle import free_udp_port, spawn_vehicle
-from sim.wire_hostile import WireRewriter
+from tools.linkfault import LinkFaultProxy
+from tools.wire_hostile import WireRewriter
 
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(150)]
 

@@ -1,11 +1,11 @@
-"""sim.conformance's stream-rate measurement: a host that stalls the vehicle for one window is
+"""tools.conformance's stream-rate measurement: a host that stalls the vehicle for one window is
 measured again, a vehicle that streams too slowly (or too fast) fails in every window, and a
 vehicle whose clock runs behind the wall clock (PX4 SITL on a host short of CPU) is measured in
 its own clock."""
 
 import time
 
-from sim import conformance as cf
+from tools import conformance as cf
 
 
 class _Stream:

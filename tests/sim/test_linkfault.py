@@ -1,4 +1,4 @@
-"""The link fault injector (sim/linkfault.py) with plain UDP sockets: seeded loss within binomial
+"""The link fault injector (tools/linkfault.py) with plain UDP sockets: seeded loss within binomial
 tolerance, Gilbert-Elliott burst lengths, measured delay and jitter, outages that drop exactly
 their window, duplicate and reorder counts that match what a receiver sees, and the CLI's
 one-line errors."""
@@ -15,8 +15,8 @@ import time
 
 import pytest
 
-from sim.linkfault import DirectionFaults, LinkFaultProxy, VehicleWatch, px4_mode_name
 from sim.vehicle import free_udp_port
+from tools.linkfault import DirectionFaults, LinkFaultProxy, VehicleWatch, px4_mode_name
 
 pytestmark = pytest.mark.timeout(60)
 

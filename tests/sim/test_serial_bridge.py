@@ -1,4 +1,4 @@
-"""The serial bridge (sim/serial_bridge.py) carries at most baud/10 bytes/s each way, drops
+"""The serial bridge (tools/serial_bridge.py) carries at most baud/10 bytes/s each way, drops
 whole frames when a side sends faster, and corrupts bytes when asked. No vehicle: a UDP socket
 plays the vehicle, the pseudo-terminal is opened as the app would."""
 
@@ -13,8 +13,8 @@ import tty
 
 import pytest
 
-from sim.serial_bridge import LineOptions, SerialBridge, split_frames
 from sim.vehicle import free_udp_port
+from tools.serial_bridge import LineOptions, SerialBridge, split_frames
 
 BAUD = 57600  # 5760 B/s: a 2 s measurement carries ~11.5 kB
 FRAME = bytes([0xFD, 28, 0, 0, 0, 1, 1, 30, 0, 0]) + bytes(range(28)) + b"\x12\x34"  # 40 B

@@ -1,4 +1,4 @@
-"""The bundled vehicle with a pilot on its GCS link (sim/pilot.py), over MAVLink as PX4 SITL is
+"""The bundled vehicle with a pilot on its GCS link (tools/pilot.py), over MAVLink as PX4 SITL is
 flown in tests/e2e/test_px4_pilot.py: the pilot's commands are obeyed beside the app's, POSCTL
 needs the joystick, PX4's failsafes fire, and the vehicle logs who sent which command."""
 
@@ -12,8 +12,8 @@ from pymavlink.dialects.v20 import common as M
 
 from sim.command_log import AUTHORITY_COMMANDS, PILOT_SYSTEM, counts, first, select
 from sim.mavlink_io import RawClient
-from sim.pilot import Pilot
 from sim.vehicle import VehicleOptions, start_vehicle
+from tools.pilot import Pilot
 
 pytestmark = pytest.mark.slow
 

@@ -226,7 +226,7 @@ def test_vehicle_options_wind_seed_and_validation():
 
 
 def test_jitter_floor_reports_the_app_target_figures(capsys):
-    from sim import jitter
+    from tools import jitter
 
     t0 = time.perf_counter()
     p = jitter.paced(0.1)

@@ -7,8 +7,8 @@ import sys
 
 import pytest
 
+from offboard.app.results import PAPER_TABLE2, log_rmse, print_rmse_table
 from offboard.log import FlightLog
-from offboard.results import PAPER_TABLE2, log_rmse, print_rmse_table
 
 pytestmark = pytest.mark.timeout(60)
 
@@ -77,7 +77,7 @@ def test_rmse_table_has_paper_values():
 def test_dashboard_renders_state_and_failsafe():
     from rich.console import Console
 
-    from offboard.dashboard import _render
+    from offboard.app.dashboard import _render
 
     st = {"phase": "tracking", "segment": "circle", "t": 20.0, "duration": 70.0,
           "pos": [1.0, 2.0, -5.0], "ref": [1.1, 2.0, -5.0], "psi": 0.0, "psir": 0.0,

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from offboard.airframe import load_airframe
+from offboard.app.link.mavsdk_link import DEG, Latest
+from offboard.app.output import make_output
+from offboard.app.safety import SafetyMonitor, load_safety
 from offboard.config import ConfigError
-from offboard.link.mavsdk_link import DEG, Latest
-from offboard.output import make_output
-from offboard.safety import SafetyMonitor, load_safety
 from offboard.types import Command, Measurement
 
 
@@ -94,7 +94,7 @@ def test_latest_keeps_only_newest():
 def test_tlog_reencodes_json_messages_readable_by_pymavlink(tmp_path):
     from pymavlink import mavutil
 
-    from offboard.tlog import TlogWriter
+    from offboard.app.tlog import TlogWriter
 
     w = TlogWriter(tmp_path / "x.tlog")
     w._q.append((1000.0, "ATTITUDE", 1, 1, '{"time_boot_ms": 1234, "roll": 0.1, "pitch": -0.2,'
@@ -155,7 +155,7 @@ def test_link_command_unanswered_is_sent_again_and_a_refusal_is_not():
     import asyncio
     import enum
 
-    from offboard.link.mavsdk_link import LinkError, MavsdkLink
+    from offboard.app.link.mavsdk_link import LinkError, MavsdkLink
 
     class Result(enum.Enum):
         TIMEOUT = 1
@@ -199,8 +199,8 @@ def test_link_command_unanswered_is_sent_again_and_a_refusal_is_not():
 
 
 def test_check_logs_owes_no_flight_log_for_an_app_that_stopped_before_arming(tmp_path):
-    """offboard.campaign.check_logs: no flight.csv is fine before arming, lost after it."""
-    from offboard.campaign import check_logs
+    """offboard.commands.campaign.check_logs: no flight.csv is fine before arming, lost after it."""
+    from offboard.commands.campaign import check_logs
 
     (tmp_path / "events.txt").write_text(
         "[   0.010 s] connected to udpin://0.0.0.0:1: autopilot found in 1.72 s\n")
@@ -230,7 +230,7 @@ def test_px4_sitl_params_file_errors_are_one_line(tmp_path, text, msg):
 
 
 def test_battery_check_acts_after_the_hold_time_and_ignores_unknown_readings():
-    from offboard.safety import BatteryCheck, load_safety
+    from offboard.app.safety import BatteryCheck, load_safety
 
     lim = load_safety("default")
     assert lim.battery_min_remaining == pytest.approx(0.20)

@@ -1,4 +1,4 @@
-"""offboard/authority.py: who is in charge, decided from the autopilot's HEARTBEATs, and the
+"""offboard/app/authority.py: who is in charge, decided from the autopilot's HEARTBEATs, and the
 link's gate that refuses every command and setpoint after a takeover."""
 
 from __future__ import annotations
@@ -8,7 +8,7 @@ import time
 
 import pytest
 
-from offboard.authority import Authority, AuthorityYielded, End, TakeoverKind
+from offboard.app.authority import Authority, AuthorityYielded, End, TakeoverKind
 
 
 def _auto_start(a: Authority) -> None:
@@ -117,7 +117,7 @@ def test_before_a_claim_nothing_may_be_commanded_and_nothing_is_a_takeover():
 
 
 def test_the_link_refuses_commands_and_setpoints_after_a_takeover():
-    from offboard.link.mavsdk_link import MavsdkLink
+    from offboard.app.link.mavsdk_link import MavsdkLink
 
     link = MavsdkLink()
     calls = []

@@ -4,9 +4,9 @@ field's default, so the flights the tests make through FlyOptions are the flight
 import argparse
 import dataclasses
 
-from offboard.authority import Start
-from offboard.flight import SHADOW_FLOWN, FlyOptions
-from offboard.fly import add_arguments, options_from_args
+from offboard.app.authority import Start
+from offboard.app.flight import SHADOW_FLOWN, FlyOptions
+from offboard.commands.fly import add_arguments, options_from_args
 
 #: parser dest -> FlyOptions field, where the names differ; "no_X" flags negate the field X
 DEST_TO_FIELD = {"connect": "url", "timeout": "connect_timeout", "inject_nan": "inject_nan_at"}

@@ -1,19 +1,20 @@
 """The import rules the tree keeps (issue 19), read from the source with ast (imports inside
-functions count: they hide the graph, they do not remove an edge):
+functions count: they hide the graph, they do not remove an edge). The layers:
 
-- no import cycle among the modules of offboard/ and sim/;
-- the library core (controllers, model, rotations, missions, airframe, mixer, metrics, config)
-  imports no other part of the project and no I/O: no app (loop, link, safety, output, logs),
-  no command, no simulator, no MAVSDK / pymavlink / asyncio / sockets / processes / threads;
-- the flight path (offboard.flight and everything it imports, transitively) imports nothing
-  from sim/: the simulator and the test tools never ship into the companion computer's flight;
-- a command (a module of offboard.cli.COMMANDS) imports no other command: what two commands
-  share lives in a library module (demo and compare fly through offboard.flight and print
-  through offboard.results, not through `offboard fly` and `offboard report`).
+- offboard/ (outside app/ and commands/): the library. Its core (controllers, model, rotations,
+  missions, airframe, mixer, metrics, config) is pure: it imports no other part of the project
+  and no I/O (MAVSDK, pymavlink, asyncio, sockets, processes, threads);
+- offboard/app/: the flying app (one flight, the loop, the link, safety, authority, output);
+- offboard/commands/: one module per command of offboard.cli.COMMANDS, and nothing else;
+- sim/: the bundled vehicle; tools/: the link fault proxy, hostile input, a serial line, the
+  simulated pilot, conformance, the timing floor.
 
-KNOWN and KNOWN_COMMAND_IMPORTS list where the tree still breaks a rule, each with its reason;
-the test also fails when one of them is gone (then strike it here), so the lists only
-shrink."""
+Rules: no import cycle; the library and the app import no command; a command imports no other
+command (what two commands share lives in the library or the app); the app imports neither the
+simulator nor the tools, so nothing of sim/ or tools/ ships into a flight.
+
+KNOWN lists where the tree still breaks a rule, each with its reason; the test also fails when
+one of them is gone (then strike it here), so the list only shrinks."""
 
 from __future__ import annotations
 
@@ -30,26 +31,15 @@ CORE = ("offboard/control", "offboard/mission", "offboard/model.py", "offboard/r
 IO = ("mavsdk", "pymavlink", "asyncio", "socket", "subprocess", "threading", "multiprocessing")
 #: (module, what it imports): known breaks of the core rule, to be moved out
 KNOWN = {
-    # `offboard missions` is a command that lives in the mission package
-    ("offboard/mission/cli.py", "offboard.cli"),
     # rmse() also takes a flight.csv path and reads it
     ("offboard/metrics.py", "offboard.log"),
 }
 
 
-#: (command, command it imports): modules that are a library and a command at once, to split
-KNOWN_COMMAND_IMPORTS = {
-    ("offboard.bench", "offboard.simulate"),  # simulate() is the offline closed loop
-    ("offboard.sweep.cli", "offboard.simulate"),
-    ("offboard.campaign", "offboard.px4_sitl"),  # px4_sitl() starts PX4 SITL
-    ("offboard.campaign", "sim.linkfault"),  # the fault proxy
-    ("offboard.tune", "offboard.sweep.cli"),  # the sweep runner's entry
-}
-
-
 def _modules() -> dict[str, Path]:
     out = {}
-    for f in sorted([*ROOT.glob("offboard/**/*.py"), *ROOT.glob("sim/**/*.py")]):
+    for f in sorted([*ROOT.glob("offboard/**/*.py"), *ROOT.glob("sim/**/*.py"),
+                     *ROOT.glob("tools/**/*.py")]):
         name = ".".join(f.relative_to(ROOT).with_suffix("").parts)
         out[name.removesuffix(".__init__")] = f
     return out
@@ -149,35 +139,62 @@ def test_the_core_imports_no_app_command_simulator_or_io():
     assert KNOWN - found == set(), f"gone, strike from KNOWN: {sorted(KNOWN - found)}"
 
 
-def test_the_flight_path_never_imports_the_simulator():
-    seen, todo = set(), ["offboard.flight"]
+def _layer(name: str) -> str:
+    """"command", "app", "library", "sim" or "tools" for a module name."""
+    if name.startswith("offboard.commands"):
+        return "command"
+    if name.startswith("offboard.app"):
+        return "app"
+    return "library" if name.startswith("offboard") else name.split(".")[0]
+
+
+def _edges():
+    for name, path in MODULES.items():
+        for t in {_project(m) for m in _imports(path)} - {None, name}:
+            yield name, t
+
+
+def test_the_flight_path_never_imports_the_simulator_or_the_tools():
+    seen, todo = set(), ["offboard.app.flight"]
     while todo:
         name = todo.pop()
         if name not in seen:
             seen.add(name)
             todo += [t for t in map(_project, _imports(MODULES[name])) if t and t not in seen]
     assert len(seen) > 20  # the closure was walked: the app, the link, the controllers
-    assert sorted(m for m in seen if m.split(".")[0] == "sim") == []
+    assert sorted(m for m in seen if _layer(m) in ("sim", "tools", "command")) == []
 
 
-def test_no_command_imports_another():
-    from offboard.cli import COMMANDS
+def test_the_app_imports_no_command_simulator_or_tool():
+    bad = sorted((a, b) for a, b in _edges()
+                 if _layer(a) == "app" and _layer(b) in ("command", "sim", "tools"))
+    assert bad == []
 
-    commands = {module for module, _ in COMMANDS.values()}
-    found = set()
-    for name in commands:
-        for m in _imports(MODULES[name]):
-            target = _project(m)
-            if target in commands and target != name:
-                found.add((name, target))
-    assert found - KNOWN_COMMAND_IMPORTS == set(), sorted(found - KNOWN_COMMAND_IMPORTS)
-    assert KNOWN_COMMAND_IMPORTS - found == set(), \
-        f"gone, strike from KNOWN_COMMAND_IMPORTS: {sorted(KNOWN_COMMAND_IMPORTS - found)}"
+
+def test_the_library_imports_no_command_or_app():
+    bad = sorted((a, b) for a, b in _edges()
+                 if _layer(a) == "library" and _layer(b) in ("command", "app")
+                 and a != "offboard.cli")  # the dispatcher imports each command by name
+    assert bad == []
+
+
+def test_each_command_is_one_module_and_imports_no_other():
+    from offboard.cli import COMMANDS, command_module
+
+    commands = {command_module(c) for c in COMMANDS}
+    modules = {n for n in MODULES if _layer(n) == "command" and n != "offboard.commands"}
+    assert modules == commands  # every command has its module, every module is a command
+    bad = sorted((a, b) for a, b in _edges()
+                 if a in commands and b in commands)
+    assert bad == []
 
 
 def test_the_rules_catch_what_they_name(tmp_path):
     """The checks themselves: a cycle is found, an I/O import in the core is found."""
     assert _cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
     f = tmp_path / "m.py"
-    f.write_text("def f():\n    import asyncio\n    from offboard.fly import fly\n")
-    assert {"asyncio", "offboard.fly"} <= _imports(f)
+    f.write_text("def f():\n    import asyncio\n    from offboard.commands.fly import fly\n")
+    assert {"asyncio", "offboard.commands.fly"} <= _imports(f)
+    assert [_layer(n) for n in ("offboard.commands.fly", "offboard.app.flight", "offboard.model",
+                                "sim.vehicle", "tools.linkfault")] == \
+        ["command", "app", "library", "sim", "tools"]

@@ -1,12 +1,11 @@
-"""The link budget (offboard/link/budget.py), the setpoint filter, the app's MAVLink identity
-(offboard/link/identity.py) and the bridge's frame splitter: pure functions, no vehicle."""
+"""The link budget (offboard/app/link/budget.py), the setpoint filter, the app's MAVLink identity
+(offboard/app/link/identity.py) and the bridge's frame splitter: pure functions, no vehicle."""
 
 from __future__ import annotations
 
 import pytest
 
-from offboard.config import ConfigError
-from offboard.link.budget import (
+from offboard.app.link.budget import (
     MIN_ATTITUDE_HZ,
     MIN_POSITION_HZ,
     LinkKind,
@@ -15,8 +14,9 @@ from offboard.link.budget import (
     plan,
     serial_baud,
 )
-from offboard.link.identity import MAV_COMP_ID_ONBOARD_COMPUTER, load_identity
-from sim.serial_bridge import split_frames
+from offboard.app.link.identity import MAV_COMP_ID_ONBOARD_COMPUTER, load_identity
+from offboard.config import ConfigError
+from tools.serial_bridge import split_frames
 
 
 def test_network_link_keeps_250_hz():
@@ -56,8 +56,8 @@ def test_refusal_after_measuring_names_the_vehicle_limit():
 
 
 def test_minimum_rates_are_the_controller_timing_limits():
+    from offboard.app.runtime import PERIOD
     from offboard.control.timing import MAX_STEP_PERIODS
-    from offboard.runtime import PERIOD
 
     # the slowest ATTITUDE whose every interval the controller integrates whole
     assert MIN_ATTITUDE_HZ == pytest.approx(1.0 / (MAX_STEP_PERIODS * PERIOD))
@@ -72,7 +72,7 @@ def test_serial_url_without_baud_is_a_config_error():
 
 
 def test_setpoint_filter_drops_only_unchanged_resends_within_keepalive(monkeypatch):
-    import offboard.link.budget as b
+    import offboard.app.link.budget as b
 
     now = [100.0]
     monkeypatch.setattr(b.time, "perf_counter", lambda: now[0])
@@ -111,7 +111,7 @@ def test_rates_are_counted_in_the_vehicles_clock():
     """PX4 SITL behind real time (0.7 x: 2.1 s of its clock in 3 s of wall) sending its asked
     100 Hz: 210 samples are 100 Hz of its clock, not the 70 Hz the wall clock reads; an
     autopilot with no clock (time_boot 0) is counted in wall time."""
-    from offboard.link.budget import StreamCount
+    from offboard.app.link.budget import StreamCount
 
     a, b = StreamCount(10, 5, 100.0, 7.0), StreamCount(220, 110, 103.0, 9.1)
     att, pos = b.rates_since(a)

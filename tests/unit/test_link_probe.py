@@ -1,4 +1,4 @@
-"""offboard.link.probe: loss over a window of round-trip probes, and their round-trip times
+"""offboard.app.link.probe: loss over a window of round-trip probes, and their round-trip times
 (the arithmetic, on given clocks; the real TIMESYNC path is flown in
 tests/e2e/test_linkfault_flight.py, 20 ms each way through the fault proxy)."""
 
@@ -8,7 +8,7 @@ import math
 
 import pytest
 
-from offboard.link.probe import PROBE_BASE, LinkProbe
+from offboard.app.link.probe import PROBE_BASE, LinkProbe
 
 
 def test_loss_counts_unanswered_probes_once_they_are_old_enough():

@@ -1,4 +1,4 @@
-"""The preflight rules (offboard/preflight.py) on given values: each PX4 parameter's dangerous
+"""The preflight rules (offboard/app/preflight.py) on given values: each PX4 parameter's dangerous
 values fail, PX4's defaults pass, and the report's one-line summary names every failure."""
 
 from __future__ import annotations
@@ -6,8 +6,7 @@ from __future__ import annotations
 import pytest
 
 from offboard.airframe import load_airframe
-from offboard.config import ConfigError
-from offboard.preflight import (
+from offboard.app.preflight import (
     PreflightConfig,
     Start,
     Status,
@@ -30,6 +29,7 @@ from offboard.preflight import (
     row_stream,
     row_version,
 )
+from offboard.config import ConfigError
 
 CFG = PreflightConfig()
 #: PX4 main 2026-03 SITL as measured over MAVLink (sihsim_quadx)
@@ -219,7 +219,7 @@ def test_preflight_file_loads_and_bad_values_name_file_and_key(tmp_path):
     cfg = load_preflight()
     assert cfg.of_loss_max == 1.5 and cfg.request_hz == 250.0
     bad = tmp_path / "p.yaml"
-    from offboard.preflight import PREFLIGHT_FILE
+    from offboard.app.preflight import PREFLIGHT_FILE
 
     bad.write_text(PREFLIGHT_FILE.read_text().replace("min_remaining: 0.30", "min_remaining: 2"))
     with pytest.raises(ConfigError, match=r"p\.yaml: battery\.min_remaining: expected a number "
@@ -232,7 +232,7 @@ def test_preflight_file_loads_and_bad_values_name_file_and_key(tmp_path):
 
 def test_the_bundled_vehicle_knows_every_parameter_the_check_reads():
     """An unknown name costs MAVSDK a 3 s timeout and queues the reads after it."""
-    from offboard.preflight import PARAMS
+    from offboard.app.preflight import PARAMS
     from sim.params import load_params
 
     store = load_params()

@@ -1,4 +1,4 @@
-"""Shadow mode (offboard.shadow): a controller that is never flown must be fed what the vehicle
+"""Shadow mode (offboard.app.shadow): a controller that is never flown must be fed what the vehicle
 applied, or its observer books the difference as disturbance and winds up.
 
 Offline and exact: sim.plant flown by EHGO-RLS-DI (px4_sih airframe and gains) holding a point
@@ -17,9 +17,9 @@ import pytest
 
 from offboard.airframe import load_airframe
 from offboard.allocation import Mixer
+from offboard.app.output import RatesOutput
+from offboard.app.shadow import Applied, AppliedSource, Px4Outputs, Shadow
 from offboard.control import build_controller
-from offboard.output import RatesOutput
-from offboard.shadow import Applied, AppliedSource, Px4Outputs, Shadow
 from offboard.types import Measurement, Reference
 from sim.environment import load_environment
 from sim.plant import Plant
