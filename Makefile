@@ -18,7 +18,7 @@ demo: $(STAMP)
 	$(BIN)/offboard demo
 
 test: $(STAMP)
-	$(BIN)/ruff check offboard sim tests examples
+	$(BIN)/ruff check offboard sim tools tests examples
 	$(BIN)/python -m pytest -q
 
 bench: $(STAMP)
