@@ -76,7 +76,7 @@ def test_px4_sitl_command_serves_mavlink_until_sigint_and_names_its_ulog(tmp_pat
 
 
 def test_campaign_on_px4_nan_position_on_the_wire_lands(tmp_path, launcher):
-    from offboard.commands.campaign import CASES, fly_case
+    from offboard.campaign import CASES, fly_case
     from tests.app_support import short_line_mission
 
     case = next(c for c in CASES if c.name == "nanpos")

@@ -3,7 +3,7 @@
 One real flight (~60 s): PX4 SITL (SIH) behind the link fault injector with no link faults,
 `offboard fly` in a subprocess (the campaign's own fly_case, so the test and the campaign's
 row measure the same thing), SIM_GPS_USED set to 0 five seconds into the mission (SIH has no
-GPS failure injection; see offboard/commands/campaign.py). EKF2 dead-reckons for
+GPS failure injection; see offboard/campaign.py). EKF2 dead-reckons for
 EKF2_NOAID_TOUT, then declares local position invalid; from that moment the app must leave
 offboard within 1 s with a reason a pilot understands, land, and leave readable logs."""
 
@@ -14,7 +14,7 @@ import warnings
 import pytest
 
 from offboard.app.safety import position_lost
-from offboard.commands.campaign import CASES, fly_case, px4_estimate_timeline, read_events
+from offboard.campaign import CASES, fly_case, px4_estimate_timeline, read_events
 from tests.conftest import TEST_INSTANCES
 
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(300)]

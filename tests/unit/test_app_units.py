@@ -199,8 +199,8 @@ def test_link_command_unanswered_is_sent_again_and_a_refusal_is_not():
 
 
 def test_check_logs_owes_no_flight_log_for_an_app_that_stopped_before_arming(tmp_path):
-    """offboard.commands.campaign.check_logs: no flight.csv is fine before arming, lost after it."""
-    from offboard.commands.campaign import check_logs
+    """offboard.campaign.check_logs: no flight.csv is fine before arming, lost after it."""
+    from offboard.campaign import check_logs
 
     (tmp_path / "events.txt").write_text(
         "[   0.010 s] connected to udpin://0.0.0.0:1: autopilot found in 1.72 s\n")
