@@ -244,52 +244,27 @@ def fly_case(case: FaultCase, vehicle: str, mission: str, out_dir: Path, seed: i
     that goes wrong: that is what the row reports. px4_instances: PX4 SITL instances to pick a
     free one from (the tests use their own range). gains: `offboard fly --gains` (default: fly's
     own on the bundled vehicle, px4_sih on PX4)."""
-    import contextlib
-
-    from sim.vehicle import free_udp_port
-    from tools.linkfault import DirectionFaults, LinkFaultProxy
+    from offboard.vehicles import LinkFaults, open_vehicle
     from tools.wire_hostile import WireRewriter
 
     run_dir = out_dir / case.name
     run_dir.mkdir(parents=True, exist_ok=True)
-    app_port = free_udp_port()
-    sysid = 1  # the bundled vehicle's; PX4 instance N: N + 1
-    faults = DirectionFaults(**case.faults)
     rewriter = WireRewriter()
     t_wall = time.monotonic()
-    with contextlib.ExitStack() as stack:
-        if vehicle == "bundled":
-            from sim.vehicle import spawn_vehicle
-
-            proxy = stack.enter_context(LinkFaultProxy(
-                0, app_port, up=DirectionFaults(**case.faults), down=faults, seed=seed,
-                down_transform=rewriter))
-            stack.enter_context(spawn_vehicle(["--config", sim, "--seed", str(sim_seed),
-                                               "--airframe", "paper_hw", "--port-offboard",
-                                               str(proxy.vehicle_port)]))
-            fly_args = ["--airframe", "paper_hw", *(["--gains", gains] if gains else [])]
-        else:
-            from offboard.px4_sitl import find_px4_sitl, instance_ports, px4_sitl
-
-            launcher = find_px4_sitl()
-            if launcher is None:
-                raise ConfigError("--vehicle px4: no PX4 SITL found (PX4_SITL)")
-            px4 = stack.enter_context(px4_sitl(instances=px4_instances, launcher=launcher,
-                                               ulog_dest=run_dir, keep_workdir=False))
-            sysid = px4.system_id
-            # PX4 sends to 14540+N: the proxy takes that port once PX4 checked it was free
-            proxy = stack.enter_context(LinkFaultProxy(
-                instance_ports(px4.instance)[0], app_port, up=DirectionFaults(**case.faults),
-                down=faults, seed=seed, down_transform=rewriter))
-            fly_args = ["--airframe", "px4_sih", "--gains", gains or "px4_sih"]
+    faults = LinkFaults(up=case.faults, down=case.faults, seed=seed, down_transform=rewriter)
+    with open_vehicle(vehicle, run_dir, sim=sim, seed=sim_seed, faults=faults,
+                      px4_instances=px4_instances) as v:
+        proxy, sysid = v.proxy, v.system_id
+        fly_args = ["--airframe", v.airframe,
+                    *(["--gains", g] if (g := v.gains_for("ehgo-rls-di", gains)) else [])]
         # where the vehicle stands before it arms: the altitude reference of the vehicle column
         t_end = time.monotonic() + 30.0
         while proxy.watch.snapshot()["z"] is None and time.monotonic() < t_end:
             time.sleep(0.05)
         z_home = proxy.watch.snapshot()["z"]
-        cmd = [sys.executable, "-m", "offboard", "fly", "--connect",
-               f"udpin://0.0.0.0:{app_port}", "--mission", mission, "--log", str(run_dir),
-               "--no-dashboard", "--json", "--start", "auto", "--no-fc-log", *fly_args]
+        cmd = [sys.executable, "-m", "offboard", "fly", "--connect", v.url, "--mission", mission,
+               "--log", str(run_dir), "--no-dashboard", "--json", "--start", "auto",
+               "--no-fc-log", *fly_args]
         env = {**os.environ, "PYTHONPATH": str(REPO_ROOT) + os.pathsep
                + os.environ.get("PYTHONPATH", "")}
         with open(run_dir / "fly.stdout", "w") as fo, open(run_dir / "fly.stderr", "w") as fe:

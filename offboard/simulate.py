@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import collections
 import dataclasses
+import enum
 import math
 import time
 from dataclasses import dataclass, field
@@ -45,6 +46,16 @@ import numpy as np
 from offboard.log import FIXED_COLUMNS, FlightLog
 from offboard.metrics import rmse as paper_rmse
 from offboard.rotation import wrap_angle
+
+
+class SimOutput(str, enum.Enum):
+    """What the controller's command drives in the offline loop."""
+
+    WRENCH = "wrench"  # (u1, tau) act on the body directly
+    ROTORS = "rotors"  # through the mixer (28), rotor limits and motor lag
+
+
+SIM_OUTPUTS = tuple(o.value for o in SimOutput)
 
 #: columns of SimResult.arrays beyond the flight-log ones: the plant's truth
 TRUTH_COLUMNS = ("x_true", "y_true", "z_true", "phi_true", "theta_true", "psi_true",
@@ -330,11 +341,11 @@ def simulate(controller, mission, airframe=None, env=None, t_end: float | None =
     """
     from sim.plant import Plant
 
-    if output not in ("wrench", "rotors"):
-        raise ValueError(f"output must be 'wrench' or 'rotors', got {output!r}")
+    if output not in SIM_OUTPUTS:
+        raise ValueError(f"output must be one of {', '.join(SIM_OUTPUTS)}, got {output!r}")
     controller, mission, airframe, env = _resolve_inputs(controller, mission, airframe, env,
                                                          gains, dt, scenario)
-    if output == "rotors" and not env.rotor_level:
+    if SimOutput(output) is SimOutput.ROTORS and not env.rotor_level:
         env = env.replace(rotor_level=True)
     if getattr(controller, "dt", dt) and abs(getattr(controller, "dt", dt) - dt) > 1e-12:
         raise ValueError(f"controller dt {controller.dt} s differs from the loop dt {dt} s")

@@ -4,6 +4,7 @@ lockstep so a 70 s mission takes ~35 s) and the real MAVSDK app. No mocks."""
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -13,7 +14,8 @@ import numpy as np
 from offboard.app.authority import Start
 from offboard.app.flight import FlyOptions, fly
 from offboard.log import read_log
-from sim.vehicle import VehicleOptions, start_vehicle
+from offboard.vehicles import VehicleKind, open_vehicle
+from sim.vehicle import VehicleOptions
 
 #: lockstep: the vehicle advances 4 ms when our setpoint arrives (or after 3 ms wall without
 #: one). While nothing streams (preflight, takeoff, landing) it runs at 3x real time instead:
@@ -71,11 +73,15 @@ def assert_hold_rmse(case: tuple[str, str, int], mission: Path, flight: float) -
     assert pin.flight_min < flight < pin.flight_max, (case, flight, pin)
 
 
+@contextlib.contextmanager
 def vehicle(**kw):
-    """The bundled vehicle in this process: lockstep (LOCKSTEP) unless lockstep=False, then
-    in real time (speed 1 unless given)."""
+    """The bundled vehicle in this process (offboard.vehicles.open_vehicle, as every command
+    gets its vehicle): lockstep (LOCKSTEP) unless lockstep=False, then in real time (speed 1
+    unless given). Yields its sim.vehicle.Endpoints (ep.vehicle is the Vehicle itself)."""
     base = LOCKSTEP if kw.get("lockstep", True) else {}
-    return start_vehicle(VehicleOptions.ephemeral(**{**base, **kw}))
+    opts = VehicleOptions.ephemeral(**{**base, **kw})
+    with open_vehicle(VehicleKind.BUNDLED, None, bundled=opts) as v:
+        yield v.sim
 
 
 def fly_against(ep, tmp_path: Path, **kw):

@@ -78,10 +78,13 @@ def bundled_realtime():
 @pytest.fixture
 def vehicle_client():
     """(endpoint, RawClient) of a fresh bundled vehicle, its first HEARTBEAT already heard."""
+    from offboard.vehicles import VehicleKind, open_vehicle
     from sim.mavlink_io import RawClient
-    from sim.vehicle import VehicleOptions, start_vehicle
+    from sim.vehicle import VehicleOptions
 
-    with start_vehicle(VehicleOptions.ephemeral()) as ep, RawClient(ep.offboard_port) as c:
+    with open_vehicle(VehicleKind.BUNDLED, None, bundled=VehicleOptions.ephemeral()) as v, \
+            RawClient(v.sim.offboard_port) as c:
+        ep = v.sim
         assert c.wait_for("HEARTBEAT", 5.0) is not None
         yield ep, c
 
@@ -101,12 +104,11 @@ def px4(tmp_path_factory):
     """A running PX4 SITL (fresh vehicle, first free instance of 5-7), stopped afterwards
     whatever the test did; its ULog and console output are kept in a temporary directory
     (px4.saved_ulogs, once stopped). Skips when no PX4 SITL is installed."""
-    from offboard.px4_sitl import find_px4_sitl, px4_sitl
+    from offboard.px4_sitl import find_px4_sitl
+    from offboard.vehicles import VehicleKind, open_vehicle
 
-    launcher = find_px4_sitl()
-    if launcher is None:
+    if find_px4_sitl() is None:
         pytest.skip("no PX4 SITL: set PX4_SITL or provide ../shared/px4-sitl/run")
     dest = tmp_path_factory.mktemp("px4")
-    with px4_sitl(launcher=launcher, instances=TEST_INSTANCES, ready_timeout=60.0,
-                  ulog_dest=dest, keep_workdir=False) as sitl:
-        yield sitl
+    with open_vehicle(VehicleKind.PX4, dest, px4_instances=TEST_INSTANCES) as v:
+        yield v.px4

@@ -871,11 +871,12 @@ def compare_pilot(a: PilotConformance, b: PilotConformance) -> list[Check]:
 
 
 # --- command line -----------------------------------------------------------------------------
-def _bundled() -> Iterator[str]:
-    from sim.vehicle import spawn_vehicle
+def _started(kind: str) -> Iterator[str]:
+    """The URL of a vehicle started for the check (offboard.vehicles.open_vehicle)."""
+    from offboard.vehicles import open_vehicle
 
-    with spawn_vehicle() as ep:
-        yield ep.offboard_url
+    with open_vehicle(kind, None, sim="default", seed=0) as v:
+        yield v.url
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -885,15 +886,18 @@ def main(argv: list[str] | None = None) -> int:
                     "(PX4 SITL instance 4's offboard link)")
     ap.add_argument("--bundled", action="store_true",
                     help="also spawn the bundled vehicle (python -m sim) and run against it")
+    ap.add_argument("--px4", action="store_true",
+                    help="also start PX4 SITL (offboard.px4_sitl) and run against it")
     ap.add_argument("--json", action="store_true", help="print the results as JSON")
     args = ap.parse_args(argv)
-    if not args.connect and not args.bundled:
+    if not (args.connect or args.bundled or args.px4):
         args.bundled = True
     results = []
-    if args.bundled:
-        import contextlib
-        with contextlib.contextmanager(_bundled)() as url:
-            results.append(run_scenario(url, "bundled"))
+    import contextlib
+    for kind, wanted in (("bundled", args.bundled), ("px4", args.px4)):
+        if wanted:
+            with contextlib.contextmanager(_started)(kind) as url:
+                results.append(run_scenario(url, kind))
     if args.connect:
         results.append(run_scenario(args.connect, "vehicle"))
     if args.json:

@@ -1,10 +1,9 @@
 """A link fault injector: a UDP proxy between the offboard app and a vehicle that loses, delays,
 jitters, reorders and duplicates datagrams and cuts the link on a schedule, seeded.
 
-It lives in sim/ because it is part of the test vehicle's world (a bad radio), not of the flight
-software: the flight path (offboard/app/flight.py and all it imports) never imports sim/
-(tests/unit/test_layers.py); the commands `offboard linkfault` and `offboard campaign` use it
-the way `offboard sim` uses the bundled vehicle.
+It is a tool (tools/), part of the test vehicle's world (a bad radio), not of the flight
+software: the flying app never imports tools/ (tests/unit/test_layers.py); `offboard linkfault`,
+`offboard campaign` and offboard.vehicles.open_vehicle(faults=...) put it in front of a vehicle.
 
 Wiring (the vehicle sends to a fixed port, the app listens with MAVSDK's udpin://):
 

@@ -7,8 +7,7 @@ to a vehicle on the far side:
                                                                    (--pty; `px4-mavlink start
                                                                    -d /dev/pts/M -b BAUD`)
 
-It lives in sim/ for the reason tools/linkfault.py does: it is the test vehicle's world (a UART),
-nothing in offboard/ imports it.
+It is a tool (tools/): the test vehicle's world (a UART); the flying app never imports it.
 
 A UART, modelled per direction:
   - bytes leave at baud/10 bytes/s, paced every ~1 ms (a byte takes 10/baud s on the wire);

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import enum
 import json
 import math
 import os
@@ -35,6 +36,20 @@ from offboard.config import REPO_ROOT, ConfigError
 from offboard.control.factory import FLIGHT_CONTROLLERS as CONTROLLERS
 
 TELEMETRY_HZ = 250.0
+
+
+class RateLookahead(str, enum.Enum):
+    """Where the rates output's body-rate lookahead t_r comes from (offboard.lookahead)."""
+
+    AUTOPILOT = "autopilot"  # fitted to the autopilot's own MC_*RATE_* gains at connect
+    GAINS = "gains"  # the gains file's rate_lookahead as written
+
+
+class AtEnd(str, enum.Enum):
+    """What the app asks for once the mission is complete."""
+
+    HOLD = "hold"  # the pilot lands (a pilot start's default)
+    LAND = "land"  # the app lands and disarms (an auto start's default)
 
 
 @dataclass
@@ -59,21 +74,20 @@ class FlyOptions:
     tlog: bool = True  # write flight.tlog (the raw MAVLink traffic)
     fc_log: bool = True  # download the flight controller's ULog after landing (flight.ulg)
     title: str = ""
-    # rates output: t_r from the autopilot's MC_*RATE_* ("autopilot") or the gains file ("gains")
-    rate_lookahead: str = "autopilot"
+    # rates output: where t_r comes from
+    rate_lookahead: RateLookahead = RateLookahead.AUTOPILOT
     # who arms, takes off and engages OFFBOARD (offboard.app.authority.Start): the pilot by default
     start: Start = Start.PILOT
-    # after the mission: "hold" (default for a pilot start: the pilot lands) or "land"
-    # (default for an auto start); None: the start's default
-    at_end: str | None = None
+    # after the mission; None: the start's default (AtEnd)
+    at_end: AtEnd | None = None
     # shadow mode (offboard.app.shadow): this controller runs beside PX4's own (px4-native,
     # position output), never flown, its commands logged; None: no shadow
     shadow: str | None = None
 
-    def end_action(self) -> str:
+    def end_action(self) -> AtEnd:
         if self.at_end is not None:
-            return self.at_end
-        return "hold" if Start(self.start) is Start.PILOT else "land"
+            return AtEnd(self.at_end)
+        return AtEnd.HOLD if Start(self.start) is Start.PILOT else AtEnd.LAND
 
 
 def fly_default(name: str):
@@ -181,8 +195,13 @@ def prepare(opts: FlyOptions):
                           f"{opts.start!r}") from None
     if opts.shadow is not None:
         _check_shadow(opts)
-    if opts.at_end not in (None, "hold", "land"):
-        raise ConfigError(f"--at-end: expected hold or land, got {opts.at_end!r}")
+    if opts.at_end is not None and opts.at_end not in {a.value for a in AtEnd}:
+        raise ConfigError(f"--at-end: expected one of {', '.join(a.value for a in AtEnd)}, got "
+                          f"{opts.at_end!r}")
+    if opts.rate_lookahead not in {r.value for r in RateLookahead}:
+        raise ConfigError(f"--rate-lookahead: expected one of "
+                          f"{', '.join(r.value for r in RateLookahead)}, got "
+                          f"{opts.rate_lookahead!r}")
     # PX4's own controller is fed position setpoints; position setpoints only come from it
     if (opts.controller == "px4-native") != (opts.output == "position"):
         raise ConfigError(f"--output {opts.output}: px4-native flies with --output position "
@@ -537,14 +556,14 @@ async def _after_loop(link, opts: FlyOptions, limits, end: End, ev, home_z) -> N
     if link.authority.takeover is not None:
         return
     if opts.start is Start.PILOT:
-        if end is End.COMPLETE and opts.end_action() == "land":
+        if end is End.COMPLETE and opts.end_action() is AtEnd.LAND:
             await _land_and_disarm(link, limits, ev, home_z)
         else:
             ev("vehicle left in Hold for the pilot (pilot start: the pilot lands)")
             link.authority.release()
         return
     if end in (End.COMPLETE, End.INTERRUPTED) or limits.land_on_failsafe:
-        if end is End.COMPLETE and opts.end_action() == "hold":
+        if end is End.COMPLETE and opts.end_action() is AtEnd.HOLD:
             ev("vehicle left in Hold (--at-end hold)")
             link.authority.release()
             return
@@ -575,7 +594,7 @@ async def _fit_rate_lookahead(opts: FlyOptions, link, airframe, controller, ev):
         return controller  # the PID cascade outputs rates of its own; px4-native none
     g = controller.gains
     file_tr = tuple(round(v, 3) for v in g.rate_lookahead)
-    if opts.rate_lookahead != "autopilot":
+    if RateLookahead(opts.rate_lookahead) is RateLookahead.GAINS:
         ev(f"rate lookahead from the gains file: {file_tr} s")
         return controller
     params = await link.get_params((*RATE_PARAMS, YAW_CUTOFF_PARAM))

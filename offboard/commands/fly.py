@@ -16,7 +16,9 @@ import sys
 from offboard.app.authority import End, Start
 from offboard.app.flight import (
     SHADOW_FLOWN,
+    AtEnd,
     FlyOptions,
+    RateLookahead,
     exit_code,
     fly_default,
     print_result,
@@ -70,7 +72,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         f"{fly_default('output')} ({SHADOW_FLOWN['output']} with --shadow)")
     p.add_argument("--timeout", type=float, default=fly_default("connect_timeout"),
                    help="connect timeout, s (default %(default)s)")
-    p.add_argument("--rate-lookahead", choices=("autopilot", "gains"),
+    p.add_argument("--rate-lookahead", choices=[r.value for r in RateLookahead],
                    default=fly_default("rate_lookahead"),
                    help="rates output: body-rate lookahead t_r from the autopilot's MC_*RATE_* "
                         "and MC_YAW_TQ_CUTOFF, shortened where an axis lacks gain margin "
@@ -81,7 +83,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "OFFBOARD; the app streams hold setpoints until then and the mission "
                         "starts where the vehicle is. auto: the app arms, takes off and "
                         "engages OFFBOARD itself (simulators)")
-    p.add_argument("--at-end", choices=("hold", "land"), default=fly_default("at_end"),
+    p.add_argument("--at-end", choices=[a.value for a in AtEnd], default=fly_default("at_end"),
                    help="after the mission: hold (default with --start pilot) or land "
                         "(default with --start auto)")
     from offboard.app.shadow import DEFAULT_SHADOW, SHADOW_CONTROLLERS

@@ -7,7 +7,7 @@ import argparse
 import json
 
 from offboard.cli import UserError, json_safe
-from offboard.simulate import PAPER_TABLE1, SimResult, simulate
+from offboard.simulate import PAPER_TABLE1, SIM_OUTPUTS, SimResult, simulate
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -22,7 +22,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--wind", type=float, default=None, metavar="M/S",
                    help="mean wind speed (turns Dryden gusts on)")
     p.add_argument("--seed", type=int, default=0, help="wind and noise seed")
-    p.add_argument("--output", choices=("wrench", "rotors"), default="wrench")
+    p.add_argument("--output", choices=SIM_OUTPUTS, default="wrench")
     p.add_argument("--t-end", type=float, default=None, help="s (default: mission duration)")
     p.add_argument("--dt", type=float, default=0.004, help="control period, s")
     p.add_argument("--window", default=None, metavar="T0:T1",

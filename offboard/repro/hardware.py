@@ -19,6 +19,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from offboard.config import CONFIG_DIR, ConfigError, Section, resolve
+from offboard.simulate import SIM_OUTPUTS
 
 REPRO_DIR = CONFIG_DIR / "reproduce"
 AXES = ("x", "y", "z", "psi", "total")
@@ -89,7 +90,7 @@ def load_hardware(path: str | Path = "hardware") -> HardwareSettings:
     out = HardwareSettings(
         file=str(p), airframe=s.string("airframe"), sim=s.string("sim"),
         seed=int(s.number("seed", 0, integer=True, min=0)),
-        output=s.string("output", "rotors", choices=("rotors", "wrench")),
+        output=s.string("output", "rotors", choices=SIM_OUTPUTS),
         missions=[str(m) for m in missions], t_end=None if t_end is None else float(t_end),
         pairs=pairs, differences=diffs, paper=paper if isinstance(paper, dict) else {})
     s.done()

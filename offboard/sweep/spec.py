@@ -35,7 +35,7 @@ import numpy as np
 
 from offboard.config import CONFIG_DIR, ConfigError, Section, resolve
 from offboard.control import CONTROLLERS
-from offboard.simulate import Scenario
+from offboard.simulate import SIM_OUTPUTS, Scenario
 
 SWEEP_DIR = CONFIG_DIR / "sweep"
 #: Scenario fields a sweep may set, with their type
@@ -189,7 +189,7 @@ def load_sweep(path: str | Path = "default") -> SweepSpec:
         except ConfigError:
             raise s.error(k, f"expected a file in {d.relative_to(CONFIG_DIR.parent)}/ or a "
                              f"path, got {v!r}") from None
-    output = s.string("output", "wrench", choices=("wrench", "rotors"))
+    output = s.string("output", "wrench", choices=SIM_OUTPUTS)
     ctrls = s.raw("controllers", list(CONTROLLERS))
     s.check("controllers", isinstance(ctrls, list) and bool(ctrls)
             and all(c in CONTROLLERS for c in ctrls),
