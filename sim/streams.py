@@ -377,10 +377,14 @@ class StreamTable:
         return -1 if iv <= 0 else int(round(iv * 1e6))
 
     def due(self, now: float, wall: float | None = None, speed: float = 1.0) -> list[int]:
-        """Message ids due at sim time `now` (s); advances their schedule. A stream that fell
-        behind by more than one interval restarts from now rather than bursting to catch up.
-        The tolerance of a quarter step absorbs float rounding so a 250 Hz stream fires every
-        4 ms step exactly.
+        """Message ids due at sim time `now` (s); advances their schedule. The first send after
+        set_interval_us goes out at once (as on PX4), the next ones on the interval's grid in
+        sim time (k * interval from t = 0), wherever the change fell: before a lockstep client
+        streams, the vehicle paces itself on the wall clock, so the step a SET_MESSAGE_INTERVAL
+        lands on is arrival timing, and a schedule counted from it made the 125 Hz position go
+        out on odd or even steps run to run. A stream that fell behind skips to the next grid
+        point rather than bursting to catch up. The tolerance of a quarter step absorbs float
+        rounding so a 250 Hz stream fires every 4 ms step exactly.
 
         wall (s, a monotonic clock; None in lockstep, where only sim time counts): a second
         schedule in wall time, PX4's rule (src/modules/mavlink/mavlink_stream.cpp update()):
@@ -406,10 +410,7 @@ class StreamTable:
                     self.wall_last[mid] = (last + wiv if last is not None
                                            and wall - last < 1.5 * wiv else wall)
                 out.append(mid)
-                nd += iv
-                if nd < now - eps:
-                    nd = now + iv
-                self.next_due[mid] = nd
+                self.next_due[mid] = (math.floor((now + eps) / iv) + 1) * iv
                 self.sent[mid] = self.sent.get(mid, 0) + 1
                 self.since_n[mid] = self.since_n.get(mid, 0) + 1
         return out

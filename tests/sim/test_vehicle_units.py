@@ -88,6 +88,22 @@ def test_stream_table_rates_follow_set_message_interval():
     assert not table.set_interval_us(att, math.nan, 0.0)
 
 
+def test_stream_schedule_does_not_depend_on_the_step_the_interval_was_set_at():
+    # a lockstep vehicle paces itself on the wall clock until the client streams setpoints,
+    # so the step a SET_MESSAGE_INTERVAL lands on is arrival timing: set at an even or an odd
+    # step, the 125 Hz position must go out on the same steps afterwards (the schedule counted
+    # from the arrival sent it on odd steps in one run and even ones in the next)
+    lpn = M.MAVLINK_MSG_ID_LOCAL_POSITION_NED
+    sent = []
+    for k0 in (250, 251):
+        table = streams.StreamTable("offboard", 0.004)
+        assert table.set_interval_us(lpn, 4000, round(0.004 * k0, 9))
+        sent.append([k for k in range(k0 + 1, 300)
+                     if lpn in table.due(round(0.004 * k, 9))])
+    assert sent[0][0] == 251 and sent[1][0] == 252  # the first one at once
+    assert sent[0][1:] == sent[1] == list(range(252, 300, 2))
+
+
 def _snapshot(t=1.234):
     return streams.Snapshot(
         t=t, position=np.array([1.0, -2.0, -3.0]), velocity=np.array([0.5, 0.1, -0.2]),
