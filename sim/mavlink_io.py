@@ -300,20 +300,30 @@ class RawClient:
         finally:
             self.sock.settimeout(0.05)
 
-    def wait_for(self, msg_type: str, timeout: float = 5.0, cond=None):
-        """The first message of that type (satisfying cond) within timeout s, else None."""
+    def wait_for(self, msg_type: str, timeout: float = 5.0, cond=None,
+                 keep_older: bool = False):
+        """The first message of that type (satisfying cond) within timeout s, else None.
+        keep_older: take only that message out of pending, for a client that reads all the
+        telemetry itself (by default everything older goes too, so later waits see only newer
+        messages)."""
         end = time.monotonic() + timeout
         while True:
             for m in list(self.pending):
                 if m.get_type() == msg_type and (cond is None or cond(m)):
-                    self._claim(m)
+                    self._claim(m, keep_older)
                     return m
             if time.monotonic() >= end:
                 return None
             self.recv(0.05)
 
-    def _claim(self, m) -> None:
-        """Drop m and everything older from pending (later waits see only newer messages)."""
+    def _claim(self, m, keep_older: bool = False) -> None:
+        """Drop m and (unless keep_older) everything older from pending."""
+        if keep_older:
+            for i, x in enumerate(self.pending):
+                if x is m:
+                    del self.pending[i]
+                    return
+            return
         while self.pending:
             if self.pending.popleft() is m:
                 break
@@ -326,8 +336,10 @@ class RawClient:
         self.sock.sendto(msg.pack(self.mav), self.peer)
         self.mav.seq = (self.mav.seq + 1) % 256
 
-    def command(self, cmd: int, *params: float, target: int = 1, timeout: float = 3.0):
-        """COMMAND_LONG, returns the COMMAND_ACK (or None on timeout)."""
+    def command(self, cmd: int, *params: float, target: int = 1, timeout: float = 3.0,
+                keep_older: bool = False):
+        """COMMAND_LONG, returns the COMMAND_ACK (or None on timeout). keep_older: leave the
+        telemetry that arrived before the ACK in pending (see wait_for)."""
         p = list(params) + [0.0] * (7 - len(params))
         self.send(mavlink.MAVLink_command_long_message(target, 1, cmd, 0, *p))
-        return self.wait_for("COMMAND_ACK", timeout, lambda m: m.command == cmd)
+        return self.wait_for("COMMAND_ACK", timeout, lambda m: m.command == cmd, keep_older)
