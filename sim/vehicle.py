@@ -187,6 +187,9 @@ class StepTiming:
     resyncs: int = 0             # fell > 0.2 s behind: skipped ahead instead of bursting
     lockstep_fresh: int = 0      # lockstep steps released by a fresh setpoint
     lockstep_timeouts: int = 0   # lockstep steps released by the timeout
+    #: lockstep steps paced by the wall clock (no setpoint for 0.5 s) after the client's first
+    #: setpoint: with the timeouts, the steps the client did not decide once it streamed
+    lockstep_self_paced: int = 0
     step_time_sum: float = 0.0   # compute time of the steps (autopilot + plant), s
     step_time_max: float = 0.0
     wall_start: float = 0.0
@@ -748,7 +751,10 @@ class Vehicle:
     def _wait_lockstep(self, stop: threading.Event) -> None:
         """Release the next step when a setpoint newer than the last telemetry arrives, or
         after lockstep_timeout s (wall). While no client streams setpoints (none within the
-        last 0.5 s wall), pace at --speed instead, so arming and takeoff are not slowed."""
+        last 0.5 s wall), pace at --speed instead, so arming and takeoff are not slowed.
+        Only the steps a setpoint released are the client's: the ones before its first
+        setpoint, and any after a timeout or a 0.5 s silence (lockstep_timeouts,
+        lockstep_self_paced), fall where the wall clock puts them."""
         tm = self.timing
         seq0 = self._sp_seq
         t_start = time.perf_counter()
@@ -757,10 +763,14 @@ class Vehicle:
             wait = self.dt / self.opts.speed
             end = t_start + wait
             while not stop.is_set():
+                if self._sp_seq != seq0:
+                    return
                 remaining = end - time.perf_counter()
-                if remaining <= 0 or self._sp_seq != seq0:
+                if remaining <= 0:
                     break
                 self._poll(remaining)
+            if seq0 > 0 and not stop.is_set():  # the client streamed before, now quiet
+                tm.lockstep_self_paced += 1
             return
         end = t_start + self.opts.lockstep_timeout
         while not stop.is_set():
@@ -793,6 +803,7 @@ class Vehicle:
             "step_ms_mean": round(tm.step_time_sum / tm.steps * 1e3, 3) if tm.steps else 0.0,
             "step_ms_max": round(tm.step_time_max * 1e3, 3),
             "lockstep_fresh": tm.lockstep_fresh, "lockstep_timeouts": tm.lockstep_timeouts,
+            "lockstep_self_paced": tm.lockstep_self_paced,
             "rates_hz_wall": rates, "rates_hz_requested_achieved": achieved,
             "counters": dict(self.counters),
             "links": {lk.name: lk.stats.as_dict() for lk in self.links},
@@ -826,7 +837,8 @@ class Vehicle:
                 f"{other} for other systems.")
         if self.opts.lockstep:
             text += (f" Lockstep: {s['lockstep_fresh']} steps released by a setpoint, "
-                     f"{s['lockstep_timeouts']} by the timeout.")
+                     f"{s['lockstep_timeouts']} by the timeout, {s['lockstep_self_paced']} "
+                     f"paced by the clock after the setpoints stopped.")
         return text
 
 
