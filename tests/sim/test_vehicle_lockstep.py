@@ -18,14 +18,18 @@ from sim.vehicle import VehicleOptions, start_vehicle
 pytestmark = pytest.mark.slow  # every test here flies a vehicle
 
 RATES_ONLY = 128  # SET_ATTITUDE_TARGET type_mask: ignore the attitude quaternion
+#: s wall the vehicle waits for this client's setpoint before stepping on without it: far
+#: above any stall of a loaded host, so every step after the first setpoint is the client's
+LOCKSTEP_TIMEOUT = 5.0
 
 
 def _fly(seed: int, steps: int = 900, config: str = "windy") -> tuple[np.ndarray, dict, float]:
     """Arm in OFFBOARD from the ground and climb to 1 m on a P loop over body-rate + thrust
-    setpoints, one setpoint per LOCAL_POSITION_NED sample. Returns rows (t, x, y, z, roll,
-    pitch), the vehicle stats and the wall time of the flight."""
+    setpoints, one setpoint per ATTITUDE sample (one per step). Returns rows (t, x, y, z, roll,
+    pitch, age: s from the position sample to the step), the vehicle stats and the wall time
+    of the flight."""
     opts = VehicleOptions.ephemeral(lockstep=True, sim_config=config, seed=seed,
-                                    lockstep_timeout=0.5)
+                                    lockstep_timeout=LOCKSTEP_TIMEOUT)
     rows = []
     with start_vehicle(opts) as ep, RawClient(ep.offboard_port) as c:
         v = ep.vehicle
@@ -61,8 +65,11 @@ def _fly(seed: int, steps: int = 900, config: str = "windy") -> tuple[np.ndarray
             last_t = step.time_boot_ms
             t = last_t * 1e-3
             if t >= 3.0 and not armed:  # the setpoint stream is > 1 s old by then
-                assert c.command(M.MAV_CMD_DO_SET_MODE, 1, 6, 0).result == 0
-                assert c.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1).result == 0
+                # keep_older: this step's position sample can arrive after its ATTITUDE, while
+                # the ACK is awaited; a wait that dropped it (RawClient's default) flew the
+                # next two steps on an older sample when it did (1.9e-2 m apart at the end)
+                assert c.command(M.MAV_CMD_DO_SET_MODE, 1, 6, 0, keep_older=True).result == 0
+                assert c.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1, keep_older=True).result == 0
                 armed = True
             # altitude P-D loop on thrust, attitude P loop on body rates (level, heading 0)
             thrust = hover + 0.08 * (pos.z + 1.0) + 0.06 * pos.vz
@@ -71,37 +78,70 @@ def _fly(seed: int, steps: int = 900, config: str = "windy") -> tuple[np.ndarray
             c.send(M.MAVLink_set_attitude_target_message(
                 last_t, 1, 1, RATES_ONLY, [1, 0, 0, 0], *rates, thrust))
             if armed:
-                rows.append((t, pos.x, pos.y, pos.z, att[0], att[1]))
+                rows.append((t, pos.x, pos.y, pos.z, att[0], att[1],
+                             t - pos.time_boot_ms * 1e-3))
         wall = time.perf_counter() - wall0
         stats = v.stats()
     return np.array(rows), stats, wall
 
 
 def test_lockstep_is_deterministic_and_seeded():
-    # same seed, same flight: to 1e-5 m / rad (about one run in three differs in the last
-    # digits late in the flight, by 1e-7 relative; a different seed differs by centimetres).
-    # The claim holds while this client answers every step: if it stalls > 0.5 s wall (a
-    # starved CI host; seen once, the pair then 1e-3 m apart late in the flight) the vehicle
-    # steps on without it, by design (sim/vehicle.py _wait_lockstep). So a pair that differs
-    # is flown again, three pairs at most; a vehicle that is not deterministic fails all three.
-    for _ in range(3):
-        a, sa, wall_a = _fly(seed=3)
-        b, sb, _ = _fly(seed=3)
-        n = min(len(a), len(b))
-        assert n > 800
-        if np.allclose(a[:n], b[:n], rtol=0.0, atol=1e-5):
-            break
-    else:
-        raise AssertionError("same seed, different flight (three pairs)")
+    # same seed, same flight, bit for bit: every step after the client's first setpoint is
+    # released by the client's answer to that step (asserted below), the plant and autopilot
+    # run the same float operations in the same order on the same inputs, and the noise and
+    # the gusts are drawn per step from the seed; a difference in the last bit would be a
+    # different input, not rounding. One pair, judged; a different seed differs by centimetres
+    a, sa, wall_a = _fly(seed=3)
+    b, sb, _ = _fly(seed=3)
+    for s in (sa, sb):
+        # the client decided every step once it streamed: no step released by the timeout (the
+        # client stalled > LOCKSTEP_TIMEOUT s) or paced by the clock (it went quiet for 0.5 s)
+        assert s["lockstep_timeouts"] == 0 and s["lockstep_self_paced"] == 0, s
+        assert s["lockstep_fresh"] > 800, s
+    for r in (a, b):
+        # the client flew on the newest position of an earlier step: at 125 Hz, one or two
+        # steps old; older means it lost a sample (the cause of a 1.9e-2 m same-seed pair)
+        assert np.all(np.round(r[:, 6], 6) <= 0.008), np.unique(np.round(r[:, 6], 6))
+    n = min(len(a), len(b))
+    assert n > 800
+    diff = float(np.max(np.abs(a[:n] - b[:n])))
+    first = int(np.argmax(np.any(a[:n] != b[:n], axis=1)))
+    assert np.array_equal(a[:n], b[:n]), \
+        f"same seed, different flight: max |a - b| {diff:.2e}, first at t = {a[first, 0]:.3f} s"
+    print(f"same seed: max |a - b| = {diff:.1e}")
     c, _, _ = _fly(seed=4)
     # one sample per 4 ms step, no gaps: lockstep never skipped a step
     assert np.allclose(np.diff(a[:n, 0]), 0.004, atol=1e-6)
     assert a[-1, 3] < -0.5, f"did not climb: z = {a[-1, 3]:.2f}"
     assert not np.allclose(a[:n, 1:3], c[:n, 1:3]), "a different seed gave the same wind"
-    assert sa["lockstep_fresh"] > 800 and sa["lockstep_timeouts"] <= 2
-    # the plant never waited for the wall clock while the client streamed
     sim = a[-1, 0] - a[0, 0]
     print(f"lockstep: {sim:.2f} s sim in {wall_a:.2f} s wall ({sim / wall_a:.2f}x)")
+
+
+def test_steps_the_client_did_not_decide_are_counted():
+    # the determinism test's precondition, seen failing: a client that answers 100 steps
+    # and goes quiet for 1 s gets steps released by the timeout (0.2 s: at 0.2, 0.4, 0.6 s),
+    # then the vehicle paces itself (no setpoint for 0.5 s): both counted, none before the
+    # first setpoint
+    opts = VehicleOptions.ephemeral(lockstep=True, lockstep_timeout=0.2)
+    with start_vehicle(opts) as ep, RawClient(ep.offboard_port) as c:
+        v = ep.vehicle
+        assert c.wait_for("HEARTBEAT", 5.0) is not None
+        assert c.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, M.MAVLINK_MSG_ID_ATTITUDE,
+                         4000).result == 0
+        assert v.stats()["lockstep_self_paced"] == 0
+        last = -1
+        while v.timing.lockstep_fresh < 100:
+            m = c.wait_for("ATTITUDE", 2.0, lambda m, last=last: m.time_boot_ms > last)
+            assert m is not None
+            last = m.time_boot_ms
+            c.send(M.MAVLink_set_attitude_target_message(last, 1, 1, RATES_ONLY, [1, 0, 0, 0],
+                                                         0.0, 0.0, 0.0, 0.0))
+        assert v.stats()["lockstep_timeouts"] == v.stats()["lockstep_self_paced"] == 0
+        time.sleep(1.0)
+        s = v.stats()
+    assert 1 <= s["lockstep_timeouts"] <= 3, s
+    assert s["lockstep_self_paced"] > 20, s  # ~0.4 s of 4 ms steps
 
 
 def test_speed_factor_runs_sim_time_faster_than_wall():

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+import time
 
 import pytest
 from pymavlink.dialects.v20 import common as M
@@ -111,6 +112,19 @@ def test_request_message_and_message_interval(vehicle_client):
     # a message the vehicle cannot stream
     assert c.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, M.MAVLINK_MSG_ID_VFR_HUD,
                      1e5).result == M.MAV_RESULT_DENIED
+
+
+def test_a_command_can_keep_the_telemetry_that_came_before_its_ack(vehicle_client):
+    # a client that reads every sample itself (the lockstep test's) must not lose the ones
+    # that arrive while it waits for an ACK; a plain wait drops them (only newer ones count)
+    ep, c = vehicle_client
+    for keep in (True, False):
+        c.pending.clear()
+        time.sleep(0.1)  # unread: ~25 ATTITUDE samples queue up before the ACK is sent
+        assert c.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, M.MAVLINK_MSG_ID_ATTITUDE, 4000,
+                         keep_older=keep).result == M.MAV_RESULT_ACCEPTED
+        kept = sum(m.get_type() == "ATTITUDE" for m in c.pending)
+        assert kept >= 10 if keep else kept < 5, (keep, kept)
 
 
 def test_command_int_is_handled_like_command_long(vehicle_client):
