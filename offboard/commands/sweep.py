@@ -12,11 +12,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import time
 from pathlib import Path
 
 from offboard.config import REPO_ROOT
+from offboard.sweep.runner import add_cluster_arguments
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -24,10 +24,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="config/sweep file or name (default: default)")
     p.add_argument("--out", default=None, metavar="DIR",
                    help="output directory (default runs/sweep-<spec name>); rerun to resume")
-    p.add_argument("--workers", type=int, default=None, metavar="N",
-                   help="LocalCluster worker processes (default: the CPU count)")
-    p.add_argument("--scheduler", default=None, metavar="tcp://HOST:8786",
-                   help="use an existing Dask cluster instead of a LocalCluster")
+    add_cluster_arguments(p)
     p.add_argument("--json", action="store_true", help="print summary.json instead of a table")
 
 
@@ -36,6 +33,7 @@ def run(args) -> int:
     from offboard.sweep.plots import heatmaps
     from offboard.sweep.runner import (
         TableWriter,
+        cluster_workers,
         connect,
         progress_bar,
         read_table,
@@ -45,10 +43,7 @@ def run(args) -> int:
     from offboard.sweep.spec import load_sweep
     from offboard.sweep.table import markdown, spec_rows, summarize
 
-    if args.workers is not None and args.workers < 1:
-        raise UserError(f"--workers: expected a number >= 1, got {args.workers}")
-    if args.workers is not None and args.scheduler:
-        raise UserError("--workers: not with --scheduler (the cluster has its own workers)")
+    workers = cluster_workers(args)
     spec = load_sweep(args.spec)
     out = Path(args.out) if args.out else REPO_ROOT / "runs" / f"sweep-{spec.name}"
     try:
@@ -59,7 +54,6 @@ def run(args) -> int:
     done = {r["key"] for r in read_table(table)}
     flights = spec.flights()
     todo = [f for f in flights if f.key not in done]
-    workers = args.workers or os.cpu_count() or 1
     run_info: dict = {"this_run": {"flights": 0, "skipped": len(flights) - len(todo)}}
     interrupted = False
     if todo:

@@ -12,6 +12,7 @@ import json
 from pathlib import Path
 
 from offboard.config import REPO_ROOT
+from offboard.sweep.runner import add_cluster_arguments
 from offboard.sweep.tune import TuneSpec, load_tune, plan, score, target, write_gains
 
 
@@ -20,10 +21,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="config/sweep tune file or name (default: tune)")
     p.add_argument("--out", default=None, metavar="DIR",
                    help="output directory (default runs/tune-<name>); rerun to resume")
-    p.add_argument("--workers", type=int, default=None, metavar="N",
-                   help="LocalCluster worker processes (default: the CPU count)")
-    p.add_argument("--scheduler", default=None, metavar="tcp://HOST:8786",
-                   help="use an existing Dask cluster instead of a LocalCluster")
+    add_cluster_arguments(p)
     p.add_argument("--no-write", action="store_true",
                    help="search and report, but do not write config/gains/<name>.yaml")
     p.add_argument("--gains-dir", default=None, metavar="DIR",
@@ -32,11 +30,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args) -> int:
-    import os
 
-    from offboard.cli import UserError, json_safe
+    from offboard.cli import json_safe
     from offboard.sweep.runner import (
         TableWriter,
+        cluster_workers,
         connect,
         progress_bar,
         read_table,
@@ -45,8 +43,7 @@ def run(args) -> int:
     )
     from offboard.sweep.table import typed
 
-    if args.workers is not None and args.workers < 1:
-        raise UserError(f"--workers: expected a number >= 1, got {args.workers}")
+    workers = cluster_workers(args)
     spec = load_tune(args.spec)
     gains_dir = Path(args.gains_dir) if args.gains_dir else None
     if not args.no_write:
@@ -62,7 +59,7 @@ def run(args) -> int:
     wall = 0.0
     if todo:
         sigterm_is_interrupt()
-        client, cluster = connect(args.scheduler, args.workers or os.cpu_count() or 1)
+        client, cluster = connect(args.scheduler, workers)
         writer = TableWriter(table)
         try:
             with progress_bar() as prog:

@@ -243,3 +243,25 @@ def sigterm_is_interrupt() -> None:
 
     if threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGTERM, handler)
+
+
+def add_cluster_arguments(p) -> None:
+    """--workers / --scheduler: where the flights run (a LocalCluster or an existing cluster)."""
+    p.add_argument("--workers", type=int, default=None, metavar="N",
+                   help="LocalCluster worker processes (default: the CPU count)")
+    p.add_argument("--scheduler", default=None, metavar="tcp://HOST:8786",
+                   help="use an existing Dask cluster instead of a LocalCluster")
+
+
+def cluster_workers(args) -> int:
+    """The LocalCluster's worker count from --workers / --scheduler (UserError, one line, for a
+    count below 1 or a count given with a scheduler, whose cluster has its own workers)."""
+    import os
+
+    from offboard.cli import UserError
+
+    if args.workers is not None and args.workers < 1:
+        raise UserError(f"--workers: expected a number >= 1, got {args.workers}")
+    if args.workers is not None and args.scheduler:
+        raise UserError("--workers: not with --scheduler (the cluster has its own workers)")
+    return args.workers or os.cpu_count() or 1

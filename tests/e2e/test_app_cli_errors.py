@@ -105,6 +105,15 @@ def test_bad_discrete_settings_file(tmp_path):
     assert_one_line_error(rc, err, "disc.yaml", "missing required key")
 
 
+@pytest.mark.parametrize("command", ["sweep", "tune"])
+def test_cluster_flags_are_checked_alike(command):
+    # sweep and tune share add_cluster_arguments / cluster_workers (offboard.sweep.runner)
+    rc, _, err = _run(command, "--workers", "0")
+    assert_one_line_error(rc, err, "--workers", ">= 1")
+    rc, _, err = _run(command, "--workers", "2", "--scheduler", "tcp://127.0.0.1:9")
+    assert_one_line_error(rc, err, "--workers", "not with --scheduler")
+
+
 def test_rt_priority_out_of_range():
     rc, _, err = _run("fly", "--connect", "udpin://127.0.0.1:9", "--mission", "square",
                       "--rt-priority", "0", "--no-dashboard")
