@@ -530,6 +530,3 @@ def markdown_table(rows: list[CaseResult]) -> str:
     lines = ["| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
     lines += ["| " + " | ".join(r[c] for c in COLUMNS) + " |" for r in flat]
     return "\n".join(lines)
-
-
-# ----------------------------------------------------------------------------- CLI

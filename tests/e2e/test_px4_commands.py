@@ -4,6 +4,7 @@ on the tests' instances 5-7). Skipped when no PX4 SITL is installed."""
 
 from __future__ import annotations
 
+import json
 import signal
 import subprocess
 import sys
@@ -75,24 +76,32 @@ def test_px4_sitl_command_serves_mavlink_until_sigint_and_names_its_ulog(tmp_pat
     assert ulog.is_relative_to(tmp_path / "w") and ulog_complete(ulog), ulog
 
 
-def test_campaign_on_px4_nan_position_on_the_wire_lands(tmp_path, launcher):
-    from offboard.campaign import CASES, fly_case
+def test_campaign_on_px4_nan_position_on_the_wire_lands(tmp_path, launcher, capsys):
+    """`offboard campaign --vehicle px4` (in-process CLI, its PX4 on a free test instance):
+    NaN position on the wire FAULT_AT s into the mission, seen through the fault proxy."""
+    from offboard.cli import main
     from tests.app_support import short_line_mission
 
-    case = next(c for c in CASES if c.name == "nanpos")
     # the fault comes FAULT_AT (5 s) into the mission: a 9 s short line
     mission = short_line_mission(tmp_path, final_hold=4.0)
-    row = fly_case(case, "px4", str(mission), tmp_path / "c", seed=1, timeout=120.0,
-                   echo=print, px4_instances=INSTANCES)
-    assert row.end.startswith("failsafe: nan: non-finite position (LOCAL_POSITION_NED)"), row
-    assert row.rc == 1, row
-    assert "disarmed" in row.vehicle, row.vehicle  # PX4's own downlink: it landed
-    assert row.logs_ok, row.logs
+    out = tmp_path / "c"
+    assert main(["campaign", "--vehicle", "px4", "--px4-instance", str(free_instance(INSTANCES)),
+                 "--faults", "nanpos", "--mission", str(mission), "--out", str(out),
+                 "--timeout", "120"]) == 0
+    assert "hostile wire" in capsys.readouterr().out  # the printed table: its fault column
+    rows = json.loads((out / "campaign.json").read_text())["rows"]
+    assert [r["name"] for r in rows] == ["nanpos"]
+    row = rows[0]
+    assert row["end"].startswith("failsafe: nan: non-finite position (LOCAL_POSITION_NED)"), row
+    assert row["rc"] == 1, row
+    assert "disarmed" in row["vehicle"], row["vehicle"]  # PX4's own downlink: it landed
+    assert row["logs_ok"], row["logs"]
     # from the first corrupt sample: measured 0.017 s (PX4 sends LOCAL_POSITION_NED at ~120 Hz,
     # the campaign polls events.txt every 5 ms; a loaded host adds its share)
-    assert row.react_s is not None and row.react_s < 0.1, row.react_s
-    events = (Path(row.run_dir) / "events.txt").read_text()
+    assert row["react_s"] is not None and row["react_s"] < 0.1, row["react_s"]
+    events = (Path(row["run_dir"]) / "events.txt").read_text()
     assert "(-> Land: Hold needs a position)" in events, events[-2000:]
+    assert (out / "campaign.md").read_text().count("\n| ") >= 2  # header + the row
 
 
 def test_compare_on_px4_flies_each_controller_and_scores_it_on_ground_truth(
