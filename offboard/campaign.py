@@ -488,7 +488,7 @@ def table_rows(rows: list[CaseResult]) -> list[dict]:
         bad = [k for k, v in r.logs.items() if not v.get("ok")]
         out.append({"fault": r.fault, "level": r.level, "end": r.end,
                     "rmse": "-" if r.rmse is None else f"{r.rmse:.4f}",
-                    "react_s": "-" if r.react_s is None else f"{r.react_s:.2f}",
+                    "react_s": "-" if r.react_s is None else f"{r.react_s:.3f}",
                     "vehicle": r.vehicle,
                     "logs": ("BAD: " + ", ".join(bad) if bad else
                              "no flight (stopped before arming)"

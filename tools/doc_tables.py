@@ -10,15 +10,20 @@ A generated table sits between two markers in the markdown:
     ...                                   (written by this script)
     <!-- end table -->
 
-`px4_compare` names docs/results/px4_compare.yaml; options: digits (decimals of a total, default
+NAME is docs/results/NAME.yaml (runs of a comparison, as px4_compare.yaml) or NAME.json (the
+campaign.json `offboard campaign` writes, stored as it is: a re-run replaces the file). For a
+.yaml, options: digits (decimals of a total, default
 3), axes ("all", "estimate" or "none": which rows show the per-axis values beside a total),
 runs (a comma list of run ids: only those, in that order; default all). The ratio column
-(first over second controller of the file's `ratio`) is computed here, never typed.
+(first over second controller of the file's `ratio`) is computed here, never typed. For a
+campaign .json: cols (a comma list of offboard.campaign.COLUMNS, default fault, level, end, rmse,
+react_s, vehicle, logs, note), formatted as the campaign formats its own table.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import re
 import sys
 from pathlib import Path
@@ -30,6 +35,7 @@ RESULTS = ROOT / "docs" / "results"
 BLOCK = re.compile(r"(<!-- table (?P<name>[\w-]+)(?P<opts>[^>]*)-->\n)(?P<body>.*?)"
                    r"(<!-- end table -->)", re.S)
 AXES = ("x", "y", "z", "psi")
+CAMPAIGN_COLUMNS = ("fault", "level", "end", "rmse", "react_s", "vehicle", "logs", "note")
 
 
 def _cell(r: dict | None, digits: int, axes: bool) -> str:
@@ -58,6 +64,16 @@ def render(data: dict, digits: int = 3, axes: str = "all", runs: tuple[str, ...]
     return "\n".join(lines) + "\n"
 
 
+def render_campaign(data: dict, cols: tuple[str, ...] = CAMPAIGN_COLUMNS) -> str:
+    """The markdown table of a stored campaign.json (offboard.campaign's own cell format)."""
+    from offboard.campaign import CaseResult, table_rows
+
+    flat = table_rows([CaseResult(**r) for r in data["rows"]])
+    lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    lines += ["| " + " | ".join(str(r[c]) for c in cols) + " |" for r in flat]
+    return "\n".join(lines) + "\n"
+
+
 def _options(text: str) -> dict:
     out = {}
     for kv in text.split():
@@ -66,8 +82,8 @@ def _options(text: str) -> dict:
             out["digits"] = int(v)
         elif k == "axes":
             out["axes"] = v
-        elif k == "runs":
-            out["runs"] = tuple(v.split(","))
+        elif k in ("runs", "cols"):
+            out[k] = tuple(v.split(","))
         else:
             raise ValueError(f"unknown table option {k!r}")
     return out
@@ -78,8 +94,12 @@ def regenerate(text: str) -> tuple[str, list[str]]:
     changed: list[str] = []
 
     def one(m: re.Match) -> str:
-        data = yaml.safe_load((RESULTS / f"{m['name']}.yaml").read_text())
-        body = render(data, **_options(m["opts"]))
+        stored = RESULTS / f"{m['name']}.json"
+        if stored.exists():
+            body = render_campaign(json.loads(stored.read_text()), **_options(m["opts"]))
+        else:
+            data = yaml.safe_load((RESULTS / f"{m['name']}.yaml").read_text())
+            body = render(data, **_options(m["opts"]))
         if body != m["body"]:
             changed.append(m["name"])
         return m.group(1) + body + m.group(5)

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import yaml
 
-from tools.doc_tables import RESULTS, documents, regenerate, render
+from tools.doc_tables import RESULTS, documents, regenerate, render, render_campaign
 
 
 def test_every_generated_table_matches_its_result_file():
@@ -15,7 +15,7 @@ def test_every_generated_table_matches_its_result_file():
         blocks += text.count("<!-- table ")
         _, changed = regenerate(text)
         stale += [f"{doc.name}: {n}" for n in changed]
-    assert blocks >= 2  # results.md and px4.md carry the PX4 table
+    assert blocks >= 4  # the PX4 comparison (results.md, px4.md), two campaigns (faults.md)
     assert stale == [], f"run `python -m tools.doc_tables` (or fix the data file): {stale}"
 
 
@@ -29,6 +29,20 @@ def test_render_computes_the_ratio_and_shows_axes_only_where_asked():
     assert out[2] == "| m | estimate | 0.10 (x 0.050) | 0.40 | 0.25 |"
     assert out[3] == "| m | ground truth | 0.30 |  |  |"  # no axes, no ratio without b
     assert render(data, runs=("r2",)).count("\n") == 3  # header, rule, one run
+
+
+def test_a_stored_campaign_renders_as_the_campaign_formats_it():
+    import json
+
+    from offboard.campaign import CASES
+
+    data = json.loads((RESULTS / "campaign_px4.json").read_text())
+    names = {c.name for c in CASES}
+    assert data["rows"] and all(r["name"] in names for r in data["rows"])
+    out = render_campaign(data, cols=("fault", "rmse", "react_s")).splitlines()
+    assert out[0] == "| fault | rmse | react_s |"
+    gps = next(r for r in data["rows"] if r["name"] == "gps")
+    assert f"| PX4 GPS loss | {gps['rmse']:.4f} | {gps['react_s']:.3f} |" in out
 
 
 def test_result_files_name_their_command_and_every_run_is_complete():
