@@ -211,18 +211,33 @@ class Px4Outputs:
 async def motor_outputs(link) -> tuple[tuple[int, ...], tuple[tuple[float, float], ...], str]:
     """Where the motors are in SERVO_OUTPUT_RAW and their PWM range, from the autopilot's
     PWM_MAIN_FUNCn (101..104: motors 1..4) and PWM_MAIN_MINn / MAXn; channels 1-4 and
-    PX4_PWM_RANGE where those are missing. Returns (channels, ranges, a one-line note)."""
-    names = [f"PWM_MAIN_FUNC{i}" for i in range(1, N_CHANNELS + 1)]
-    funcs = await link.get_params(names)
-    chan = {int(v) - MOTOR1_FUNCTION: int(n.removeprefix("PWM_MAIN_FUNC"))
-            for n, v in funcs.items() if MOTOR1_FUNCTION <= int(v) < MOTOR1_FUNCTION + 4}
+    PX4_PWM_RANGE where those are missing. Returns (channels, ranges, a one-line note).
+
+    Each family is probed by its first name before the rest is read: PX4 generates a group's
+    PWM_MAIN_FUNCn (and MINn / MAXn) for all its channels or none, and a name PX4 does not
+    have costs MAVSDK's 3 s timeout on a PX4 up to v1.16, one read at a time (reading all 8 + 8
+    names took 96 s on the bundled vehicle, which has neither family; now 6 s). All are INT32.
+    """
+    chan: dict[int, int] = {}  # motor index 0..3 -> output channel
+    for c in range(1, N_CHANNELS + 1):
+        name = f"PWM_MAIN_FUNC{c}"
+        got = await link.get_params([name], int_only=True)
+        if name not in got:
+            break  # no such family (c = 1), or no more channels
+        if MOTOR1_FUNCTION <= int(got[name]) < MOTOR1_FUNCTION + 4:
+            chan.setdefault(int(got[name]) - MOTOR1_FUNCTION, c)
+        if len(chan) == 4:
+            break
     if sorted(chan) != [0, 1, 2, 3]:
         channels, note = (1, 2, 3, 4), "motors 1-4 on outputs 1-4 (no PWM_MAIN_FUNCn says)"
     else:
         channels = tuple(chan[k] for k in range(4))
         note = f"motors 1-4 on outputs {channels} (PWM_MAIN_FUNCn)"
-    lim = await link.get_params([f"PWM_MAIN_{k}{c}" for c in channels for k in ("MIN", "MAX")])
-    if all(f"PWM_MAIN_MIN{c}" in lim and f"PWM_MAIN_MAX{c}" in lim for c in channels):
+    names = [f"PWM_MAIN_{k}{c}" for c in channels for k in ("MIN", "MAX")]
+    lim = await link.get_params(names[:1], int_only=True)
+    if lim:
+        lim.update(await link.get_params(names[1:], int_only=True))
+    if all(n in lim for n in names):
         ranges = tuple((lim[f"PWM_MAIN_MIN{c}"], lim[f"PWM_MAIN_MAX{c}"]) for c in channels)
         note += f", PWM {ranges} us (PWM_MAIN_MIN/MAXn)"
     else:

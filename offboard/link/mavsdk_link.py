@@ -442,16 +442,23 @@ class MavsdkLink:
         ok = True if h is None else bool(getattr(h, "is_local_position_ok", True))
         return ok and pv is not None and all(math.isfinite(x) for x in pv.value.position)
 
-    async def get_params(self, names, timeout: float = 3.0) -> dict[str, float]:
+    async def get_params(self, names, timeout: float = 3.0, int_only: bool = False
+                         ) -> dict[str, float]:
         """Read parameters by name (PARAM_REQUEST_READ through MAVSDK's Param plugin). A name
-        the autopilot does not know is left out; int parameters are returned as float."""
+        the autopilot does not know is left out; int parameters are returned as float.
+        int_only: ask as INT32 only. A name unknown to a PX4 up to v1.16 costs MAVSDK's 3 s
+        timeout per getter tried (PX4 stays silent; PX4 main answers PARAM_ERROR at once), and
+        MAVSDK handles one read at a time, so a reader of int parameters that may be missing
+        passes int_only (one timeout, not two)."""
         from mavsdk.asyncio.plugins.param import ParamAsync
 
         if getattr(self, "_param", None) is None:
             self._param = ParamAsync(self.system)
+        getters = ((self._param.get_param_int,) if int_only else
+                   (self._param.get_param_float, self._param.get_param_int))
         out: dict[str, float] = {}
         for n in names:
-            for get in (self._param.get_param_float, self._param.get_param_int):
+            for get in getters:
                 try:
                     out[n] = float(await asyncio.wait_for(get(n), timeout))
                     break
