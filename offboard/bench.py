@@ -12,6 +12,8 @@ What is measured (all in one process, one run, so the ratios are comparable):
   environment given by --sim (default: windy, the paper's outdoor conditions: Dryden gusts,
   rotor-level plant, sensor noise). steps/s = control steps / wall s; real-time factor =
   simulated s / wall s.
+- shadow_decode: the Python cost per control cycle of a shadow flight's two 250 Hz PX4 streams
+  (offboard.bench_shadow), and its ratio to EHGO-RLS-DI's step_us median of the same run.
 Numbers are reported as measured; the targets (EHGO-RLS-DI <= 25 us median, >= 10,000 closed-loop
 steps/s) are printed beside them, never asserted.
 """
@@ -149,6 +151,11 @@ def run_bench(args) -> dict:
                              "sim_steps_per_s": TARGET_STEPS_PER_S},
                  "setup": {"airframe": args.airframe, "gains": args.gains, "dt_s": 0.004,
                            "steps": args.steps, "mission": args.mission, "sim": args.sim}}
+    from offboard.bench_shadow import time_shadow_decode
+
+    rls = step_us.get("ehgo-rls-di") or time_controller("ehgo-rls-di", af, args.gains,
+                                                        steps=args.steps)
+    out["shadow_decode"] = time_shadow_decode(af, rls["median"], n=args.steps)
     if not args.no_sim:
         sim = time_simulation(af, args.gains, args.mission, args.sim)
         out["sim_steps_per_s"] = sim["sim_steps_per_s"]
@@ -163,6 +170,10 @@ def format_bench(res: dict) -> str:
     for n, d in res["step_us"].items():
         lines.append(f"{n:<13}{d['median']:>9.1f}{d['p99']:>9.1f}{d['mean']:>9.1f}")
     lines.append(f"target: ehgo-rls-di median <= {TARGET_STEP_US:g} us")
+    sd = res["shadow_decode"]
+    lines.append(f"shadow streams per cycle (SERVO_OUTPUT_RAW {sd['servo_output_raw_us']:.1f} + "
+                 f"ATTITUDE_TARGET {sd['attitude_target_us']:.1f} us, Python decode + handler): "
+                 f"{sd['per_cycle_over_step']:.2f} x the ehgo-rls-di step")
     if res.get("sim_steps_per_s") is not None:
         s = res["simulation"]
         lines.append("")

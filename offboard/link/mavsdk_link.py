@@ -69,6 +69,15 @@ def px4_mode_name(custom_mode: int) -> str:
     return PX4_MAIN_MODES.get(main, f"UNKNOWN({main}.{sub})")
 
 
+def decode_fields(fields_json: str) -> dict | None:
+    """A MavlinkDirect message's fields (MAVSDK 4.1 delivers each as one JSON string), None if
+    malformed. The Python half of every on_message() delivery (offboard bench times it)."""
+    try:
+        return json.loads(fields_json)
+    except ValueError:
+        return None
+
+
 class LinkError(Exception):
     """Connection or action failure; str() is one line for the user."""
 
@@ -396,11 +405,9 @@ class MavsdkLink:
         def hook(m, _ud=None) -> None:
             if m.system_id != self._target or m.component_id != 1:
                 return
-            try:
-                fields = json.loads(m.fields_json)
-            except ValueError:
-                return
-            cb(fields)
+            fields = decode_fields(m.fields_json)
+            if fields is not None:
+                cb(fields)
 
         self._handles.append(self._direct.subscribe_message(name, hook))
 
@@ -442,14 +449,16 @@ class MavsdkLink:
         ok = True if h is None else bool(getattr(h, "is_local_position_ok", True))
         return ok and pv is not None and all(math.isfinite(x) for x in pv.value.position)
 
-    async def get_params(self, names, timeout: float = 3.0, int_only: bool = False
+    async def get_params(self, names, timeout: float = 5.0, int_only: bool = False
                          ) -> dict[str, float]:
         """Read parameters by name (PARAM_REQUEST_READ through MAVSDK's Param plugin). A name
         the autopilot does not know is left out; int parameters are returned as float.
         int_only: ask as INT32 only. A name unknown to a PX4 up to v1.16 costs MAVSDK's 3 s
         timeout per getter tried (PX4 stays silent; PX4 main answers PARAM_ERROR at once), and
         MAVSDK handles one read at a time, so a reader of int parameters that may be missing
-        passes int_only (one timeout, not two)."""
+        passes int_only (one timeout, not two). timeout s: a guard above MAVSDK's own 3 s, so
+        MAVSDK answers first (at 3 s the guard fired first, left the blocking call running in
+        its executor thread, and a close() right after hung that thread and asyncio.run)."""
         from mavsdk.asyncio.plugins.param import ParamAsync
 
         if getattr(self, "_param", None) is None:

@@ -124,6 +124,36 @@ def test_shadow_flight_on_px4_sitl(px4, tmp_path):
     _report_plots(tmp_path / "run", tmp_path)
 
 
+@pytest.mark.slow
+def test_motor_outputs_costs_two_missing_names_at_most():
+    """Finding the motors in SERVO_OUTPUT_RAW before a shadow flight: the bundled vehicle, like
+    PX4 up to v1.16, stays silent for a name it lacks (no PWM_MAIN_FUNCn / MINn here), and
+    MAVSDK waits its timeout for each, one at a time. Measured here: one missing name 3.0 s,
+    motor_outputs 6.0 s (reading all 16 names, twice typed, took 96 s: 125 s shadow flights)."""
+    import asyncio
+    import time
+
+    from offboard.link.mavsdk_link import MavsdkLink
+    from offboard.shadow import PX4_PWM_RANGE, motor_outputs
+
+    async def measure(url):
+        link = await MavsdkLink.connect(url)
+        try:
+            t0 = time.perf_counter()
+            assert await link.get_params(["PWM_MAIN_NONE"], int_only=True) == {}
+            t1 = time.perf_counter()
+            found = await motor_outputs(link)
+            return t1 - t0, time.perf_counter() - t1, found
+        finally:
+            link.close()
+
+    with vehicle() as ep:
+        one, probe, (channels, ranges, _) = asyncio.run(measure(ep.offboard_url))
+    assert channels == (1, 2, 3, 4) and ranges == (PX4_PWM_RANGE,) * 4
+    assert one > 1.0  # the vehicle is silent: a timeout, not an answer
+    assert probe < 2.5 * one, (probe, one)
+
+
 def test_shadow_refuses_a_flying_controller_of_ours():
     for ctrl, out in (("ehgo-rls-di", "rates"), ("pid", "rates")):
         with pytest.raises(ConfigError, match=r"--shadow: PX4's own controller flies a shadow "

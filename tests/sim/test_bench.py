@@ -44,3 +44,16 @@ def test_bench_unknown_controller_is_a_one_line_error(capsys):
     assert rc == 2
     err = capsys.readouterr().err.strip()
     assert "unknown controller 'lqr'" in err and "\n" not in err
+
+
+def test_bench_shadow_streams_cost_under_one_controller_step_per_cycle(capsys):
+    """A shadow flight's two 250 Hz PX4 streams (SERVO_OUTPUT_RAW, ATTITUDE_TARGET) decoded in
+    Python per 4 ms cycle, over EHGO-RLS-DI's step in the same run: measured 0.71-0.72 (11 + 12
+    us against 33-34 us, 2026-12-21, load 2-9). Decoding through numpy arrays, pymavlink
+    objects or several JSON passes per message would cross 1.5."""
+    rc = main(["bench", "--json", "--steps", "3000", "--controllers", "ehgo-rls-di",
+               "--no-sim"])
+    assert rc == 0
+    sd = json.loads(capsys.readouterr().out)["shadow_decode"]
+    assert sd["per_cycle_us"] == sd["servo_output_raw_us"] + sd["attitude_target_us"]
+    assert 0 < sd["per_cycle_over_step"] < 1.5, sd

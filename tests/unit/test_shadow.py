@@ -147,3 +147,43 @@ def test_bundled_vehicle_servo_output_raw_as_px4_sitl():
     assert src.motors.value == pytest.approx((0.515, 0.476, 0.467, 0.521))
     disarmed = streams.b_servo_output_raw(dataclasses.replace(snap, motors=None))
     assert disarmed.servo1_raw == 900
+
+
+class _Params:
+    """An autopilot's parameter table as MavsdkLink.get_params answers it (a name it does not
+    have is left out); records every name asked for."""
+
+    def __init__(self, values: dict[str, float]) -> None:
+        self.values, self.asked = values, []
+
+    async def get_params(self, names, timeout: float = 3.0, int_only: bool = False):
+        assert int_only  # PX4's PWM_MAIN_* are INT32: a float try would double a timeout
+        self.asked += list(names)
+        return {n: self.values[n] for n in names if n in self.values}
+
+
+def test_motor_outputs_reads_what_it_needs_and_probes_missing_families_once():
+    """A name the autopilot lacks costs MAVSDK's 3 s timeout (PX4 <= v1.16 is silent), so a
+    missing family is probed by its first name only; present, reading stops at motor 4."""
+    import asyncio
+
+    from offboard.shadow import motor_outputs
+
+    # PX4 SITL: functions on 1-4 in PX4's order, no MIN / MAX (pwm_out_sim)
+    px4 = _Params({f"PWM_MAIN_FUNC{c}": 100 + c for c in range(1, 9)})
+    ch, rng, _ = asyncio.run(motor_outputs(px4))
+    assert ch == (1, 2, 3, 4) and rng == ((1000.0, 2000.0),) * 4
+    assert px4.asked == [*(f"PWM_MAIN_FUNC{c}" for c in range(1, 5)), "PWM_MAIN_MIN1"]
+    # motors on outputs 3, 5, 2, 6 with their own PWM ranges: all read, nothing past them
+    funcs = {1: 0, 2: 103, 3: 101, 4: 0, 5: 102, 6: 104, 7: 0, 8: 0}
+    vals = {f"PWM_MAIN_FUNC{c}": f for c, f in funcs.items()}
+    vals |= {f"PWM_MAIN_MIN{c}": 1100.0 + c for c in range(1, 9)}
+    vals |= {f"PWM_MAIN_MAX{c}": 1900.0 + c for c in range(1, 9)}
+    hw = _Params(vals)
+    ch, rng, note = asyncio.run(motor_outputs(hw))
+    assert ch == (3, 5, 2, 6) and rng == tuple((1100.0 + c, 1900.0 + c) for c in ch), note
+    assert "PWM_MAIN_FUNC7" not in hw.asked and len(hw.asked) == 6 + 8
+    # the bundled vehicle: neither family, two probes (two timeouts, was 16 names x 2 types)
+    none = _Params({})
+    assert asyncio.run(motor_outputs(none))[0] == (1, 2, 3, 4)
+    assert none.asked == ["PWM_MAIN_FUNC1", "PWM_MAIN_MIN1"]
