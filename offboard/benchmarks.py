@@ -12,6 +12,8 @@ What is measured (all in one process, one run, so the ratios are comparable):
   environment given by --sim (default: windy, the paper's outdoor conditions: Dryden gusts,
   rotor-level plant, sensor noise). steps/s = control steps / wall s; real-time factor =
   simulated s / wall s.
+- shadow_decode: the Python cost per control cycle of a shadow flight's two 250 Hz PX4 streams
+  (offboard.app.bench_shadow), and its ratio to EHGO-RLS-DI's step_us median of the same run.
 Numbers are reported as measured; the targets (EHGO-RLS-DI <= 25 us median, >= 10,000 closed-loop
 steps/s) are printed beside them, never asserted.
 """

@@ -6,6 +6,7 @@ position setpoints) while EHGO-RLS-DI computes beside it, its observer fed what 
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 
@@ -80,7 +81,10 @@ def test_shadow_flight_on_the_bundled_vehicle(tmp_path):
     end = tr & (d["t"] > d["t"][tr].max() - 2.0)
     assert np.nanmax(np.abs(d["sh_q_sp"][end])) < 0.1
     events = (tmp_path / "run" / "events.txt").read_text()
-    assert "shadow observer fed by: motors 100.0 %" in events, events
+    # fed by the motors on (nearly) every cycle: measured 100.0 %, 99.9 % once with a 236 ms
+    # host stall (a cycle with no fresh SERVO_OUTPUT_RAW falls back, as it should)
+    fed = re.search(r"shadow observer fed by: motors (\d+\.\d) %", events)
+    assert fed is not None and float(fed.group(1)) >= 99.0, events[-2000:]
     _report_plots(tmp_path / "run", tmp_path)
 
 
@@ -122,6 +126,36 @@ def test_shadow_flight_on_px4_sitl(px4, tmp_path):
         assert abs(np.nanmean(d[f"sh_sigma_{a}"][tr])) < 0.5, a
         assert np.nanmax(np.abs(d[f"sh_sigma_{a}"][tr])) < 3.0, a
     _report_plots(tmp_path / "run", tmp_path)
+
+
+@pytest.mark.slow
+def test_motor_outputs_costs_two_missing_names_at_most():
+    """Finding the motors in SERVO_OUTPUT_RAW before a shadow flight: the bundled vehicle, like
+    PX4 up to v1.16, stays silent for a name it lacks (no PWM_MAIN_FUNCn / MINn here), and
+    MAVSDK waits its timeout for each, one at a time. Measured here: one missing name 3.0 s,
+    motor_outputs 6.0 s (reading all 16 names, twice typed, took 96 s: 125 s shadow flights)."""
+    import asyncio
+    import time
+
+    from offboard.app.link.mavsdk_link import MavsdkLink
+    from offboard.app.shadow import PX4_PWM_RANGE, motor_outputs
+
+    async def measure(url):
+        link = await MavsdkLink.connect(url)
+        try:
+            t0 = time.perf_counter()
+            assert await link.get_params(["PWM_MAIN_NONE"], int_only=True) == {}
+            t1 = time.perf_counter()
+            found = await motor_outputs(link)
+            return t1 - t0, time.perf_counter() - t1, found
+        finally:
+            link.close()
+
+    with vehicle() as ep:
+        one, probe, (channels, ranges, _) = asyncio.run(measure(ep.offboard_url))
+    assert channels == (1, 2, 3, 4) and ranges == (PX4_PWM_RANGE,) * 4
+    assert one > 1.0  # the vehicle is silent: a timeout, not an answer
+    assert probe < 2.5 * one, (probe, one)
 
 
 def test_shadow_refuses_a_flying_controller_of_ours():
