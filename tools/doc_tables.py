@@ -10,8 +10,9 @@ A generated table sits between two markers in the markdown:
     ...                                   (written by this script)
     <!-- end table -->
 
-NAME is docs/results/NAME.yaml (runs of a comparison, as px4_compare.yaml) or NAME.json (the
-campaign.json `offboard campaign` writes, stored as it is: a re-run replaces the file). For a
+NAME is docs/results/NAME.yaml (runs of a comparison, as px4_compare.yaml) or NAME.json, a
+command's own --json output stored as it is (a re-run replaces the file): the campaign.json
+`offboard campaign` writes, or `offboard reproduce table1 --json`. For a
 .yaml, options: digits (decimals of a total, default
 3), axes ("all", "estimate" or "none": which rows show the per-axis values beside a total),
 runs (a comma list of run ids: only those, in that order; default all). The ratio column
@@ -74,6 +75,29 @@ def render_campaign(data: dict, cols: tuple[str, ...] = CAMPAIGN_COLUMNS) -> str
     return "\n".join(lines) + "\n"
 
 
+NAMES = {"ehgo-rls-di": "EHGO-RLS-DI", "ehgo-fl": "EHGO-FL", "dob-csmc": "DOB-CSMC"}
+
+
+def render_table1(data: dict) -> str:
+    """Table 1 beside the paper from a stored `offboard reproduce table1 --json` (headline
+    placement): RMSe over the window and its halves, and RLS-DI's improvement over FL."""
+    w0, w1 = data["window_s"]
+    half = list(data["controllers"]["ehgo-rls-di"]["windows"])
+    lines = [f"| controller | paper | ours {w0:g}-{w1:g} s | diff | "
+             + " | ".join(f"{h} s" for h in half) + " |", "|" + "---|" * (4 + len(half))]
+    for name, c in data["controllers"].items():
+        paper = data["paper"].get(name)
+        diff = "-" if c.get("vs_paper_pct") is None else f"{c['vs_paper_pct']:+.1f} %"
+        ours = f"{c['rmse']:.4f}" if c.get("rmse") is not None else c.get("status", "")
+        lines.append(f"| {NAMES.get(name, name)} | "
+                     + (f"{paper:.4f}" if isinstance(paper, float) else f'"{paper}"')
+                     + f" | {ours} | {diff} | "
+                     + " | ".join(f"{c['windows'][h]:.4f}" for h in half) + " |")
+    lines.append(f"| RLS-DI better than FL by | {data['paper']['improvement_pct']:.2f} % | "
+                 f"{data['improvement_pct']:+.4f} % | | " + " | ".join("" for _ in half) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def _options(text: str) -> dict:
     out = {}
     for kv in text.split():
@@ -96,7 +120,9 @@ def regenerate(text: str) -> tuple[str, list[str]]:
     def one(m: re.Match) -> str:
         stored = RESULTS / f"{m['name']}.json"
         if stored.exists():
-            body = render_campaign(json.loads(stored.read_text()), **_options(m["opts"]))
+            data = json.loads(stored.read_text())
+            body = (render_table1(data) if "headline_placement" in data else
+                    render_campaign(data, **_options(m["opts"])))
         else:
             data = yaml.safe_load((RESULTS / f"{m['name']}.yaml").read_text())
             body = render(data, **_options(m["opts"]))

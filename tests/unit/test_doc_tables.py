@@ -45,6 +45,18 @@ def test_a_stored_campaign_renders_as_the_campaign_formats_it():
     assert f"| PX4 GPS loss | {gps['rmse']:.4f} | {gps['react_s']:.3f} |" in out
 
 
+def test_table1_renders_the_stored_reproduction_beside_the_paper():
+    import json
+
+    from tools.doc_tables import render_table1
+
+    data = json.loads((RESULTS / "table1.json").read_text())
+    out = render_table1(data).splitlines()
+    rls = data["controllers"]["ehgo-rls-di"]
+    assert out[2].startswith(f"| EHGO-RLS-DI | 3.1233 | {rls['rmse']:.4f} | ")
+    assert out[-1].startswith("| RLS-DI better than FL by | 15.78 % | ")
+
+
 def test_result_files_name_their_command_and_every_run_is_complete():
     for f in sorted(RESULTS.glob("*.yaml")):
         text = f.read_text()
