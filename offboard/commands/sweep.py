@@ -30,20 +30,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args) -> int:
     from offboard.cli import UserError, json_safe
+    from offboard.sweep import runner
     from offboard.sweep.plots import heatmaps
-    from offboard.sweep.runner import (
-        TableWriter,
-        cluster_workers,
-        connect,
-        progress_bar,
-        read_table,
-        run_flights,
-        sigterm_is_interrupt,
-    )
     from offboard.sweep.spec import load_sweep
     from offboard.sweep.table import markdown, spec_rows, summarize
 
-    workers = cluster_workers(args)
+    workers = runner.cluster_workers(args)
     spec = load_sweep(args.spec)
     out = Path(args.out) if args.out else REPO_ROOT / "runs" / f"sweep-{spec.name}"
     try:
@@ -51,7 +43,7 @@ def run(args) -> int:
     except OSError as e:
         raise UserError(f"--out: cannot create {out}: {e.strerror}") from None
     table = out / "flights.csv"
-    done = {r["key"] for r in read_table(table)}
+    done = {r["key"] for r in runner.read_table(table)}
     flights = spec.flights()
     todo = [f for f in flights if f.key not in done]
     run_info: dict = {"this_run": {"flights": 0, "skipped": len(flights) - len(todo)}}
@@ -59,14 +51,14 @@ def run(args) -> int:
     if todo:
         from rich.console import Console
 
-        sigterm_is_interrupt()
-        client, cluster = connect(args.scheduler, workers)
+        runner.sigterm_is_interrupt()
+        client, cluster = runner.connect(args.scheduler, workers)
         n_workers = len(client.scheduler_info()["workers"])
-        writer = TableWriter(table)
+        writer = runner.TableWriter(table)
         diverged = 0
         t0 = time.perf_counter()
         try:
-            with progress_bar() as prog:
+            with runner.progress_bar() as prog:
                 task = prog.add_task(f"sweep {spec.name}: {n_workers} workers", total=len(todo),
                                      rate="")
 
@@ -82,7 +74,7 @@ def run(args) -> int:
                     nonlocal t0
                     t0 = time.perf_counter()
 
-                _, wall = run_flights(client, todo, writer, on_row, on_start)
+                _, wall = runner.run_flights(client, todo, writer, on_row, on_start)
         except KeyboardInterrupt:
             interrupted = True
             wall = time.perf_counter() - t0
@@ -91,7 +83,7 @@ def run(args) -> int:
             client.close()
             if cluster is not None:
                 cluster.close()
-        kept = len({r["key"] for r in read_table(table)} - done)
+        kept = len({r["key"] for r in runner.read_table(table)} - done)
         run_info["this_run"] = {
             "flights": kept, "skipped": len(flights) - len(todo), "wall_s": wall,
             "flights_per_s": kept / wall if wall > 0 else None, "workers": n_workers,
@@ -110,7 +102,7 @@ def run(args) -> int:
     if run_info["this_run"].get("flights"):
         runs.append(run_info["this_run"])
     run_info["runs"] = runs
-    rows = spec_rows(read_table(table), spec)
+    rows = spec_rows(runner.read_table(table), spec)
     summary = summarize(rows, spec, run_info)
     pngs = heatmaps(rows, spec, out)
     summary["heatmaps"] = [str(p) for p in pngs]

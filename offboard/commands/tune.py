@@ -30,20 +30,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args) -> int:
-
     from offboard.cli import json_safe
-    from offboard.sweep.runner import (
-        TableWriter,
-        cluster_workers,
-        connect,
-        progress_bar,
-        read_table,
-        run_flights,
-        sigterm_is_interrupt,
-    )
+    from offboard.sweep import runner
     from offboard.sweep.table import typed
 
-    workers = cluster_workers(args)
+    workers = runner.cluster_workers(args)
     spec = load_tune(args.spec)
     gains_dir = Path(args.gains_dir) if args.gains_dir else None
     if not args.no_write:
@@ -53,19 +44,19 @@ def run(args) -> int:
     out.mkdir(parents=True, exist_ok=True)
     table = out / "flights.csv"
     everything = [f for c in cands for f in c[3]] + comp
-    done = {r["key"] for r in read_table(table)}
+    done = {r["key"] for r in runner.read_table(table)}
     todo = [f for f in everything if f.key not in done]
     interrupted = False
     wall = 0.0
     if todo:
-        sigterm_is_interrupt()
-        client, cluster = connect(args.scheduler, workers)
-        writer = TableWriter(table)
+        runner.sigterm_is_interrupt()
+        client, cluster = runner.connect(args.scheduler, workers)
+        writer = runner.TableWriter(table)
         try:
-            with progress_bar() as prog:
+            with runner.progress_bar() as prog:
                 task = prog.add_task(f"tune {spec.name}: {len(cands)} candidates",
                                      total=len(todo), rate="")
-                _, wall = run_flights(client, todo, writer,
+                _, wall = runner.run_flights(client, todo, writer,
                                       lambda r: prog.update(task, advance=1))
         except KeyboardInterrupt:
             interrupted = True
@@ -74,7 +65,7 @@ def run(args) -> int:
             client.close()
             if cluster is not None:
                 cluster.close()
-    rows = {r["key"]: typed(r) for r in read_table(table)}
+    rows = {r["key"]: typed(r) for r in runner.read_table(table)}
     results = []
     for i, fac, ov, fl in cands:
         results.append({"index": i, "factors": fac, "overrides": ov, **score(rows, fl)})
