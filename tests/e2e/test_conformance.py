@@ -18,7 +18,8 @@ from offboard.px4_sitl import DEFAULT_LAUNCHER, launcher_from_path, px4_sitl
 from sim.vehicle import _ftp_error, _ftp_reply, spawn_vehicle
 from tools import conformance as cf
 
-PX4_INSTANCE = 4
+#: PX4 instances the tests may take (tests/conftest.py TEST_INSTANCES; 0-4 are people's own runs)
+PX4_INSTANCES = range(5, 8)
 
 
 @pytest.fixture(scope="module")
@@ -31,7 +32,7 @@ def bundled() -> cf.ConformanceResult:
 def px4() -> cf.ConformanceResult:
     if not DEFAULT_LAUNCHER.exists():
         pytest.skip(f"no PX4 SITL at {DEFAULT_LAUNCHER}")
-    with px4_sitl(instance=PX4_INSTANCE, launcher=launcher_from_path(DEFAULT_LAUNCHER),
+    with px4_sitl(instances=PX4_INSTANCES, launcher=launcher_from_path(DEFAULT_LAUNCHER),
                   keep_workdir=False, check_ulog=False, ready_timeout=60.0) as sitl:
         return cf.run_scenario(sitl.offboard_url, "px4", ready_timeout=30.0)
 
