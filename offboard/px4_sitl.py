@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import contextlib
 import fcntl
+import math
 import os
 import re
 import shutil
@@ -79,6 +80,33 @@ def load_sitl_params(path: str | Path = SITL_PARAMS_FILE) -> dict[str, float]:
     sec.done()
     s.done()
     return out
+
+
+def parse_param_overrides(items: Iterable[str] | None,
+                          flag: str = "--px4-param") -> dict[str, float]:
+    """{PX4 name: value} from NAME=VALUE strings (a CLI flag's values; later ones win);
+    one-line ConfigError naming `flag` and what was expected on a bad one."""
+    out: dict[str, float] = {}
+    for item in items or ():
+        name, eq, value = str(item).partition("=")
+        name = name.strip()
+        if not eq or re.fullmatch(r"[A-Z][A-Z0-9_]{0,15}", name) is None:
+            raise ConfigError(f"{flag}: expected NAME=VALUE with a PX4 parameter name (A-Z, "
+                              f"0-9, _; at most 16 characters), got {item!r}")
+        try:
+            v = float(value)
+        except ValueError:
+            v = float("nan")
+        if not math.isfinite(v):
+            raise ConfigError(f"{flag}: expected a finite number after {name}=, got {value!r}")
+        out[name] = v
+    return out
+
+
+def sitl_params(overrides: dict[str, float] | None = None) -> dict[str, float]:
+    """config/sim/px4_sitl.yaml's parameters (SIH's sensor noise for EKF2) with `overrides`
+    (e.g. a changed SIH airframe: SIH_MASS, SIH_T_MAX, ...) merged over them."""
+    return {**load_sitl_params(), **(overrides or {})}
 
 
 def param_environment(params: dict[str, float]) -> dict[str, str]:

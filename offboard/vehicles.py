@@ -39,6 +39,32 @@ PX4_GAINS = "px4_sih"
 BUNDLED_AIRFRAME = "paper_hw"
 
 
+def add_px4_param_argument(p) -> None:
+    """--px4-param NAME=VALUE (repeatable) on an argparse parser: PX4 parameters at boot."""
+    p.add_argument("--px4-param", dest="px4_param", action="append", default=None,
+                   metavar="NAME=VALUE",
+                   help="PX4 SITL parameter at boot, merged over config/sim/px4_sitl.yaml's "
+                        "(repeatable; --vehicle px4 only), e.g. SIH_MASS=2.4 for another SIH "
+                        "airframe")
+    p.add_argument("--px4-instance", dest="px4_instance", action="append", type=int,
+                   default=None, metavar="N",
+                   help="PX4 SITL instance number(s) to pick a free one from (repeatable; "
+                        "default any of 0-15)")
+
+
+def px4_params_from_args(args) -> dict[str, float] | None:
+    """The PX4 parameters of --px4-param merged over config/sim/px4_sitl.yaml's (None: none
+    given, open_vehicle's default); ConfigError (one line) on a bad one or another vehicle."""
+    items = getattr(args, "px4_param", None)
+    if not items:
+        return None
+    if getattr(args, "vehicle", None) != VehicleKind.PX4.value:
+        raise ConfigError("--px4-param: only with --vehicle px4 (PX4 SITL's parameters)")
+    from offboard.px4_sitl import parse_param_overrides, sitl_params
+
+    return sitl_params(parse_param_overrides(items))
+
+
 @dataclass(frozen=True)
 class Capabilities:
     """outputs: the control outputs the vehicle follows (offboard.app.output); airframe: its

@@ -17,7 +17,7 @@ from offboard.app.authority import Start
 from offboard.app.flight import CONTROLLERS, FlyOptions, new_run_dir, run_flight
 from offboard.app.output import CONTROL_OUTPUTS
 from offboard.app.results import AXES, PAPER_TABLE2
-from offboard.vehicles import VEHICLES
+from offboard.vehicles import VEHICLES, add_px4_param_argument, px4_params_from_args
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -34,6 +34,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "a fresh PX4 per controller")
     p.add_argument("--speed", type=float, default=None,
                    help="real-time factor instead of lockstep (e.g. 2)")
+    p.add_argument("--airframe", default=None,
+                   help="airframe YAML or name for every controller (default: the vehicle's, "
+                        "px4_sih on PX4, paper_hw on the bundled vehicle)")
+    p.add_argument("--gains", default=None,
+                   help="gains YAML or name for the EHGO controllers (default: the vehicle's; "
+                        "the baselines keep their own)")
+    add_px4_param_argument(p)
     p.add_argument("--log", dest="log_dir", default=None, metavar="DIR")
     p.add_argument("--json", action="store_true")
 
@@ -58,6 +65,17 @@ def run(args) -> int:
                               f"got {n!r}")
     if len(names) < 2:
         raise ConfigError("--controllers: give at least two controllers")
+    from offboard.control.factory import EHGO_CONTROLLERS
+
+    px4_params = px4_params_from_args(args)
+    if args.airframe is not None:  # bad files before any vehicle starts
+        from offboard.airframe import load_airframe
+
+        load_airframe(args.airframe)
+    if args.gains is not None:
+        from offboard.control.gains import load_gains
+
+        load_gains(args.gains)
     base_dir = new_run_dir(args.log_dir, tag="compare")
     err = Console(stderr=True)
     results = {}
@@ -71,10 +89,13 @@ def run(args) -> int:
                 + ("lockstep" if lockstep else f"{args.speed:g}x"))
             err.print(f"[bold]{n}[/]: flying {args.mission} ({how}) ...")
         with open_vehicle(args.vehicle, base_dir / n, sim=args.sim, seed=args.seed,
-                          speed=args.speed, lockstep=lockstep) as v:
+                          speed=args.speed, lockstep=lockstep, airframe=args.airframe,
+                          px4_params=px4_params,
+                          px4_instances=args.px4_instance) as v:
+            gains = v.gains_for(n, args.gains if n in EHGO_CONTROLLERS else None)
             opts = FlyOptions(url=v.url, mission=args.mission, controller=n,
                               output=v.output_for(n, args.output), airframe=v.airframe,
-                              gains=v.gains_for(n), log_dir=str(base_dir / n),
+                              gains=gains, log_dir=str(base_dir / n),
                               safety="lockstep" if lockstep else "default",
                               echo_events=False, start=Start.AUTO,
                               fc_log=False)  # PX4 SITL's own log is read (vehicles.py)
@@ -93,6 +114,7 @@ def run(args) -> int:
         "mission": args.mission, "vehicle": args.vehicle,
         "sim": None if px4 else args.sim, "seed": None if px4 else args.seed,
         "clock": "real time" if px4 else ("lockstep" if lockstep else f"{args.speed:g}x"),
+        "airframe": args.airframe, "gains": args.gains, "px4_params": px4_params,
         "controllers": {n: {"rmse": r.rmse, "rmse_ground_truth": ground_truth.get(n),
                             "end": r.end, "failsafe": r.failsafe,
                             "log": r.log} for n, r in results.items()},

@@ -25,12 +25,13 @@ DEMO_MISSION = "hold_circle_hold"
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     from offboard.control.factory import FLIGHT_CONTROLLERS as CONTROLLERS
-    from offboard.vehicles import VEHICLES
+    from offboard.vehicles import VEHICLES, add_px4_param_argument
 
     p.add_argument("--vehicle", default="bundled", choices=VEHICLES,
                    help="bundled (default): our PX4-like simulator; px4: PX4 SITL with its SIH "
                         "quad ($PX4_SITL or ../shared/px4-sitl/run), calm air, rates output")
     p.add_argument("--controller", default="ehgo-rls-di", choices=CONTROLLERS)
+    add_px4_param_argument(p)
     p.add_argument("--output", default="actuator", choices=CONTROL_OUTPUTS,
                    help="bundled vehicle only (PX4 v1.14+ flies rates)")
     p.add_argument("--mission", default=DEMO_MISSION, help="mission (default hold_circle_hold)")
@@ -50,7 +51,9 @@ def run(args) -> int:
 
     from offboard.app.flight import set_rt_priority, use_dashboard
     from offboard.app.results import plot_flight, print_rmse_table, print_timing
+    from offboard.vehicles import px4_params_from_args
 
+    px4_params = px4_params_from_args(args)  # bad input before anything starts
     con = Console(stderr=True)
     run_dir = new_run_dir(args.log_dir, tag="demo")
     dash = use_dashboard(args)
@@ -66,7 +69,8 @@ def run(args) -> int:
         con.print(f"[bold]offboard demo[/]: {where} flies [bold]{args.mission}[/] with "
                   f"[bold]{args.controller}[/] through MAVSDK. About 90 s: takeoff, mission, "
                   "landing.")
-    with open_vehicle(args.vehicle, run_dir, sim=args.sim, seed=args.seed) as v:
+    with open_vehicle(args.vehicle, run_dir, sim=args.sim, seed=args.seed,
+                      px4_params=px4_params, px4_instances=args.px4_instance) as v:
         opts = FlyOptions(url=v.url, mission=args.mission, controller=args.controller,
                           output=v.output_for(args.controller, args.output),
                           airframe=v.airframe, gains=v.gains_for(args.controller),

@@ -138,3 +138,16 @@ def test_rt_priority_without_the_capability_flies_on_at_normal_priority():
     assert p.returncode == 2 and "Traceback" not in p.stderr, p.stderr
     assert "--rt-priority 10: not applied" in lines[0] and "normal priority" in lines[0]
     assert "no autopilot" in lines[1]
+
+
+@pytest.mark.parametrize("args, words", [
+    (("compare", "--vehicle", "px4", "--px4-param", "SIH_MASS"), ("--px4-param", "NAME=VALUE")),
+    (("compare", "--vehicle", "px4", "--px4-param", "sih_mass=2"), ("--px4-param", "'sih_mass=2'")),
+    (("demo", "--vehicle", "px4", "--px4-param", "SIH_MASS=heavy"), ("--px4-param", "number")),
+    (("compare", "--px4-param", "SIH_MASS=2.4"), ("--px4-param", "--vehicle px4")),
+    (("demo", "--vehicle", "bundled", "--px4-param", "SIH_MASS=2.4"), ("--px4-param", "px4")),
+])
+def test_bad_px4_param_before_any_vehicle(tmp_path, args, words):
+    rc, _, err = _run(*args, "--log", str(tmp_path / "runs"))
+    assert_one_line_error(rc, err, *words)
+    assert not (tmp_path / "runs").exists()  # nothing started

@@ -153,6 +153,53 @@ def test_px4_heartbeat_identity(px4):
     assert hb.get_srcSystem() == px4.system_id == px4.instance + 1
 
 
+def _read_params(port: int, system_id: int, names: list[str], timeout: float = 15.0) -> dict:
+    """{name: value} read back from PX4 over its offboard link (PARAM_REQUEST_READ)."""
+    from pymavlink import mavutil
+
+    m = mavutil.mavlink_connection(f"udpin:0.0.0.0:{port}", source_system=255)
+    got: dict[str, float] = {}
+    try:
+        t_end = time.monotonic() + timeout
+        m.recv_match(type="HEARTBEAT", blocking=True, timeout=timeout)  # PX4's address known
+        while time.monotonic() < t_end and len(got) < len(names):
+            for n in names:
+                if n not in got:
+                    m.mav.param_request_read_send(system_id, 1, n.encode(), -1)
+            msg = m.recv_match(type="PARAM_VALUE", blocking=True, timeout=1)
+            if msg is not None and msg.param_id in names:
+                got[msg.param_id] = msg.param_value
+    finally:
+        m.close()
+    return got
+
+
+@pytest.mark.slow
+def test_px4_param_flag_reaches_px4_merged_over_the_sitl_defaults(tmp_path, px4_instances):
+    # --px4-param as `offboard compare` parses it, to a real PX4 through open_vehicle; read
+    # back from PX4 itself: the changed SIH airframe, SIH's sensor noise for EKF2 kept, and a
+    # parameter nobody named at PX4's default
+    import argparse
+
+    from offboard.commands import compare
+    from offboard.px4_sitl import load_sitl_params
+    from offboard.vehicles import open_vehicle, px4_params_from_args
+
+    ap = argparse.ArgumentParser()
+    compare.add_arguments(ap)
+    args = ap.parse_args(["--vehicle", "px4", "--px4-param", "SIH_MASS=2.4",
+                          "--px4-param", "SIH_T_TAU=0.08", "--px4-param", "SIH_T_TAU=0.07"])
+    params = px4_params_from_args(args)
+    with open_vehicle("px4", tmp_path, px4_params=params, px4_instances=px4_instances) as v:
+        names = ["SIH_MASS", "SIH_T_TAU", "EKF2_GYR_NOISE", "SIH_IXX"]
+        got = _read_params(v.px4.offboard_port, v.system_id, names)
+    assert set(got) == set(names), got
+    assert got["SIH_MASS"] == pytest.approx(2.4, rel=1e-6)
+    assert got["SIH_T_TAU"] == pytest.approx(0.07, rel=1e-6)  # the later value wins
+    assert got["EKF2_GYR_NOISE"] == pytest.approx(load_sitl_params()["EKF2_GYR_NOISE"], rel=1e-6)
+    assert got["SIH_IXX"] == pytest.approx(0.025, rel=1e-6)  # sihsim_quadx's own
+
+
 async def _record_on_ground(url: str, seconds: float) -> dict[str, np.ndarray]:
     """A flight.csv-like dict through the app's own link: one row per new attitude sample,
     t_vehicle its time, x y z the newest LOCAL_POSITION_NED (as the runtime logs them)."""
