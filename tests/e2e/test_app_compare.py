@@ -40,6 +40,26 @@ def test_compare_two_controllers_json(tmp_path):
     assert (tmp_path / "cmp" / "compare.json").is_file()
 
 
+def test_compare_airframe_for_all_gains_for_the_ehgo_controllers_only(tmp_path):
+    m = tmp_path / "hold3.yaml"
+    m.write_text(HOLD)
+    p = subprocess.run([sys.executable, "-m", "offboard", "compare", "--mission", str(m),
+                        "--controllers", "ehgo-rls-di,pid", "--airframe", "px4_sih", "--gains",
+                        "px4_sih", "--json", "--log", str(tmp_path / "cmp")],
+                       capture_output=True, text=True, timeout=140)
+    assert p.returncode == 0, p.stderr[-2000:]
+    d = json.loads(p.stdout)
+    assert (d["airframe"], d["gains"], d["px4_params"]) == ("px4_sih", "px4_sih", None)
+    head = {}
+    for name in ("ehgo-rls-di", "pid"):  # what each flight logged it flew with
+        lines = (tmp_path / "cmp" / name / "flight.csv").read_text().splitlines()[:12]
+        head[name] = {k.strip("# "): v.strip() for k, _, v in
+                      (ln.partition(":") for ln in lines if ln.startswith("# "))}
+    assert head["ehgo-rls-di"]["airframe"] == head["pid"]["airframe"] == "px4_sih"
+    assert head["ehgo-rls-di"]["gains"] == "px4_sih"
+    assert head["pid"]["gains"] == "default"  # EHGO gains would not load as PID gains
+
+
 def test_compare_rejects_unknown_controller():
     p = subprocess.run([sys.executable, "-m", "offboard", "compare", "--controllers",
                         "ehgo-rls-di,nope"], capture_output=True, text=True, timeout=60)
