@@ -1,7 +1,7 @@
 # Gains designed from each identified SIH airframe, flown on that airframe (issue 17): PX4 SITL
 # (PX4 main 2026-03, SIH quad, calm air, SIH's sensor noise told to EKF2, rates output), flown
 # 2026-12-21 (2 cores shared with another helper's PX4 runs; 1-min load average at each
-# command's start 1.3-3.9), one command per vehicle and mission M (hold_circle_hold_smooth,
+# command's start 1.2-3.9), one command per vehicle and mission M (hold_circle_hold_smooth,
 # hold_circle_hold, figure_eight, square: run ids *_smooth, *_literal, *_figure_eight, *_square):
 #   heavy:   offboard compare --vehicle px4 --px4-param SIH_MASS=2.4 --px4-param SIH_IXX=0.09
 #            --px4-param SIH_IYY=0.09 --px4-param SIH_IZZ=0.15 --px4-param SIH_T_MAX=9
@@ -17,7 +17,9 @@
 # identify); gains: config/gains/sih_*_id.yaml (offboard gains design, no hand edits). RMSe is
 # the paper's total (m + rad) and its axes, against "estimate" (the EKF estimate the controllers
 # fly on) or "ground truth" (the ULog's, same window). The px4_sih_* runs are px4_sih's
-# hand-made gains on the default SIH quad, copied from px4_compare.yaml (flown 2026-12-17).
+# hand-made gains on the default SIH quad, copied from px4_compare.yaml (flown 2026-12-17), but
+# px4_sih_literal_today: offboard compare --vehicle px4 --mission hold_circle_hold
+# --controllers ehgo-rls-di,px4-native --airframe px4_sih --gains px4_sih --json, 2026-12-21.
 # Numbers written by script from each command's JSON; docs/identify.md's table is generated
 # from this file (python -m tools.doc_tables).
 controllers: [ehgo-rls-di, px4-native]
@@ -119,6 +121,12 @@ runs:
     rmse:
       ehgo-rls-di: {total: 0.1200, x: 0.0390, y: 0.0530, z: 0.0190, psi: 0.0100}
       px4-native: {total: 0.4380, x: 0.2000, y: 0.1630, z: 0.0700, psi: 0.0060}
+  - id: px4_sih_literal_today
+    label: "default SIH, hold_circle_hold, px4_sih's hand-made gains (flown 2026-12-21 after the designed ones)"
+    against: estimate
+    rmse:
+      ehgo-rls-di: {total: 0.4562, x: 0.0438, y: 0.3638, z: 0.0374, psi: 0.0113}
+      px4-native: {total: 0.8016, x: 0.1796, y: 0.5013, z: 0.1136, psi: 0.0071}
   - id: heavy_smooth_gt
     label: "heavy SIH, hold_circle_hold_smooth"
     against: ground truth
@@ -191,3 +199,9 @@ runs:
     rmse:
       ehgo-rls-di: {total: 0.3541, x: 0.0682, y: 0.1055, z: 0.1593, psi: 0.0211}
       px4-native: {total: 0.7765, x: 0.2374, y: 0.2345, z: 0.2507, psi: 0.0539}
+  - id: px4_sih_literal_today_gt
+    label: "default SIH, hold_circle_hold, px4_sih's hand-made gains (2026-12-21)"
+    against: ground truth
+    rmse:
+      ehgo-rls-di: {total: 0.6772, x: 0.0810, y: 0.3644, z: 0.2062, psi: 0.0256}
+      px4-native: {total: 0.9580, x: 0.1779, y: 0.4957, z: 0.2544, psi: 0.0300}
