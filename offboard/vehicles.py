@@ -46,10 +46,15 @@ def add_px4_param_argument(p) -> None:
                    help="PX4 SITL parameter at boot, merged over config/sim/px4_sitl.yaml's "
                         "(repeatable; --vehicle px4 only), e.g. SIH_MASS=2.4 for another SIH "
                         "airframe")
+    add_px4_instance_argument(p, "any of 0-15")
+
+
+def add_px4_instance_argument(p, default: str) -> None:
+    """--px4-instance N (repeatable): the PX4 SITL instances a command may start PX4 on."""
     p.add_argument("--px4-instance", dest="px4_instance", action="append", type=int,
                    default=None, metavar="N",
                    help="PX4 SITL instance number(s) to pick a free one from (repeatable; "
-                        "default any of 0-15)")
+                        f"default {default})")
 
 
 def px4_params_from_args(args) -> dict[str, float] | None:

@@ -18,6 +18,7 @@ from offboard.campaign import (
     write_table,
 )
 from offboard.config import ConfigError
+from offboard.vehicles import add_px4_instance_argument
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -35,9 +36,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="gains file or name for every flight (default: fly's own on the bundled "
                         "vehicle, px4_sih on PX4)")
     p.add_argument("--seed", default="1", metavar="N", help="fault injector seed (default 1)")
-    p.add_argument("--px4-instance", default=str(PX4_INSTANCE), metavar="N",
-                   help=f"PX4 SITL instance for --vehicle px4 (default {PX4_INSTANCE}: system id "
-                        "N+1, UDP 14540+N; pick one no other PX4 uses)")
+    add_px4_instance_argument(p, str(PX4_INSTANCE))
     p.add_argument("--timeout", default="150", metavar="S",
                    help="per flight; a flight still running then is a 'hang' (default 150)")
 
@@ -55,13 +54,6 @@ def run(args) -> int:
     except ValueError:
         raise ConfigError(f"--seed/--timeout: expected numbers, got {args.seed!r}, "
                           f"{args.timeout!r}") from None
-    try:
-        instance = int(args.px4_instance)
-    except ValueError:
-        instance = -1
-    if not 0 <= instance <= 99:
-        raise ConfigError(f"--px4-instance: expected an instance number 0..99, got "
-                          f"{args.px4_instance!r}")
     if not timeout > 0:
         raise ConfigError(f"--timeout: expected > 0 s, got {args.timeout}")
     cases = select_cases(args.faults, args.vehicle)
@@ -77,7 +69,8 @@ def run(args) -> int:
               flush=True)
         rows.append(fly_case(case, args.vehicle, args.mission, out_dir, seed, timeout,
                              echo=lambda s: print(s, file=sys.stderr, flush=True),
-                             px4_instances=(instance,), gains=args.gains))
+                             px4_instances=args.px4_instance or (PX4_INSTANCE,),
+                             gains=args.gains))
     title = (f"offboard campaign --vehicle {args.vehicle} --mission {args.mission} --seed "
              f"{seed}{f' --gains {args.gains}' if args.gains else ''} (fault at mission t = "
              f"{FAULT_AT:g} s)")
