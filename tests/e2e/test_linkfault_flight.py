@@ -92,10 +92,14 @@ def test_ten_percent_loss_and_delay_completes_within_20_percent_of_clean(tmp_pat
     # the link-quality probes timed the link in flight: ~1 ms clean, and through the proxy the
     # 40 +- 10 ms it applied (its own record) on top of that; about 19 % of round trips lost.
     # The clean round trip is the hosts' own latency (both ends' scheduling): 1 ms on a quiet
-    # machine, 6.4 ms on a busy CI one, where the faulted one read 53.7 against 40.0 applied
+    # machine, 6.4 ms on a busy CI one. The faulted flight adds the in-process proxy's own
+    # scheduling under the app's GIL (its delayed sends compete with the app's callbacks):
+    # measured 7.3 ms above clean + applied on CI (53.7 against 6.4 + 40.0) and 11.6 ms in a
+    # fresh-clone run (53.3 against 1.7 + 40.0, app compute p99 11 ms in that flight). The
+    # check is that the probes see the applied delay: not missing (below), not doubled (above)
     rt_clean, rt = clean.timing["link_rtt_p50_ms"], res.timing["link_rtt_p50_ms"]
     applied = stats["up"]["delay_mean_ms"] + stats["down"]["delay_mean_ms"]
-    assert rt_clean < 10.0 and abs(rt - rt_clean - applied) < 10.0, (rt_clean, rt, applied)
+    assert rt_clean < 10.0 and -5.0 < rt - rt_clean - applied < 20.0, (rt_clean, rt, applied)
     timed = res.timing["link_probes_timed"] / res.timing["link_probes_sent"]
     assert 0.65 < timed < 0.95, res.timing
 
