@@ -429,9 +429,10 @@ async def fly(opts: FlyOptions, on_state=None, events: Events | None = None) -> 
             # still ends as interrupted (exit 130), as the user asked
             end, failsafe = End.INTERRUPTED, f"interrupted ({signals.name})"
             ev(f"{failsafe} after the mission: the landing went on")
-        if opts.fc_log and end is not End.LINK_LOST and not link.value("armed", False):
+        if opts.fc_log and end is not End.LINK_LOST:
             # the flight controller's own log, once the vehicle is down (offboard.app.link.fc_log);
-            # a vehicle left armed (pilot start: in Hold for the pilot) is not asked
+            # a vehicle left armed (pilot start: in Hold for the pilot) is not asked, and the
+            # event line says so
             await download_flight_log(link, run_dir, ev)
     except Interrupted as e:
         # Ctrl-C / SIGTERM before offboard: land and disarm what the app itself took off
@@ -489,7 +490,7 @@ async def fly(opts: FlyOptions, on_state=None, events: Events | None = None) -> 
     (run_dir / "result.json").write_text(json.dumps(
         {**res.summary_json(), "end": end.value, "timing_full": timing,
          "options": {**asdict(opts), "start": opts.start.value,
-                     "gains": flight_gains(opts)}}, indent=1))
+                     "gains": flight_gains(opts)}}, indent=1, default=str))  # Path options
     if events is None:
         ev.close()
     return res
@@ -695,6 +696,9 @@ async def _land_and_disarm(link, limits, ev, home_z: float | None = None) -> Non
                 await _wait_for(lambda: not link.value("armed", True), 3.0, "auto-disarm")
             except LinkError:
                 await link.disarm()
+                # the ACK comes before the HEARTBEAT that says so (1 Hz on a serial line):
+                # what follows (the ULog download) asks the telemetry, not the ACK
+                await _wait_for(lambda: not link.value("armed", True), 3.0, "disarm")
         ev("disarmed")
     except LinkError as e:
         ev(f"land/disarm: {e}")

@@ -87,8 +87,9 @@ async def download_flight_log(link, run_dir: str | Path, ev=None,
     if max_time is None:
         max_time = log_download_max_time()
     if max_time <= 0:
-        return FcLog(LogOutcome.TOO_SLOW, detail="log_download_max_time is 0")
-    res = await _download(link, Path(run_dir), max_time, LogFilesAsync, ulog_complete)
+        res = FcLog(LogOutcome.TOO_SLOW, detail="log_download_max_time is 0")
+    else:
+        res = await _download(link, Path(run_dir), max_time, LogFilesAsync, ulog_complete)
     say(res.describe())
     return res
 
