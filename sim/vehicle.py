@@ -263,7 +263,6 @@ class Vehicle:
         self._last_sp_wall = -1e9
         self._last_sp: object | None = None
         self._telemetry_paused_until = -1.0
-        self._hb_state: tuple[str, bool] | None = None
         self._tr = None
         self._tr_step = -1
         self.last_error = ""  # the last exception a message caused (survived), for debugging
@@ -430,17 +429,12 @@ class Vehicle:
         # 1.2 s before HEARTBEAT said AUTO.LOITER), so a client reads the cause before the mode
         for sev, text in self.autopilot.pop_status_texts():
             self.send_statustext(int(getattr(sev, "value", sev)), str(text))
-        # a mode or arming change goes out at once (PX4 waits for the next 1 Hz heartbeat;
-        # clients see state changes up to 1 s sooner here, which only shortens waits)
-        state = (str(self.autopilot.mode), bool(self.autopilot.armed))
-        changed = state != self._hb_state
-        self._hb_state = state
+        # a mode or arming change waits for the next 1 Hz HEARTBEAT, as on PX4: a client that
+        # acts on a command's ACK before the HEARTBEAT shows its effect is wrong on PX4 too
         for link in self.links:
             # the wall-clock schedule caps rates during catch-up (not in lockstep: sim time only)
             due = self.tables[link.name].due(
                 self.t, None if self.opts.lockstep else time.perf_counter(), self.opts.speed)
-            if changed and M.MAVLINK_MSG_ID_HEARTBEAT not in due:
-                due.append(M.MAVLINK_MSG_ID_HEARTBEAT)
             if not due:
                 continue
             if snap is None:

@@ -144,6 +144,8 @@ def test_bundled_pilot_engaged_flight_tracks_as_well_as_auto_start(tmp_path):
             assert not ap.armed and ap.mode != "OFFBOARD"  # the app armed nothing
             assert pilot.arm() == 0
             assert pilot.takeoff(5.0) == 0
+            # the mode before takeoff is Hold too: see the takeoff first (HEARTBEAT at 1 Hz)
+            assert pilot.wait_mode("AUTO.TAKEOFF", 5.0)
             assert pilot.wait_mode("AUTO.LOITER", 60.0)
             time.sleep(2.0)
             assert fl.is_alive(), fl.error

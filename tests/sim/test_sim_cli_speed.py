@@ -7,6 +7,7 @@ import subprocess
 import sys
 import time
 
+import numpy as np
 import pytest
 from pymavlink import mavutil
 
@@ -40,9 +41,11 @@ def test_speed_runs_the_vehicle_clock_faster_than_wall_time():
         rx.close()
     assert proc.returncode == 0, err[-2000:]
     assert len(samples) > 10, samples
-    (w0, v0), (w1, v1) = samples[0], samples[-1]
-    factor = (v1 - v0) / (w1 - w0)
-    # 3x asked; a loaded host can slow the vehicle's loop, never speed it up
+    # 3x asked; a loaded host can slow the vehicle's loop, never speed it up. The slope of a
+    # fit over all samples, not the end points: one late arrival at the start (this process
+    # descheduled, load 11) read 3.28 from the end points
+    w, v = np.array(samples).T
+    factor = float(np.polyfit(w - w[0], v - v[0], 1)[0])
     assert 2.4 < factor < 3.2, factor
     stats = json.loads(out.strip().splitlines()[-1])
     assert 2.4 < stats["real_time_factor"] < 3.1, stats["real_time_factor"]

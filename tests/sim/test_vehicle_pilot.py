@@ -33,6 +33,8 @@ def flight():
         try:
             assert pilot.arm() == M.MAV_RESULT_ACCEPTED
             assert pilot.takeoff(3.0) == M.MAV_RESULT_ACCEPTED
+            # the mode before takeoff is Hold too: see the takeoff first (HEARTBEAT at 1 Hz)
+            assert pilot.wait_mode("AUTO.TAKEOFF", 5.0)
             assert pilot.wait_mode("AUTO.LOITER", 15.0)
             app.set_mode(6)
             assert pilot.wait_mode("OFFBOARD", 3.0)
