@@ -322,33 +322,10 @@ def _resolve_inputs(controller, mission, airframe, env, gains, dt, scenario=None
     return controller, mission, airframe, env
 
 
-def simulate(controller, mission, airframe=None, env=None, t_end: float | None = None,
-             dt: float = 0.004, physics_dt: float = 0.001, seed: int = 0,
-             output: str = "wrench", log: FlightLog | str | Path | None = None, *,
-             gains=None, initial: dict | None = None,
-             rmse_window: tuple[float | None, float | None] | None = None,
-             diverge_bound: float = 50.0, scenario: Scenario | None = None) -> SimResult:
-    """Fly `mission` with `controller` against the plant; see the module docstring.
-
-    controller: a Controller (its dt should equal dt) or a name for build_controller (with
-    gains). mission: a Mission or a name / path. airframe: Airframe or name (default paper_hw).
-    env: Environment, a name / path under config/sim, or None (default for relative missions,
-    paper_sim for absolute ones). t_end: s (default: the mission duration). seed: wind gusts
-    and sensor noise. output: "wrench" | "rotors". log: a FlightLog or a path to write one.
-    initial: {"position", "velocity", "euler", "body_rates"} overrides the start state.
-    scenario: a Scenario (vehicle / model mismatch, delay, start errors) applied on top of
-    airframe and env; it is recorded in SimResult.meta["scenario"].
-    """
+def _start_state(mission, airframe, env, seed: int, initial: dict | None, scenario):
+    """(the mission placed for the start, the plant in its start state, the control delay in
+    periods): see the module docstring's starting state, with the scenario's start errors."""
     from sim.plant import Plant
-
-    if output not in SIM_OUTPUTS:
-        raise ValueError(f"output must be one of {', '.join(SIM_OUTPUTS)}, got {output!r}")
-    controller, mission, airframe, env = _resolve_inputs(controller, mission, airframe, env,
-                                                         gains, dt, scenario)
-    if SimOutput(output) is SimOutput.ROTORS and not env.rotor_level:
-        env = env.replace(rotor_level=True)
-    if getattr(controller, "dt", dt) and abs(getattr(controller, "dt", dt) - dt) > 1e-12:
-        raise ValueError(f"controller dt {controller.dt} s differs from the loop dt {dt} s")
 
     init = dict(initial or {})
     if mission.frame == "relative":
@@ -367,65 +344,58 @@ def simulate(controller, mission, airframe=None, env=None, t_end: float | None =
     plant = Plant(airframe, env, rng_seed=seed, position=init["position"],
                   velocity=init.get("velocity", (0.0, 0.0, 0.0)), euler=init["euler"],
                   body_rates=init.get("body_rates", (0.0, 0.0, 0.0)))
+    return mission, plant, delay
 
-    t_end = float(mission.duration if t_end is None else t_end)
-    n = int(round(t_end / dt))
-    own_log = isinstance(log, (str, Path))
-    if own_log:
-        log = FlightLog(log, extra_columns=TRUTH_COLUMNS, meta={
-            "source": "offboard simulate", "controller": getattr(controller, "name", "?"),
-            "mission": mission.name, "environment": env.describe(), "seed": seed,
-            "dt": dt, "physics_dt": physics_dt, "output": output})
+
+def _closed_loop(plant, controller, mission, airframe, log, n: int, dt: float,
+                 physics_dt: float, delay: int, diverge_bound: float):
+    """Fly n + 1 control periods of dt s (fewer if diverged): (rows of _NUM_COLUMNS, segment
+    names, why it diverged or "", wall time s)."""
     log_truth = log is not None and "x_true" in log.columns
-
     rows: list[tuple] = []
     segs: list[str] = []
-    diverged, reason = False, ""
+    reason = ""
     meas = plant.measurement(0.0)
     controller.reset(meas, mission.reference(0.0))
     # control delay: the plant flies the command of `delay` periods ago (hover before that)
     pending: collections.deque = collections.deque(
         [(airframe.mass * airframe.g, np.zeros(3))] * delay)
     wall0 = time.perf_counter()
-    try:
-        for k in range(n + 1):
-            t = k * dt
-            meas = plant.measurement(t)
-            ref = mission.reference(t)
-            cmd = controller.update(meas, ref)
-            rp = ref.position
-            x = plant.x
-            etrue = plant.euler
-            thrust = float(cmd.thrust)
-            tq = cmd.torque
-            row = [t, *meas.position.tolist(), *rp.tolist(), *ref.velocity.tolist(),
-                   *meas.euler.tolist(), float(ref.yaw), thrust, *tq.tolist(),
-                   *cmd.attitude[:2].tolist(), *cmd.body_rates.tolist(), *x[0:3].tolist(),
-                   *etrue.tolist(), *x[3:6].tolist(), *plant.wind(t).tolist()]
-            rows.append(row)
-            seg = mission.segment_at(t)
-            segs.append(seg)
-            if log is not None:
-                if log_truth:
-                    log.write(meas, ref, cmd, seg, **dict(zip(TRUTH_COLUMNS, row[23:],
-                                                              strict=True)))
-                else:
-                    log.write(meas, ref, cmd, seg)
-            reason = _divergence(t, thrust, tq, x[0:3], etrue, x[3:6], rp, diverge_bound)
-            if reason:
-                diverged = True
-                break
-            if k == n:
-                break
-            if delay:
-                pending.append((thrust, np.array(tq, dtype=float)))
-                thrust, tq = pending.popleft()
-            plant.step(t, dt, thrust=thrust, torque=tq, max_substep=physics_dt)
-    finally:
-        wall = time.perf_counter() - wall0
-        if own_log:
-            log.close()
+    for k in range(n + 1):
+        t = k * dt
+        meas = plant.measurement(t)
+        ref = mission.reference(t)
+        cmd = controller.update(meas, ref)
+        rp = ref.position
+        x = plant.x
+        etrue = plant.euler
+        thrust = float(cmd.thrust)
+        tq = cmd.torque
+        truth = [*x[0:3].tolist(), *etrue.tolist(), *x[3:6].tolist(), *plant.wind(t).tolist()]
+        row = [t, *meas.position.tolist(), *rp.tolist(), *ref.velocity.tolist(),
+               *meas.euler.tolist(), float(ref.yaw), thrust, *tq.tolist(),
+               *cmd.attitude[:2].tolist(), *cmd.body_rates.tolist(), *truth]
+        rows.append(row)
+        seg = mission.segment_at(t)
+        segs.append(seg)
+        if log is not None:
+            if log_truth:
+                log.write(meas, ref, cmd, seg, **dict(zip(TRUTH_COLUMNS, truth, strict=True)))
+            else:
+                log.write(meas, ref, cmd, seg)
+        reason = _divergence(t, thrust, tq, x[0:3], etrue, x[3:6], rp, diverge_bound)
+        if reason or k == n:
+            break
+        if delay:
+            pending.append((thrust, np.array(tq, dtype=float)))
+            thrust, tq = pending.popleft()
+        plant.step(t, dt, thrust=thrust, torque=tq, max_substep=physics_dt)
+    return rows, segs, reason, time.perf_counter() - wall0
 
+
+def _arrays_and_rmse(rows, segs, t_end: float, rmse_window, diverged: bool):
+    """(column -> array, RMSe on the measured values, RMSe on the truth, window (t0, t1) s);
+    NaN RMSe for a run that diverged."""
     arr = np.array(rows, dtype=float).reshape(-1, len(_NUM_COLUMNS))
     arrays = {c: arr[:, i] for i, c in enumerate(_NUM_COLUMNS)}
     arrays["segment"] = np.array(segs, dtype=str)
@@ -441,7 +411,51 @@ def simulate(controller, mission, airframe=None, env=None, t_end: float | None =
         # an early stop does not cover the window: do not report a flattering number
         r = {k: float("nan") for k in r}
         rt = {k: float("nan") for k in rt}
-    return SimResult(arrays, r, rt, (t0, t1), diverged, reason, len(rows), wall,
+    return arrays, r, rt, (t0, t1)
+
+
+def simulate(controller, mission, airframe=None, env=None, t_end: float | None = None,
+             dt: float = 0.004, physics_dt: float = 0.001, seed: int = 0,
+             output: str = "wrench", log: FlightLog | str | Path | None = None, *,
+             gains=None, initial: dict | None = None,
+             rmse_window: tuple[float | None, float | None] | None = None,
+             diverge_bound: float = 50.0, scenario: Scenario | None = None) -> SimResult:
+    """Fly `mission` with `controller` against the plant; see the module docstring.
+
+    controller: a Controller (its dt should equal dt) or a name for build_controller (with
+    gains). mission: a Mission or a name / path. airframe: Airframe or name (default paper_hw).
+    env: Environment, a name / path under config/sim, or None (default for relative missions,
+    paper_sim for absolute ones). t_end: s (default: the mission duration). seed: wind gusts
+    and sensor noise. output: "wrench" | "rotors". log: a FlightLog or a path to write one.
+    initial: {"position", "velocity", "euler", "body_rates"} overrides the start state.
+    scenario: a Scenario (vehicle / model mismatch, delay, start errors) applied on top of
+    airframe and env; it is recorded in SimResult.meta["scenario"].
+    """
+    if output not in SIM_OUTPUTS:
+        raise ValueError(f"output must be one of {', '.join(SIM_OUTPUTS)}, got {output!r}")
+    controller, mission, airframe, env = _resolve_inputs(controller, mission, airframe, env,
+                                                         gains, dt, scenario)
+    if SimOutput(output) is SimOutput.ROTORS and not env.rotor_level:
+        env = env.replace(rotor_level=True)
+    if getattr(controller, "dt", dt) and abs(getattr(controller, "dt", dt) - dt) > 1e-12:
+        raise ValueError(f"controller dt {controller.dt} s differs from the loop dt {dt} s")
+    mission, plant, delay = _start_state(mission, airframe, env, seed, initial, scenario)
+    t_end = float(mission.duration if t_end is None else t_end)
+    own_log = isinstance(log, (str, Path))
+    if own_log:
+        log = FlightLog(log, extra_columns=TRUTH_COLUMNS, meta={
+            "source": "offboard simulate", "controller": getattr(controller, "name", "?"),
+            "mission": mission.name, "environment": env.describe(), "seed": seed,
+            "dt": dt, "physics_dt": physics_dt, "output": output})
+    try:
+        rows, segs, reason, wall = _closed_loop(plant, controller, mission, airframe, log,
+                                                int(round(t_end / dt)), dt, physics_dt,
+                                                delay, diverge_bound)
+    finally:
+        if own_log:
+            log.close()
+    arrays, r, rt, window = _arrays_and_rmse(rows, segs, t_end, rmse_window, bool(reason))
+    return SimResult(arrays, r, rt, window, bool(reason), reason, len(rows), wall,
                      controller=getattr(controller, "name", "?"), mission=mission.name,
                      environment=env.describe(), seed=seed,
                      meta={"output": output, "dt": dt, "physics_dt": physics_dt,

@@ -353,36 +353,17 @@ async def fly(opts: FlyOptions, on_state=None, events: Events | None = None) -> 
     """One complete flight. Raises ConfigError / LinkError before the vehicle is touched on
     bad input or no vehicle; after that every problem ends in a FlightResult."""
     from offboard.app.link.fc_log import download_flight_log
-    from offboard.app.link.mavsdk_link import LinkError, MavsdkLink
-    from offboard.app.runtime import ControlLoop, SignalFlag
+    from offboard.app.link.mavsdk_link import LinkError
+    from offboard.app.runtime import SignalFlag
     from offboard.app.tlog import TlogWriter
-    from offboard.log import FlightLog
 
     airframe, mission, controller, limits = prepare(opts)
     out = make_output(opts.output, airframe)
-    # connect first: a bad URL or no vehicle is one line and leaves no run directory behind
-    t_connect = time.perf_counter()
-    link = await MavsdkLink.connect(opts.url, opts.connect_timeout)
-    t_found = time.perf_counter() - t_connect
-    await _refuse_ignored_output(link, opts.output)  # before arming: PX4 >= 1.14 vs actuator
-    # the link budget (a serial line's stream rates), then the preflight check (offboard
-    # check): a FAIL is one line, exit 2, nothing armed, no run directory; for a pilot start it
-    # runs before the wait, so the pilot knows before takeoff
-    from offboard.app.preflight import check_before_arming
-
-    checks: list[str] = []
-    await check_before_arming(link, opts.url, airframe, opts.output, opts.start, limits,
-                              mission=mission, log=checks.append)
+    link, t_found, checks = await _connect_and_check(opts, airframe, mission, limits)
     run_dir = new_run_dir(opts.log_dir)
     log_path = run_dir / "flight.csv"
-    ev = events or Events(run_dir / "events.txt", opts.echo_events)
-    for line in checks:
-        ev(line)
+    ev = _open_events(opts, link, run_dir, events, checks, controller, mission)
     auth = link.authority
-    auth.set_clock(lambda: time.perf_counter() - ev.t0)  # takeover times as in events.txt
-    auth.listeners.append(lambda tk: ev(f"authority: {tk.describe()}"))
-    ev(f"{opts.title or 'fly'}: {controller.name} / {opts.output} output / mission "
-       f"{mission.name} ({mission.duration:.0f} s) / start {opts.start.value} -> {run_dir}")
     tlog = None
     loop_result = None
     home_z: float | None = None
@@ -395,32 +376,17 @@ async def fly(opts: FlyOptions, on_state=None, events: Events | None = None) -> 
             tlog = TlogWriter.attach(link, run_dir / "flight.tlog")
         controller = await _fit_rate_lookahead(opts, link, airframe, controller, ev)
         shadow = None if opts.shadow is None else await _build_shadow(opts, link, airframe, ev)
-        await waits(link.position_ok, 20.0, "a healthy local position estimate")
-        home = np.array(link.posvel.sample.value.position)
+        home = await _healthy_home(link, waits, ev)
         home_z = float(home[2])
-        ev(f"position estimate healthy: home NED {np.round(home, 2).tolist()}")
         if opts.start is Start.AUTO:
             mission = await _auto_takeoff(link, mission, limits, home, waits, ev)
         else:
             await _wait_for_pilot(link, signals, ev)
-
-        extra = ["t_vehicle", *out.columns, "period_ms", "compute_ms", "latency_ms", "phase",
-                 "failsafe", *(shadow.columns if shadow is not None else ())]
-        meta = {"controller": controller.name, "mission": mission.name, "output": out.name,
-                "airframe": airframe.name, "url": opts.url, "start": opts.start.value,
-                "gains": flight_gains(opts) or "default",
-                "rmse_window": "phase == tracking (offboard active, mission time 0..duration)"}
-        if shadow is not None:
-            meta.update(shadow=shadow.controller.name, shadow_gains=shadow_gains(opts))
-        with FlightLog(log_path, extra_columns=extra, meta=meta) as log:
-            cl = ControlLoop(link, controller, mission, out, limits, home, log=log,
-                             on_event=ev, on_state=on_state,
-                             inject_nan_at=opts.inject_nan_at, signals=signals,
-                             place_at_start=True, start=opts.start, shadow=shadow)
-            loop_result = await cl.run()
-            end, failsafe = loop_result.end, loop_result.failsafe
-            if signals.name and end is not End.TAKEOVER:
-                end = End.INTERRUPTED
+        loop_result = await _run_loop(opts, link, airframe, controller, shadow, mission, out,
+                                      limits, home, log_path, signals, ev, on_state)
+        end, failsafe = loop_result.end, loop_result.failsafe
+        if signals.name and end is not End.TAKEOVER:
+            end = End.INTERRUPTED
         if shadow is not None:
             ev(f"{shadow.describe()}; PX4 messages received: {shadow.applied.counts}")
         await _after_loop(link, opts, limits, end, ev, home_z)
@@ -465,6 +431,90 @@ async def fly(opts: FlyOptions, on_state=None, events: Events | None = None) -> 
         await _finish_pending_calls()
         link.close()
     rmse = _rmse(log_path) if log_path.exists() else None
+    timing = _flight_timing(link, loop_result, ev)
+    takeover = auth.takeover
+    if takeover is not None:
+        end = End.TAKEOVER  # also when it came during the app's own landing
+    if end is End.TAKEOVER and takeover is not None:
+        ev(f"run ended: {takeover.describe()}; the app sent no command after it")
+    res = FlightResult(end, failsafe, rmse, timing, str(log_path), list(ev.items),
+                       str(tlog.path) if tlog else None,
+                       loop_result.track_time if loop_result else 0.0, takeover)
+    _write_result(run_dir / "result.json", res, opts)
+    if events is None:
+        ev.close()
+    return res
+
+
+async def _connect_and_check(opts: FlyOptions, airframe, mission, limits):
+    """Connect, refuse an output the autopilot would ignore, run the preflight check: (link,
+    s until the autopilot was found, the check's lines). Before any run directory exists."""
+    from offboard.app.link.mavsdk_link import MavsdkLink
+    from offboard.app.preflight import check_before_arming
+
+    # connect first: a bad URL or no vehicle is one line and leaves no run directory behind
+    t_connect = time.perf_counter()
+    link = await MavsdkLink.connect(opts.url, opts.connect_timeout)
+    t_found = time.perf_counter() - t_connect
+    await _refuse_ignored_output(link, opts.output)  # before arming: PX4 >= 1.14 vs actuator
+    # the link budget (a serial line's stream rates), then the preflight check (offboard
+    # check): a FAIL is one line, exit 2, nothing armed, no run directory; for a pilot start it
+    # runs before the wait, so the pilot knows before takeoff
+    checks: list[str] = []
+    await check_before_arming(link, opts.url, airframe, opts.output, opts.start, limits,
+                              mission=mission, log=checks.append)
+    return link, t_found, checks
+
+
+def _open_events(opts: FlyOptions, link, run_dir: Path, events: Events | None,
+                 checks: list[str], controller, mission) -> Events:
+    """The flight's Events (the caller's, or run_dir/events.txt), opened with the preflight's
+    lines, takeovers reported on it, and the flight named."""
+    ev = events or Events(run_dir / "events.txt", opts.echo_events)
+    for line in checks:
+        ev(line)
+    auth = link.authority
+    auth.set_clock(lambda: time.perf_counter() - ev.t0)  # takeover times as in events.txt
+    auth.listeners.append(lambda tk: ev(f"authority: {tk.describe()}"))
+    ev(f"{opts.title or 'fly'}: {controller.name} / {opts.output} output / mission "
+       f"{mission.name} ({mission.duration:.0f} s) / start {opts.start.value} -> {run_dir}")
+    return ev
+
+
+async def _healthy_home(link, waits, ev) -> np.ndarray:
+    """Wait for a healthy local position estimate; home: where it is then, NED m."""
+    await waits(link.position_ok, 20.0, "a healthy local position estimate")
+    home = np.array(link.posvel.sample.value.position)
+    ev(f"position estimate healthy: home NED {np.round(home, 2).tolist()}")
+    return home
+
+
+async def _run_loop(opts: FlyOptions, link, airframe, controller, shadow, mission, out,
+                    limits, home, log_path: Path, signals, ev, on_state):
+    """The control loop (offboard.app.runtime.ControlLoop) over the mission, logging to
+    log_path (flight.csv); its LoopResult."""
+    from offboard.app.runtime import ControlLoop
+    from offboard.log import FlightLog
+
+    extra = ["t_vehicle", *out.columns, "period_ms", "compute_ms", "latency_ms", "phase",
+             "failsafe", *(shadow.columns if shadow is not None else ())]
+    meta = {"controller": controller.name, "mission": mission.name, "output": out.name,
+            "airframe": airframe.name, "url": opts.url, "start": opts.start.value,
+            "gains": flight_gains(opts) or "default",
+            "rmse_window": "phase == tracking (offboard active, mission time 0..duration)"}
+    if shadow is not None:
+        meta.update(shadow=shadow.controller.name, shadow_gains=shadow_gains(opts))
+    with FlightLog(log_path, extra_columns=extra, meta=meta) as log:
+        cl = ControlLoop(link, controller, mission, out, limits, home, log=log,
+                         on_event=ev, on_state=on_state,
+                         inject_nan_at=opts.inject_nan_at, signals=signals,
+                         place_at_start=True, start=opts.start, shadow=shadow)
+        return await cl.run()
+
+
+def _flight_timing(link, loop_result, ev) -> dict:
+    """The loop's timing with the link's counts and probe round trips, said on ev; {} when
+    the loop never ran."""
     timing = loop_result.timing if loop_result else {}
     if timing:  # reordered / duplicated ATTITUDE datagrams the link dropped (vehicle time)
         timing = {**timing, "attitude_out_of_order": link.out_of_order,
@@ -478,21 +528,15 @@ async def fly(opts: FlyOptions, on_state=None, events: Events | None = None) -> 
            "period error p50/p99/max {period_err_p50_ms}/{period_err_p99_ms}/"
            "{period_err_max_ms} ms, overruns {overruns}, latency p50/p99 {latency_p50_ms}/"
            "{latency_p99_ms} ms, compute p99 {compute_p99_ms} ms, {cycles} cycles".format(**timing))
-    takeover = auth.takeover
-    if takeover is not None:
-        end = End.TAKEOVER  # also when it came during the app's own landing
-    if end is End.TAKEOVER and takeover is not None:
-        ev(f"run ended: {takeover.describe()}; the app sent no command after it")
-    res = FlightResult(end, failsafe, rmse, timing, str(log_path), list(ev.items),
-                       str(tlog.path) if tlog else None,
-                       loop_result.track_time if loop_result else 0.0, takeover)
-    (run_dir / "result.json").write_text(json.dumps(
-        {**res.summary_json(), "end": end.value, "timing_full": timing,
+    return timing
+
+
+def _write_result(path: Path, res: FlightResult, opts: FlyOptions) -> None:
+    """result.json: the summary, the full timing and the options flown."""
+    path.write_text(json.dumps(
+        {**res.summary_json(), "end": res.end.value, "timing_full": res.timing,
          "options": {**asdict(opts), "start": opts.start.value,
                      "gains": flight_gains(opts)}}, indent=1))
-    if events is None:
-        ev.close()
-    return res
 
 
 async def _auto_takeoff(link, mission, limits, home, waits, ev):

@@ -52,11 +52,22 @@ def _improvement(ours: float, base: float) -> float:
 
 
 def run(args) -> int:
-    from rich.console import Console
-    from rich.table import Table
+    names, px4_params = _checked_inputs(args)
+    base_dir = new_run_dir(args.log_dir, tag="compare")
+    results, ground_truth = _fly_each(args, names, px4_params, base_dir)
+    summary = _summary(args, names, results, ground_truth, px4_params)
+    (base_dir / "compare.json").write_text(json.dumps(summary, indent=1))
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        _print_table(args, names, results, ground_truth, summary, base_dir)
+    return 0 if all(r.end == "complete" for r in results.values()) else 1
 
+
+def _checked_inputs(args) -> tuple[list[str], dict | None]:
+    """(the controller names, the --px4-param values); ConfigError on a bad name or file,
+    before any vehicle starts."""
     from offboard.config import ConfigError
-    from offboard.vehicles import open_vehicle
 
     names = [c.strip() for c in args.controllers.split(",") if c.strip()]
     for n in names:
@@ -65,8 +76,6 @@ def run(args) -> int:
                               f"got {n!r}")
     if len(names) < 2:
         raise ConfigError("--controllers: give at least two controllers")
-    from offboard.control.factory import EHGO_CONTROLLERS
-
     px4_params = px4_params_from_args(args)
     if args.airframe is not None:  # bad files before any vehicle starts
         from offboard.airframe import load_airframe
@@ -76,11 +85,26 @@ def run(args) -> int:
         from offboard.control.gains import load_gains
 
         load_gains(args.gains)
-    base_dir = new_run_dir(args.log_dir, tag="compare")
+    return names, px4_params
+
+
+def _clock(args) -> tuple[bool, bool]:
+    """(flying PX4 SITL, the bundled vehicle in lockstep)."""
+    px4 = args.vehicle == "px4"
+    return px4, args.speed is None and not px4
+
+
+def _fly_each(args, names: list[str], px4_params, base_dir):
+    """Each controller on a fresh vehicle: (name -> FlightResult, name -> ground-truth RMSe
+    where the vehicle has it)."""
+    from rich.console import Console
+
+    from offboard.control.factory import EHGO_CONTROLLERS
+    from offboard.vehicles import open_vehicle
+
     err = Console(stderr=True)
     results = {}
-    px4 = args.vehicle == "px4"
-    lockstep = args.speed is None and not px4
+    px4, lockstep = _clock(args)
     ground_truth = {}
     for n in names:
         if not args.json:
@@ -109,6 +133,12 @@ def run(args) -> int:
             err.print(f"  {res.end}{': ' + res.failsafe if res.failsafe else ''}; total RMSe "
                       f"{r.get('total', float('nan')):.4f}"
                       + (f" (ground truth {gt['gt']['total']:.4f})" if gt else ""))
+    return results, ground_truth
+
+
+def _summary(args, names: list[str], results, ground_truth, px4_params) -> dict:
+    """compare.json (and --json): the setting, each flight, the first's improvements."""
+    px4, lockstep = _clock(args)
     first = names[0]
     summary = {
         "mission": args.mission, "vehicle": args.vehicle,
@@ -126,10 +156,17 @@ def run(args) -> int:
         if r0 and rn:
             summary["improvement_pct"][f"{first} vs {n}"] = {
                 ax: round(_improvement(r0[ax], rn[ax]), 1) for ax in AXES}
-    (base_dir / "compare.json").write_text(json.dumps(summary, indent=1))
-    if args.json:
-        print(json.dumps(summary))
-        return 0 if all(r.end == "complete" for r in results.values()) else 1
+    return summary
+
+
+def _print_table(args, names: list[str], results, ground_truth, summary: dict,
+                 base_dir) -> None:
+    """The Table 2 style comparison on stdout, the paper's values beside."""
+    from rich.console import Console
+    from rich.table import Table
+
+    px4, _ = _clock(args)
+    first = names[0]
     where = "PX4 SITL (SIH, calm)" if px4 else (f"bundled vehicle in {args.sim} air (seed "
                                                  f"{args.seed})")
     t = Table(title=f"RMSe, {args.mission}, {where} -- Table 2 style")
@@ -167,4 +204,3 @@ def run(args) -> int:
     out.print(t)
     out.print(f"improvement = 100 (baseline - {first}) / baseline; paper: EHGO-RLS-DI vs "
               f"EHGO-FL, hardware, gusts averaging 3.2 m/s\nlogs: {base_dir}")
-    return 0 if all(r.end == "complete" for r in results.values()) else 1
