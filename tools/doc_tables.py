@@ -18,7 +18,13 @@ command's own --json output stored as it is (a re-run replaces the file): the ca
 runs (a comma list of run ids: only those, in that order; default all). The ratio column
 (first over second controller of the file's `ratio`) is computed here, never typed. For a
 campaign .json: cols (a comma list of offboard.campaign.COLUMNS, default fault, level, end, rmse,
-react_s, vehicle, logs, note), formatted as the campaign formats its own table.
+react_s, vehicle, logs, note), formatted as the campaign formats its own table. A stored
+`offboard reproduce table1 --json` gives three views (view=table1, the default; view=placements:
+each placement's headline, terms= a comma list of placements whose x/y/z/psi terms show;
+view=placement_sweep: RLS-DI / FL at each swept p, placements= the columns); `offboard
+reproduce discrete --json` the Section 6.1 step responses; `offboard reproduce hardware
+--json` one mission's differences by gains pair (mission=NAME); `offboard bench --json` the
+step times and the closed loop's speed.
 """
 
 from __future__ import annotations
@@ -98,6 +104,140 @@ def render_table1(data: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _rmse_or_status(c: dict) -> str:
+    """A reproduction run's RMSe (4 decimals), or its status when it has none."""
+    return f"{c['rmse']:.4f}" if c.get("rmse") is not None else c.get("status", "-")
+
+
+def _pct_or_blank(v, digits: int = 2) -> str:
+    return "" if v is None else f"{v:+.{digits}f} %"
+
+
+def render_placements(data: dict, terms: tuple[str, ...] = ()) -> str:
+    """Table 1's placements (a stored `offboard reproduce table1 --json`): each placement's
+    headline RMSe, RLS-DI's improvement over FL and the predicted gains g; the paper and the
+    nominal run (p = 0 of the headline placement's sweep) first."""
+    ctrls = list(data["controllers"])
+    p = data["paper"]
+    head = ["placement", *(NAMES.get(c, c) for c in ctrls), "RLS-DI vs FL", "g RLS-DI / FL"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    lines.append("| paper, Table 1 | " + " | ".join(
+        f"{p[c]:.4f}" if isinstance(p.get(c), float) else str(p.get(c, "")) for c in ctrls)
+        + f" | {p['improvement_pct']:.2f} % | |")
+    nominal = next((s for s in data.get("sweep", []) if s["relative"] == 0.0), None)
+    if nominal is not None:
+        lines.append("| nominal, p = 0 | " + " | ".join(_rmse_or_status(nominal[c])
+                                                          for c in ctrls)
+                     + f" | {_pct_or_blank(nominal['improvement_pct'])} | 1 / 1 |")
+    for name, b in data["placements"].items():
+        cells = []
+        for c in ctrls:
+            r = b["controllers"][c]
+            cell = _rmse_or_status(r)
+            if name in terms and r.get("rmse") is not None:
+                cell += " (" + "/".join(f"{r['rmse_terms'][a]:.3f}" for a in AXES) + ")"
+            cells.append(cell)
+        g = [b["controllers"][c].get("predicted_rotational_gain") for c in ("ehgo-rls-di",
+                                                                             "ehgo-fl")]
+        label = f"{name} (headline)" if name == data["headline_placement"] else name
+        lines.append(f"| {label} | " + " | ".join(cells)
+                     + f" | {_pct_or_blank(b['improvement_pct'])} | "
+                     + (" / ".join(f"{v:.3g}" for v in g) if None not in g else "") + " |")
+    return "\n".join(lines) + "\n"
+
+
+def render_placement_sweep(data: dict, placements: tuple[str, ...] = ()) -> str:
+    """Each placement's sweep (a stored `offboard reproduce table1 --json`): RLS-DI / FL total
+    RMSe at each p and RLS-DI's improvement over FL; the statuses of runs without one."""
+    names = list(placements) or [n for n in data["placements"]
+                                 if n != data["headline_placement"]]
+    by_p: dict[float, dict[str, dict]] = {}
+    for n in names:
+        for s in data["placements"][n]["sweep"]:
+            by_p.setdefault(s["relative"], {})[n] = s
+    lines = ["| p | " + " | ".join(names) + " |", "|" + "---|" * (1 + len(names))]
+    for p in sorted(by_p):
+        cells = []
+        for n in names:
+            s = by_p[p].get(n)
+            cells.append("" if s is None else
+                         f"{_rmse_or_status(s['ehgo-rls-di'])} / {_rmse_or_status(s['ehgo-fl'])}"
+                         + (f" ({s['improvement_pct']:+.1f} %)"
+                            if s["improvement_pct"] is not None else ""))
+        lines.append(f"| {p:g} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def render_discrete(data: dict) -> str:
+    """Section 6.1's step responses (a stored `offboard reproduce discrete --json`), s."""
+    from offboard.repro.discrete import FORMS, response_label
+
+    p = data["paper"]
+    lines = ["| response | rise 0-100 | rise 10-90 | peak | overshoot | settling "
+             f"{100 * data['settling_band']:g} % |", "|---|---|---|---|---|---|",
+             f"| paper | {p['rise_s']:.3f} | | {p['peak_s']:.3f} | | {p['settling_s']:g} |"]
+    for axis, e in data["steps"].items():
+        for form in (*FORMS, "ideal_second_order"):
+            m = e[form]
+            label = response_label(axis, form, e["ideal_second_order"])
+            if m.get("diverged"):
+                lines.append(f"| {label} | diverged: {m.get('reason') or 'response blew up'} "
+                             f"({m.get('stopped_at_s', 0.0):.3f} s after the step) | | | | |")
+                continue
+            lines.append(f"| {label} | {m['rise_0_100']:.3f} | {m['rise_10_90']:.3f} | "
+                         f"{m['peak']:.3f} | {m['overshoot_pct']:.1f} % | {m['settling']:.3f} |")
+    return "\n".join(lines) + "\n"
+
+
+def render_hardware(data: dict, mission: str = "hold_circle_hold") -> str:
+    """One mission of a stored `offboard reproduce hardware --json`: per difference (rows)
+    and gains pair (columns) the total RMSe RLS-DI / FL and (FL - RLS-DI) / FL."""
+    rows = [r for r in data["rows"] if r["mission"] == mission]
+    pairs = list(dict.fromkeys(r["pair"] for r in rows))
+    diffs = list(dict.fromkeys(r["difference"] for r in rows))
+    cell = {(r["difference"], r["pair"]): r for r in rows}
+
+    def one(r: dict | None) -> str:
+        if r is None:
+            return ""
+        rls, fl = (r[c]["rmse"].get("total") if r[c].get("rmse") else None
+                   for c in ("ehgo-rls-di", "ehgo-fl"))
+        imp = (r.get("improvement_pct") or {}).get("total")
+        return (" / ".join("-" if v is None else f"{v:.4f}" for v in (rls, fl))
+                + ("" if imp is None else f" ({imp:+.1f} %)"))
+
+    lines = [f"| {mission} | " + " | ".join(pairs) + " |", "|" + "---|" * (1 + len(pairs))]
+    lines += [f"| {d} | " + " | ".join(one(cell.get((d, pr))) for pr in pairs) + " |"
+              for d in diffs]
+    return "\n".join(lines) + "\n"
+
+
+def render_bench(data: dict) -> str:
+    """A stored `offboard bench --json`: update() median / p99 per controller, us, and the
+    offline closed loop's speed."""
+    lines = ["| controller | median us | p99 us |", "|---|---|---|"]
+    lines += [f"| {NAMES.get(n, n)} | {d['median']:.1f} | {d['p99']:.1f} |"
+              for n, d in data["step_us"].items()]
+    if data.get("sim_steps_per_s"):
+        lines.append(f"| closed loop | {data['sim_steps_per_s']:,.0f} steps/s | "
+                     f"{data['mission_realtime_factor']:.0f}x real time |")
+    return "\n".join(lines) + "\n"
+
+
+def render_stored(data: dict, view: str = "", **opts) -> str:
+    """The table of a stored command output (docs/results/NAME.json), by what it holds."""
+    if "headline_placement" in data:
+        return {"": render_table1, "table1": render_table1, "placements": render_placements,
+                "placement_sweep": render_placement_sweep}[view](data, **opts)
+    if "steps" in data and "T_s" in data:
+        return render_discrete(data)
+    if "step_us" in data:
+        return render_bench(data)
+    if data.get("rows") and "pair" in data["rows"][0]:
+        return render_hardware(data, **opts)
+    return render_campaign(data, **opts)
+
+
 def _options(text: str) -> dict:
     out = {}
     for kv in text.split():
@@ -106,8 +246,10 @@ def _options(text: str) -> dict:
             out["digits"] = int(v)
         elif k == "axes":
             out["axes"] = v
-        elif k in ("runs", "cols"):
+        elif k in ("runs", "cols", "placements", "terms"):
             out[k] = tuple(v.split(","))
+        elif k in ("view", "mission"):
+            out[k] = v
         else:
             raise ValueError(f"unknown table option {k!r}")
     return out
@@ -121,8 +263,7 @@ def regenerate(text: str) -> tuple[str, list[str]]:
         stored = RESULTS / f"{m['name']}.json"
         if stored.exists():
             data = json.loads(stored.read_text())
-            body = (render_table1(data) if "headline_placement" in data else
-                    render_campaign(data, **_options(m["opts"])))
+            body = render_stored(data, **_options(m["opts"]))
         else:
             data = yaml.safe_load((RESULTS / f"{m['name']}.yaml").read_text())
             body = render(data, **_options(m["opts"]))

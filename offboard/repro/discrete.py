@@ -158,6 +158,14 @@ def _pct(ours, paper) -> str:
     return f" ({100 * (ours - paper) / paper:+.0f}%)"
 
 
+def response_label(axis: str, form: str, ideal: dict) -> str:
+    """A response's name in the report (and docs' table): axis, form (FORMS or the ideal
+    second order with its k2, k1)."""
+    return {"remedy": f"{axis} step, remedy", "literal": f"{axis} step, literal (27)",
+            "literal_at_once": f"{axis} literal, at once",
+            "ideal_second_order": f"{axis} ideal s^2+{ideal['k2']:g}s+{ideal['k1']:g}"}[form]
+
+
 def format_discrete(res: dict) -> str:
     p = res["paper"]
     lines = [f"Section 6.1: discrete EHGO-RLS-DI, T = {res['T_s']} s, gains {res['gains']}, "
@@ -174,11 +182,7 @@ def format_discrete(res: dict) -> str:
     for axis, e in res["steps"].items():
         for form in (*FORMS, "ideal_second_order"):
             m = e[form]
-            ideal = e["ideal_second_order"]
-            label = {"remedy": f"{axis} step, remedy", "literal": f"{axis} step, literal (27)",
-                     "literal_at_once": f"{axis} literal, at once",
-                     "ideal_second_order": f"{axis} ideal s^2+{ideal['k2']:g}s+"
-                                           f"{ideal['k1']:g}"}[form]
+            label = response_label(axis, form, e["ideal_second_order"])
             if m.get("diverged"):
                 lines.append(f"{label:<28}  DIVERGED: {m.get('reason') or 'response blew up'}"
                              f" ({_f(m.get('stopped_at_s'), 3)} s after the step)")

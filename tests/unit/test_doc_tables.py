@@ -15,7 +15,9 @@ def test_every_generated_table_matches_its_result_file():
         blocks += text.count("<!-- table ")
         _, changed = regenerate(text)
         stale += [f"{doc.name}: {n}" for n in changed]
-    assert blocks >= 4  # the PX4 comparison (results.md, px4.md), two campaigns (faults.md)
+    # the PX4 comparison (results.md, px4.md), two campaigns (faults.md), Table 1, its
+    # placements and sweep, Section 6.1 (reproduction.md)
+    assert blocks >= 8
     assert stale == [], f"run `python -m tools.doc_tables` (or fix the data file): {stale}"
 
 
@@ -68,3 +70,58 @@ def test_result_files_name_their_command_and_every_run_is_complete():
             assert r["against"] in ("estimate", "ground truth"), (f, r["id"])
             assert set(r["rmse"]) <= set(data["controllers"]), (f, r["id"])
             assert all(v["total"] > 0 for v in r["rmse"].values()), (f, r["id"])
+
+
+def test_placements_view_shows_each_placement_and_the_nominal_run_from_the_stored_table1():
+    import json
+
+    from tools.doc_tables import render_placement_sweep, render_placements
+
+    data = json.loads((RESULTS / "table1.json").read_text())
+    out = render_placements(data, terms=("controller",)).splitlines()
+    assert len(out) == 2 + 2 + len(data["placements"])  # header, rule, paper, nominal, each
+    ctl = data["placements"]["controller"]["controllers"]
+    row = next(r for r in out if r.startswith("| controller |"))
+    assert f"| {ctl['ehgo-fl']['rmse']:.4f} (" in row  # the terms shown where asked
+    assert f"{data['placements']['controller']['improvement_pct']:+.2f} %" in row
+    nominal = next(s for s in data["sweep"] if s["relative"] == 0.0)
+    assert out[3].startswith(f"| nominal, p = 0 | {nominal['ehgo-rls-di']['rmse']:.4f} | ")
+    sweep = render_placement_sweep(data, placements=("controller",)).splitlines()
+    ps = [s["relative"] for s in data["placements"]["controller"]["sweep"]]
+    assert [r.split(" |")[0] for r in sweep[2:]] == [f"| {p:g}" for p in sorted(ps)]
+
+
+def test_discrete_renders_every_response_and_a_diverged_one_with_its_reason():
+    from tools.doc_tables import render_discrete
+
+    ok = {"diverged": False, "rise_0_100": 0.6211, "rise_10_90": 0.413, "peak": 0.864,
+          "overshoot_pct": 7.69, "settling": 1.276}
+    ideal = {**ok, "k1": 22.0, "k2": 6.0}
+    data = {"T_s": 0.004, "settling_band": 0.02,
+            "paper": {"rise_s": 0.628, "peak_s": 0.848, "settling_s": 1.5},
+            "steps": {"x": {"remedy": ok, "literal": ok, "ideal_second_order": ideal,
+                            "literal_at_once": {"diverged": True, "reason": "blew up",
+                                                "stopped_at_s": 0.02}}}}
+    out = render_discrete(data).splitlines()
+    assert out[0].endswith("| settling 2 % |")
+    assert "| x step, remedy | 0.621 | 0.413 | 0.864 | 7.7 % | 1.276 |" in out
+    assert "| x literal, at once | diverged: blew up (0.020 s after the step) | | | | |" in out
+    assert out[-1].startswith("| x ideal s^2+6s+22 | ")
+
+
+def test_hardware_renders_one_mission_by_difference_and_pair():
+    from tools.doc_tables import render_hardware
+
+    def row(mission, pair, diff, rls, fl):
+        return {"mission": mission, "pair": pair, "difference": diff,
+                "ehgo-rls-di": {"rmse": {"total": rls}, "status": "ok"},
+                "ehgo-fl": {"rmse": {"total": fl}, "status": "ok"},
+                "improvement_pct": {"total": 100 * (fl - rls) / fl}}
+
+    data = {"rows": [row("m", "a", "baseline", 0.45, 0.45), row("m", "b", "baseline", 0.9, 1.2),
+                     row("m", "a", "lag", 1.0, 0.5), row("other", "a", "baseline", 9, 9)]}
+    out = render_hardware(data, mission="m").splitlines()
+    assert out[0] == "| m | a | b |"
+    assert out[2] == "| baseline | 0.4500 / 0.4500 (+0.0 %) | 0.9000 / 1.2000 (+25.0 %) |"
+    assert out[3] == "| lag | 1.0000 / 0.5000 (-100.0 %) |  |"
+    assert len(out) == 4  # the other mission is not shown
