@@ -53,6 +53,8 @@ from collections.abc import Iterator
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+from tools.background import BackgroundThread
+
 #: bits per byte on the wire: start + 8 data + stop (8N1)
 BITS_PER_BYTE = 10
 #: pacing tick, s: bytes due in one tick leave together
@@ -303,13 +305,14 @@ class BridgeStats:
                 f"each way): {one('up', self.up)}; {one('down', self.down)}")
 
 
-class SerialBridge:
+class SerialBridge(BackgroundThread):
     """The app's pseudo-terminal (`app_path`) and the far side: a UDP vehicle (udp_port) or a
     second pseudo-terminal for PX4 (`vehicle_path`), run on a thread by start()."""
 
     def __init__(self, opts: LineOptions, udp_port: int | None = None,
                  share_port: int | None = None) -> None:
         opts.validate()
+        super().__init__("serial-bridge")
         self.opts = opts
         rng = random.Random(opts.seed)
         self.up = Direction(opts, rng)
@@ -322,8 +325,6 @@ class SerialBridge:
         # it gets every frame the vehicle and the app send, and its frames go to both
         self.share = _SharedClient(share_port) if share_port is not None else None
         self._share_rx = bytearray()
-        self._stop = threading.Event()
-        self._thread: threading.Thread | None = None
 
     @property
     def app_path(self) -> str:
@@ -341,15 +342,8 @@ class SerialBridge:
     def stats(self) -> BridgeStats:
         return BridgeStats(self.opts.baud, self.up.stats, self.down.stats)
 
-    def start(self) -> SerialBridge:
-        self._thread = threading.Thread(target=self._run, name="serial-bridge", daemon=True)
-        self._thread.start()
-        return self
-
     def stop(self) -> None:
-        self._stop.set()
-        if self._thread is not None:
-            self._thread.join(2.0)
+        super().stop()
         self.app.close()
         if self.px4:
             self.px4.close()

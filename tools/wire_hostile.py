@@ -28,12 +28,13 @@ Counts: `rewritten` (frames changed), `inserted` (replayed copies), `SecondAutop
 from __future__ import annotations
 
 import math
-import threading
 import time
 from collections import deque
 from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import common as mavlink
+
+from tools.background import BackgroundThread
 
 MODES = ("nan_position", "no_position", "nan_attitude", "roll_range", "replay", "reboot")
 #: fields that carry the vehicle's boot clock, per unit (s per count)
@@ -136,7 +137,7 @@ class WireRewriter:
         return raw
 
 
-class SecondAutopilot:
+class SecondAutopilot(BackgroundThread):
     """A second PX4 with the same system id on the app's link (see the module docs).
 
     send(data) -> bool puts one datagram on the app's side (LinkFaultProxy.send_to_app);
@@ -150,18 +151,7 @@ class SecondAutopilot:
         self.position = position
         self.period = 1.0 / rate
         self.sent = 0
-        self._stop = threading.Event()
-        self._thread: threading.Thread | None = None
-
-    def start(self) -> SecondAutopilot:
-        self._thread = threading.Thread(target=self._run, name="second-autopilot", daemon=True)
-        self._thread.start()
-        return self
-
-    def stop(self) -> None:
-        self._stop.set()
-        if self._thread is not None:
-            self._thread.join(2.0)
+        super().__init__("second-autopilot")
 
     def _run(self) -> None:
         t0 = time.monotonic()
