@@ -14,7 +14,8 @@ import time
 
 import pytest
 
-from offboard.px4_sitl import find_px4_sitl, load_sitl_params, px4_sitl
+from offboard.px4_sitl import find_px4_sitl, load_sitl_params
+from offboard.vehicles import VehicleKind, open_vehicle
 from tools.pilot import Pilot
 
 TEST_INSTANCES = range(5, 8)  # tests/conftest.py: the instances tests may start
@@ -77,12 +78,12 @@ def test_check_passes_on_default_px4_and_needs_a_joystick_for_a_pilot_start(px4)
 def test_check_fails_naming_a_dangerous_px4_parameter(tmp_path, name, value, shown):
     if find_px4_sitl() is None:
         pytest.skip("no PX4 SITL")
-    with px4_sitl(instances=TEST_INSTANCES, params={**load_sitl_params(), name: value},
-                  ulog_dest=tmp_path, keep_workdir=False, check_ulog=False) as sitl:
-        res = check(sitl.offboard_url, "--start", "auto", "--airframe", "px4_sih")
+    with open_vehicle(VehicleKind.PX4, tmp_path, px4_instances=TEST_INSTANCES,
+                      px4_params={**load_sitl_params(), name: value}) as sitl:
+        res = check(sitl.url, "--start", "auto", "--airframe", "px4_sih")
         # and `fly` runs the same check before it arms: refused in one line, nothing flown
         fly = subprocess.run([sys.executable, "-m", "offboard", "fly", "--connect",
-                              sitl.offboard_url, "--mission", "takeoff_hold_land", "--start",
+                              sitl.url, "--mission", "takeoff_hold_land", "--start",
                               "auto", "--airframe", "px4_sih", "--gains", "px4_sih",
                               "--no-dashboard", "--log", str(tmp_path / "run")],
                              capture_output=True, text=True, timeout=90)
