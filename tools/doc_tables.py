@@ -169,23 +169,16 @@ def render_placement_sweep(data: dict, placements: tuple[str, ...] = ()) -> str:
 
 
 def render_discrete(data: dict) -> str:
-    """Section 6.1's step responses (a stored `offboard reproduce discrete --json`), s."""
-    from offboard.repro.discrete import FORMS, response_label
+    """Section 6.1's step responses (a stored `offboard reproduce discrete --json`), s, with
+    the cells offboard.repro.discrete's report prints."""
+    from offboard.repro.discrete import responses
 
     p = data["paper"]
     lines = ["| response | rise 0-100 | rise 10-90 | peak | overshoot | settling "
              f"{100 * data['settling_band']:g} % |", "|---|---|---|---|---|---|",
              f"| paper | {p['rise_s']:.3f} | | {p['peak_s']:.3f} | | {p['settling_s']:g} |"]
-    for axis, e in data["steps"].items():
-        for form in (*FORMS, "ideal_second_order"):
-            m = e[form]
-            label = response_label(axis, form, e["ideal_second_order"])
-            if m.get("diverged"):
-                lines.append(f"| {label} | diverged: {m.get('reason') or 'response blew up'} "
-                             f"({m.get('stopped_at_s', 0.0):.3f} s after the step) | | | | |")
-                continue
-            lines.append(f"| {label} | {m['rise_0_100']:.3f} | {m['rise_10_90']:.3f} | "
-                         f"{m['peak']:.3f} | {m['overshoot_pct']:.1f} % | {m['settling']:.3f} |")
+    for label, cells in responses(data):  # as the report prints them
+        lines.append("| " + " | ".join((label, *cells, *("",) * (5 - len(cells)))) + " |")
     return "\n".join(lines) + "\n"
 
 

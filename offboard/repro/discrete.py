@@ -158,12 +158,24 @@ def _pct(ours, paper) -> str:
     return f" ({100 * (ours - paper) / paper:+.0f}%)"
 
 
-def response_label(axis: str, form: str, ideal: dict) -> str:
-    """A response's name in the report (and docs' table): axis, form (FORMS or the ideal
-    second order with its k2, k1)."""
-    return {"remedy": f"{axis} step, remedy", "literal": f"{axis} step, literal (27)",
-            "literal_at_once": f"{axis} literal, at once",
-            "ideal_second_order": f"{axis} ideal s^2+{ideal['k2']:g}s+{ideal['k1']:g}"}[form]
+def responses(res: dict):
+    """(name, cells) of every response in a run_discrete result, in the report's order (per
+    axis: FORMS, then the ideal second order with its k2, k1). cells: rise 0-100, rise 10-90,
+    peak (s), overshoot, settling (s) as printed, or one cell saying why it diverged. The
+    report and docs' table (tools/doc_tables.py) both show these."""
+    for axis, e in res["steps"].items():
+        ideal = e["ideal_second_order"]
+        names = {"remedy": f"{axis} step, remedy", "literal": f"{axis} step, literal (27)",
+                 "literal_at_once": f"{axis} literal, at once",
+                 "ideal_second_order": f"{axis} ideal s^2+{ideal['k2']:g}s+{ideal['k1']:g}"}
+        for form in (*FORMS, "ideal_second_order"):
+            m = e[form]
+            if m.get("diverged"):
+                yield names[form], (f"DIVERGED: {m.get('reason') or 'response blew up'} "
+                                    f"({_f(m.get('stopped_at_s'), 3)} s after the step)",)
+            else:
+                yield names[form], (_f(m["rise_0_100"]), _f(m["rise_10_90"]), _f(m["peak"]),
+                                    _f(m["overshoot_pct"], 1) + " %", _f(m["settling"]))
 
 
 def format_discrete(res: dict) -> str:
@@ -179,17 +191,12 @@ def format_discrete(res: dict) -> str:
              f"{'settling':>10}",
              f"{'paper':<28}{_f(p['rise_s']):>12}{'':>12}{_f(p['peak_s']):>9}{'':>11}"
              f"{_f(p['settling_s']):>10}"]
-    for axis, e in res["steps"].items():
-        for form in (*FORMS, "ideal_second_order"):
-            m = e[form]
-            label = response_label(axis, form, e["ideal_second_order"])
-            if m.get("diverged"):
-                lines.append(f"{label:<28}  DIVERGED: {m.get('reason') or 'response blew up'}"
-                             f" ({_f(m.get('stopped_at_s'), 3)} s after the step)")
-                continue
-            lines.append(f"{label:<28}{_f(m['rise_0_100']):>12}{_f(m['rise_10_90']):>12}"
-                         f"{_f(m['peak']):>9}{_f(m['overshoot_pct'], 1) + ' %':>11}"
-                         f"{_f(m['settling']):>10}")
+    for label, cells in responses(res):
+        if len(cells) == 1:  # diverged: why
+            lines.append(f"{label:<28}  {cells[0]}")
+        else:
+            lines.append(f"{label:<28}" + "".join(f"{c:>{w}}" for c, w in
+                                                  zip(cells, (12, 12, 9, 11, 10), strict=True)))
     prim = res["steps"][res["primary"]]["remedy"]
     if not prim.get("diverged"):
         lines.append("")

@@ -105,7 +105,7 @@ def test_discrete_renders_every_response_and_a_diverged_one_with_its_reason():
     out = render_discrete(data).splitlines()
     assert out[0].endswith("| settling 2 % |")
     assert "| x step, remedy | 0.621 | 0.413 | 0.864 | 7.7 % | 1.276 |" in out
-    assert "| x literal, at once | diverged: blew up (0.020 s after the step) | | | | |" in out
+    assert "| x literal, at once | DIVERGED: blew up (0.020 s after the step) |  |  |  |  |" in out
     assert out[-1].startswith("| x ideal s^2+6s+22 | ")
 
 
