@@ -19,12 +19,12 @@ runs (a comma list of run ids: only those, in that order; default all). The rati
 (first over second controller of the file's `ratio`) is computed here, never typed. For a
 campaign .json: cols (a comma list of offboard.campaign.COLUMNS, default fault, level, end, rmse,
 react_s, vehicle, logs, note), formatted as the campaign formats its own table. A stored
-`offboard reproduce table1 --json` gives three views (view=table1, the default; view=placements:
-each placement's headline, terms= a comma list of placements whose x/y/z/psi terms show;
-view=placement_sweep: RLS-DI / FL at each swept p, placements= the columns); `offboard
-reproduce discrete --json` the Section 6.1 step responses; `offboard reproduce hardware
---json` one mission's differences by gains pair (mission=NAME); `offboard bench --json` the
-step times and the closed loop's speed.
+`offboard reproduce table1 --json` gives four views: view=table1 (the default); view=sweep, the
+sweep over p; view=placements, each placement's headline (terms= a comma list of placements
+whose x/y/z/psi terms show); view=placement_sweep, RLS-DI / FL at each swept p (placements= the
+columns). `offboard reproduce discrete --json` gives the Section 6.1 step responses, `offboard
+reproduce hardware --json` one mission's differences by gains pair (mission=NAME), `offboard
+bench --json` the step times and the closed loop's speed.
 """
 
 from __future__ import annotations
@@ -146,6 +146,17 @@ def render_placements(data: dict, terms: tuple[str, ...] = ()) -> str:
     return "\n".join(lines) + "\n"
 
 
+def render_sweep(data: dict) -> str:
+    """Table 1's sweep over p (a stored `offboard reproduce table1 --json`): each controller's
+    total RMSe, or its status, and RLS-DI's improvement over FL."""
+    ctrls = list(data["controllers"])
+    lines = ["| p | " + " | ".join(NAMES.get(c, c) for c in ctrls) + " | RLS-DI vs FL |",
+             "|" + "---|" * (2 + len(ctrls))]
+    lines += [f"| {s['relative']:g} | " + " | ".join(_rmse_or_status(s[c]) for c in ctrls)
+              + f" | {_pct_or_blank(s['improvement_pct'], 3)} |" for s in data["sweep"]]
+    return "\n".join(lines) + "\n"
+
+
 def render_placement_sweep(data: dict, placements: tuple[str, ...] = ()) -> str:
     """Each placement's sweep (a stored `offboard reproduce table1 --json`): RLS-DI / FL total
     RMSe at each p and RLS-DI's improvement over FL; the statuses of runs without one."""
@@ -221,7 +232,8 @@ def render_stored(data: dict, view: str = "", **opts) -> str:
     """The table of a stored command output (docs/results/NAME.json), by what it holds."""
     if "headline_placement" in data:
         return {"": render_table1, "table1": render_table1, "placements": render_placements,
-                "placement_sweep": render_placement_sweep}[view](data, **opts)
+                "sweep": render_sweep, "placement_sweep": render_placement_sweep}[view](data,
+                                                                                     **opts)
     if "steps" in data and "T_s" in data:
         return render_discrete(data)
     if "step_us" in data:

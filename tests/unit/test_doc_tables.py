@@ -15,9 +15,9 @@ def test_every_generated_table_matches_its_result_file():
         blocks += text.count("<!-- table ")
         _, changed = regenerate(text)
         stale += [f"{doc.name}: {n}" for n in changed]
-    # the PX4 comparison (results.md, px4.md), two campaigns (faults.md), Table 1, its
-    # placements and sweep, Section 6.1 (reproduction.md)
-    assert blocks >= 8
+    # the PX4 comparison (results.md, px4.md), two campaigns (faults.md), Table 1, its sweep,
+    # placements and their sweep, Section 6.1 (reproduction.md)
+    assert blocks >= 9
     assert stale == [], f"run `python -m tools.doc_tables` (or fix the data file): {stale}"
 
 
@@ -125,3 +125,18 @@ def test_hardware_renders_one_mission_by_difference_and_pair():
     assert out[2] == "| baseline | 0.4500 / 0.4500 (+0.0 %) | 0.9000 / 1.2000 (+25.0 %) |"
     assert out[3] == "| lag | 1.0000 / 0.5000 (-100.0 %) |  |"
     assert len(out) == 4  # the other mission is not shown
+
+
+def test_sweep_view_lists_every_p_of_the_stored_table1_with_statuses():
+    import json
+
+    from tools.doc_tables import render_sweep
+
+    data = json.loads((RESULTS / "table1.json").read_text())
+    out = render_sweep(data).splitlines()
+    assert len(out) == 2 + len(data["sweep"])
+    for row, s in zip(out[2:], data["sweep"], strict=True):
+        rls = s["ehgo-rls-di"]
+        want = f"{rls['rmse']:.4f}" if rls["rmse"] is not None else rls["status"]
+        assert row.startswith(f"| {s['relative']:g} | {want} | "), row
+        assert row.endswith(" |  |") == (s["improvement_pct"] is None), row
