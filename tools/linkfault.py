@@ -29,6 +29,13 @@ order (the datagram is the unit a radio or UDP loses; PX4 may pack several messa
 "reordered" counts datagrams that actually left after a later-arrived one (measured on the
 way out, whatever caused it). Timing: asyncio call_later on a dedicated thread's loop, ~1 ms.
 
+Setpoints: the uplink's offboard setpoints (SET_POSITION_TARGET_LOCAL_NED, SET_ATTITUDE_TARGET,
+SET_ACTUATOR_CONTROL_TARGET as a datagram's first frame) are counted on arrival, before any
+fault, per 100 ms window of proxy time, with the longest gap between two and where it began:
+a flight that ends in the vehicle's "no offboard signal" failsafe says where the app's
+setpoints stopped reaching the proxy (the app starved) or that they kept coming (the proxy or
+the vehicle lost them).
+
 Vehicle watch: the downlink is also scanned before any fault (HEARTBEAT base/custom mode of
 component 1, LOCAL_POSITION_NED z), so a campaign knows what the vehicle itself did (Hold,
 landed, disarmed) even when the app lost the link.
@@ -139,6 +146,27 @@ class DirectionStats:
     # whether the sender went quiet, which a count cannot tell when a starved reader drains a
     # backlog of datagrams sent before the outage into it
     outage_last_t: dict[int, float] = field(default_factory=dict)
+    # offboard setpoints on arrival (uplink; SETPOINT_MSGIDS): count per SETPOINT_WINDOW_S
+    # window of proxy time (index i covers [i, i + 1) x 0.1 s), the longest gap between two
+    # (ms) and the proxy time s it began at
+    setpoints: int = 0
+    setpoint_windows: list[int] = field(default_factory=list)
+    setpoint_gap_max_ms: float = 0.0
+    setpoint_gap_max_at_s: float | None = None
+    last_setpoint_t: float | None = None
+
+    def count_setpoint(self, t: float) -> None:
+        """One setpoint arrived at proxy time t (s)."""
+        self.setpoints += 1
+        i = int(t / SETPOINT_WINDOW_S)
+        if i >= len(self.setpoint_windows):
+            self.setpoint_windows.extend([0] * (i + 1 - len(self.setpoint_windows)))
+        self.setpoint_windows[i] += 1
+        if self.last_setpoint_t is not None:
+            gap = (t - self.last_setpoint_t) * 1e3
+            if gap > self.setpoint_gap_max_ms:
+                self.setpoint_gap_max_ms, self.setpoint_gap_max_at_s = gap, self.last_setpoint_t
+        self.last_setpoint_t = t
 
     def count_outage(self, data: bytes, t: float) -> None:
         self.dropped_outage += 1
@@ -159,8 +187,29 @@ class DirectionStats:
         d["delay_sum_ms"] = round(self.delay_sum_ms, 1)
         d["delay_max_ms"] = round(self.delay_max_ms, 3)
         d["rx_gap_max_ms"] = round(self.rx_gap_max_ms, 1)
+        d["setpoint_gap_max_ms"] = round(self.setpoint_gap_max_ms, 1)
         d["loss_rate"] = round(self.dropped / self.rx, 4) if self.rx else 0.0
         return d
+
+
+#: offboard setpoint message ids the uplink counts: SET_ATTITUDE_TARGET, SET_POSITION_TARGET_
+#: LOCAL_NED, SET_ACTUATOR_CONTROL_TARGET
+SETPOINT_MSGIDS = frozenset({82, 84, 139})
+#: s per setpoint-count window
+SETPOINT_WINDOW_S = 0.1
+
+
+def setpoint_report(d: dict) -> str:
+    """One line from a direction's stats (DirectionStats.as_dict): setpoints, the longest gap
+    and where it began (proxy time s), empty 100 ms windows after the first setpoint."""
+    w = d.get("setpoint_windows") or []
+    first = next((i for i, n in enumerate(w) if n), None)
+    empty = [] if first is None else [i for i in range(first, len(w)) if not w[i]]
+    at, last = d.get("setpoint_gap_max_at_s"), d.get("last_setpoint_t")
+    return (f"setpoints {d.get('setpoints', 0)}, longest gap {d.get('setpoint_gap_max_ms', 0):.0f}"
+            f" ms from proxy t {'-' if at is None else f'{at:.2f}'} s, last at "
+            f"{'-' if last is None else f'{last:.2f}'} s, {len(empty)} empty 100 ms windows "
+            f"after the first (from {[round(i * SETPOINT_WINDOW_S, 1) for i in empty[:5]]} s)")
 
 
 def first_msgid(data: bytes) -> int:
@@ -451,8 +500,11 @@ class LinkFaultProxy:
             st.rx_gap_max_ms = max(st.rx_gap_max_ms, gap)
             st.rx_gaps_over_100ms += gap > 100.0
         st.last_rx = wall
-        if first_msgid(data) != 0:  # MAVSDK sends 1 Hz HEARTBEATs until it is destroyed
+        msgid = first_msgid(data)
+        if msgid != 0:  # MAVSDK sends 1 Hz HEARTBEATs until it is destroyed
             st.last_rx_not_heartbeat = wall
+        if d is self.up and msgid in SETPOINT_MSGIDS:
+            st.count_setpoint(self.now())
         seq = d.seq_in
         d.seq_in += 1
         if d is self.down:
@@ -549,6 +601,7 @@ class LinkFaultProxy:
                 f"no peer {s['dropped_no_peer']}), duplicated {s['duplicated']}, reordered "
                 f"{s['reordered']}, delay mean {s['delay_mean_ms']:.1f} ms / max "
                 f"{s['delay_max_ms']:.1f} ms")
+        lines.append(f"up: {setpoint_report(self.up.stats.as_dict())}")
         return "\n".join(lines)
 
 

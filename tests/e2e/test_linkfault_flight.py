@@ -15,7 +15,7 @@ from offboard.app.authority import Start
 from offboard.app.flight import Events, FlyOptions, fly
 from sim.vehicle import free_udp_port, spawn_vehicle
 from tests.app_support import assert_log_intact, short_line_mission, wait_until
-from tools.linkfault import DirectionFaults, LinkFaultProxy, first_msgid
+from tools.linkfault import DirectionFaults, LinkFaultProxy, first_msgid, setpoint_report
 
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(150)]
 
@@ -76,11 +76,13 @@ def test_ten_percent_loss_and_delay_completes_within_20_percent_of_clean(tmp_pat
     real-time run-to-run variation at this level; before the rate lookahead kept its margin
     the faulted flight was 5-7x clean (a 2 Hz yaw limit cycle, psi 0.25-0.37 rad)."""
     (tmp_path / "clean").mkdir()
-    clean, _, _, _ = _fly_through(tmp_path / "clean")
-    assert clean.end == "complete", clean.failsafe
+    clean, clean_stats, _, _ = _fly_through(tmp_path / "clean")
+    # a "no offboard signal" end (the vehicle's failsafe; seen once at load 4-8) says where the
+    # app's setpoints stopped reaching the proxy
+    assert clean.end == "complete", (clean.failsafe, setpoint_report(clean_stats["up"]))
     res, stats, _, _ = _fly_through(tmp_path, DirectionFaults(loss=0.1, delay_ms=20.0,
                                                               jitter_ms=10.0))
-    assert res.end == "complete", res.failsafe
+    assert res.end == "complete", (res.failsafe, setpoint_report(stats["up"]))
     assert res.rmse is not None and math.isfinite(res.rmse["total"])
     assert res.rmse["total"] <= 1.2 * clean.rmse["total"] + 0.005, (res.rmse, clean.rmse)
     assert res.rmse["psi"] < 0.02, res.rmse  # no yaw limit cycle

@@ -318,3 +318,46 @@ def test_cli_delay_jitter_dup_reorder_outage_per_direction(tmp_path):
     assert down["duplicated"] == 0 and down["held_for_reorder"] == 0, down
     assert up["dropped_outage"] == 0, up
     assert down["rx"] == 150 and down["dropped_outage"] == 50, down  # the cut is down only
+
+
+def test_uplink_setpoints_are_counted_per_window_and_the_longest_gap_is_placed(pair_factory):
+    """A sender that streams setpoints at 100 Hz, pauses 0.3 s, then streams again: the
+    proxy's count says where the setpoints stopped (a 'no offboard signal' failsafe's cause),
+    and counts neither HEARTBEATs nor non-setpoint messages."""
+    from pymavlink.dialects.v20 import common as M
+
+    from tools.linkfault import SETPOINT_WINDOW_S, setpoint_report
+
+    pr = pair_factory()
+    pr.send_down(1)  # the proxy learns the vehicle's address
+    pr.receive(pr.app, 0.1)
+    mav = M.MAVLink(None, srcSystem=1, srcComponent=191)
+    sp = M.MAVLink_set_attitude_target_message(0, 1, 1, 0, [1, 0, 0, 0], 0, 0, 0, 0.5).pack(mav)
+    hb = M.MAVLink_heartbeat_message(18, 8, 0, 0, 0, 3).pack(mav)
+    app_side = ("127.0.0.1", pr.proxy.app_side_port)
+
+    def stream(n: int, setpoints: bool = True) -> None:
+        for _ in range(n):
+            if setpoints:
+                pr.app.sendto(sp, app_side)
+            pr.app.sendto(hb, app_side)  # heartbeats go on through the pause
+            time.sleep(0.01)
+
+    stream(50)
+    t_pause = pr.proxy.now()
+    stream(30, setpoints=False)
+    stream(50)
+    time.sleep(0.05)
+    up = pr.proxy.stats()["up"]
+    assert up["setpoints"] == 100 and up["rx"] == 230, up
+    gap = up["setpoint_gap_max_ms"]
+    assert 290.0 < gap < 700.0, gap  # 30 x 10 ms sleeps, longer on a busy host
+    assert abs(up["setpoint_gap_max_at_s"] - t_pause) < 0.05, (up["setpoint_gap_max_at_s"],
+                                                               t_pause)
+    w = up["setpoint_windows"]
+    assert sum(w) == 100
+    empty = [i for i in range(next(i for i, n in enumerate(w) if n), len(w)) if not w[i]]
+    # the pause leaves its whole 100 ms windows empty (2-3 for 0.3 s), right after it began
+    assert gap // 100 - 1 <= len(empty) <= gap // 100 and len(empty) >= 2, (empty, gap, w)
+    assert abs(empty[0] * SETPOINT_WINDOW_S - t_pause) < 0.15, (empty, t_pause)
+    assert "longest gap" in setpoint_report(up) and "setpoints 100" in setpoint_report(up)
