@@ -2,7 +2,12 @@
 mode, a ground station's Hold and PX4's own geofence failsafe each end the app's authority for
 good; a pilot-engaged flight (the pilot arms, takes off and switches to OFFBOARD) flies the
 mission. The pilot is tools.pilot.Pilot on PX4's ground-station link; what the app sent is counted
-at the vehicle, in PX4's ULog (vehicle_command, sim.command_log). Real time, ~2 min each."""
+at the vehicle, in PX4's ULog (vehicle_command, sim.command_log). Real time, ~1-2 min each.
+
+Each flight boots its own PX4 (open_vehicle): sharing one boot was measured and is slower. PX4
+is ready 5.4 s after start, while a takeover flight left in AUTO.LAND takes 10.7-11.7 s of PX4
+time to disarm from 3 m; and after a joystick has been on, PX4 refuses to arm without one ("No
+manual control input"), so the no-joystick flight could not follow a joystick one."""
 
 from __future__ import annotations
 
@@ -18,7 +23,8 @@ from app_support import assert_log_intact
 
 from offboard.app.authority import End, Start, TakeoverKind
 from offboard.app.flight import FlyOptions, fly
-from offboard.px4_sitl import find_px4_sitl, load_sitl_params, px4_sitl
+from offboard.px4_sitl import find_px4_sitl, sitl_params
+from offboard.vehicles import VehicleKind, open_vehicle
 from sim.command_log import AUTHORITY_COMMANDS, PILOT_SYSTEM, first, from_app, from_ulog
 from tests.conftest import TEST_INSTANCES
 from tools.pilot import Pilot
@@ -37,9 +43,9 @@ AUTO_START_SMOOTH_TOTAL = 0.111
 def _px4(tmp_path: Path, **params):
     if find_px4_sitl() is None:
         pytest.skip("no PX4 SITL: set PX4_SITL or provide ../shared/px4-sitl/run")
-    with px4_sitl(instances=TEST_INSTANCES, ulog_dest=tmp_path / "ulog", keep_workdir=False,
-                  params={**load_sitl_params(), **params}) as sitl:
-        yield sitl
+    with open_vehicle(VehicleKind.PX4, tmp_path / "ulog", px4_instances=TEST_INSTANCES,
+                      px4_params=sitl_params(params)) as v:
+        yield v.px4
 
 
 class FlightThread(threading.Thread):
@@ -132,7 +138,9 @@ def test_px4_pilot_takeover_is_final(tmp_path, mode, joystick, kind):
         assert _offboard_for(pilot, SWITCH_AT, 150.0), \
             f"never tracked: {pilot.mode}, {fl.error!r}\n{_events(tmp_path)}"
         assert pilot.set_mode(mode) == 0
-        assert pilot.wait_mode(mode, 2.0)  # PX4's GCS link says it with its 1 Hz HEARTBEAT
+        # PX4's GCS link says it with its 1 Hz HEARTBEAT
+        assert pilot.wait_mode(mode, 2.0), (pilot.mode_changes[-4:], pilot.statustexts[-6:],
+                                            pilot.manual_max_gap)
         modes = _stay(pilot, fl, HOLD_FOR)
         assert modes == {mode}, modes  # held: the app never took it back
         assert pilot.set_mode("AUTO.LAND") == 0
