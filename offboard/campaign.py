@@ -279,7 +279,7 @@ def fly_case(case: FaultCase, vehicle: str, mission: str, out_dir: Path, seed: i
                     proc.wait(10)
         # the app's last datagram other than a HEARTBEAT: the tlog closes before MAVSDK is
         # destroyed, and MAVSDK keeps its 1 Hz HEARTBEAT until then (3.3 s once on PX4)
-        up_last_rx = proxy.up.stats.last_rx_not_heartbeat or None
+        up_last_rx = proxy.stats()["up"]["last_rx_not_heartbeat"] or None
         # the vehicle's own end state: wait (on its raw downlink) until it has disarmed
         t_end = time.monotonic() + 45.0
         while time.monotonic() < t_end and proxy.watch.snapshot()["armed"]:

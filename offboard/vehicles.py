@@ -116,7 +116,7 @@ class RunningVehicle:
     system_id: int = 1
     px4: object | None = None  # offboard.px4_sitl.Px4Sitl while it runs
     sim: object | None = None  # sim.vehicle.Endpoints of the bundled vehicle
-    proxy: object | None = None  # tools.linkfault.LinkFaultProxy with LinkFaults
+    proxy: object | None = None  # tools.linkfault(_process) proxy with LinkFaults
     ulogs: list[Path] = field(default_factory=list)  # filled when PX4 has stopped
 
     @property
@@ -265,14 +265,20 @@ def open_vehicle(kind: str | VehicleKind, run_dir: str | Path | None, sim: str =
 def _proxy(stack: contextlib.ExitStack, v: RunningVehicle, faults: LinkFaults,
            vehicle_port: int) -> int:
     """Start the fault proxy on vehicle_port (0: any free port) in front of a free app port;
-    v.proxy and v.url set. Returns the port the vehicle must send to."""
+    v.proxy and v.url set. Returns the port the vehicle must send to. Without a down_transform
+    the proxy runs in its own process (tools/linkfault_process.py: an app flying in this
+    process does not delay its sends); a transform is the caller's code and runs here."""
     from sim.vehicle import free_udp_port
     from tools.linkfault import DirectionFaults, LinkFaultProxy
+    from tools.linkfault_process import LinkFaultProcess
 
     app_port = free_udp_port()
-    v.proxy = stack.enter_context(LinkFaultProxy(
-        vehicle_port, app_port, up=DirectionFaults(**faults.up),
-        down=DirectionFaults(**faults.down), seed=faults.seed,
-        down_transform=faults.down_transform))
+    up, down = DirectionFaults(**faults.up), DirectionFaults(**faults.down)
+    if faults.down_transform is None:
+        proxy = LinkFaultProcess(vehicle_port, app_port, up=up, down=down, seed=faults.seed)
+    else:
+        proxy = LinkFaultProxy(vehicle_port, app_port, up=up, down=down, seed=faults.seed,
+                               down_transform=faults.down_transform)
+    v.proxy = stack.enter_context(proxy)
     v.url = f"udpin://0.0.0.0:{app_port}"
     return v.proxy.vehicle_port

@@ -442,6 +442,13 @@ class LinkFaultProxy:
         self.outages.append(o)
         return o
 
+    def set_faults(self, up: DirectionFaults, down: DirectionFaults) -> None:
+        """Both directions' faults from now on (each direction keeps its random draws)."""
+        up.validate("up")
+        down.validate("down")
+        self.up.faults = self.up_faults = up
+        self.down.faults = self.down_faults = down
+
     def _cut(self, t: float, direction: str) -> bool:
         return any(o.covers(t, direction) for o in self.outages)
 

@@ -5,14 +5,17 @@ tools/linkfault.py between them. No mocks. A short mission (2 m line) keeps each
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import math
 import time
+from dataclasses import asdict
 from pathlib import Path
 
 import pytest
 
 from offboard.app.authority import Start
 from offboard.app.flight import Events, FlyOptions, fly
+from offboard.vehicles import LinkFaults, VehicleKind, open_vehicle
 from sim.vehicle import free_udp_port, spawn_vehicle
 from tests.app_support import assert_log_intact, short_line_mission, wait_until
 from tools.linkfault import DirectionFaults, LinkFaultProxy, first_msgid, setpoint_report
@@ -21,28 +24,43 @@ pytestmark = [pytest.mark.slow, pytest.mark.timeout(150)]
 
 
 
+@contextlib.contextmanager
+def _vehicle_behind_proxy(faults: DirectionFaults, in_process: bool):
+    """(proxy, app's MAVSDK URL): the bundled vehicle (config default, seed 3) in its own
+    process, behind the fault proxy (seed 4, `faults` both ways). The proxy runs in its own
+    process (open_vehicle's faults= path), unless in_process: a hook that rewrites the
+    downlink needs the proxy in this process."""
+    if not in_process:
+        lf = LinkFaults(up=asdict(faults), down=asdict(faults), seed=4)
+        with open_vehicle(VehicleKind.BUNDLED, None, sim="default", seed=3, faults=lf) as v:
+            yield v.proxy, v.url
+        return
+    app_port = free_udp_port()
+    with LinkFaultProxy(0, app_port, up=faults, down=DirectionFaults(**vars(faults)),
+                        seed=4) as proxy, \
+            spawn_vehicle(["--config", "default", "--seed", "3", "--port-offboard",
+                           str(proxy.vehicle_port)]):
+        yield proxy, f"udpin://0.0.0.0:{app_port}"
+
+
 def _fly_through(tmp_path: Path, faults: DirectionFaults | None = None,
                  outage_after_offboard: tuple[float, float] | None = None,
                  faults_from_offboard: DirectionFaults | None = None, hook=None):
     """One flight through a fresh proxy and vehicle. outage_after_offboard: (s after the app's
     "OFFBOARD active" event, duration s); faults_from_offboard: both directions' faults from
-    that event on (before it: `faults`); hook(proxy, t, msg, marks): called with each event.
-    Returns (FlightResult, proxy stats, marks, wall s)."""
+    that event on (before it: `faults`); hook(proxy, t, msg, marks): called with each event
+    (the proxy then runs in this process). Returns (FlightResult, proxy stats, marks, wall s)."""
     mission = short_line_mission(tmp_path, final_hold=3.0)
-    app_port = free_udp_port()
     faults = faults or DirectionFaults()
-    with LinkFaultProxy(0, app_port, up=faults, down=DirectionFaults(**vars(faults)),
-                        seed=4) as proxy, \
-            spawn_vehicle(["--config", "default", "--seed", "3", "--port-offboard",
-                           str(proxy.vehicle_port)]):
+    with _vehicle_behind_proxy(faults, in_process=hook is not None) as (proxy, url):
         ev = Events(tmp_path / "events.txt", echo=False)
         marks: dict[str, float] = {}
 
         def on_event(t: float, msg: str) -> None:
             if msg.startswith("OFFBOARD active") and faults_from_offboard:
                 marks["fault_start"] = t
-                proxy.up.faults = faults_from_offboard
-                proxy.down.faults = DirectionFaults(**vars(faults_from_offboard))
+                proxy.set_faults(faults_from_offboard,
+                                 DirectionFaults(**vars(faults_from_offboard)))
             if msg.startswith("OFFBOARD active") and outage_after_offboard:
                 marks["fault_start"] = t + outage_after_offboard[0]
                 proxy.add_outage(proxy.now() + outage_after_offboard[0],
@@ -54,7 +72,7 @@ def _fly_through(tmp_path: Path, faults: DirectionFaults | None = None,
                 hook(proxy, t, msg, marks)
 
         ev.listeners.append(on_event)
-        opts = FlyOptions(start=Start.AUTO, fc_log=False, url=f"udpin://0.0.0.0:{app_port}",
+        opts = FlyOptions(start=Start.AUTO, fc_log=False, url=url,
                           mission=str(mission),
                           output="rates", log_dir=str(tmp_path / "run"), echo_events=False)
         t0 = time.monotonic()
@@ -94,11 +112,13 @@ def test_ten_percent_loss_and_delay_completes_within_20_percent_of_clean(tmp_pat
     # the link-quality probes timed the link in flight: ~1 ms clean, and through the proxy the
     # 40 +- 10 ms it applied (its own record) on top of that; about 19 % of round trips lost.
     # The clean round trip is the hosts' own latency (both ends' scheduling): 1 ms on a quiet
-    # machine, 6.4 ms on a busy CI one. The faulted flight adds the in-process proxy's own
-    # scheduling under the app's GIL (its delayed sends compete with the app's callbacks):
-    # measured 7.3 ms above clean + applied on CI (53.7 against 6.4 + 40.0) and 11.6 ms in a
-    # fresh-clone run (53.3 against 1.7 + 40.0, app compute p99 11 ms in that flight). The
-    # check is that the probes see the applied delay: not missing (below), not doubled (above)
+    # machine, 6.4 ms on a busy CI one. The faulted flight adds the host's scheduling of each
+    # delayed send: with the proxy in this process, under the app's GIL, 7.3 ms above clean +
+    # applied on CI (53.7 against 6.4 + 40.0) and 11.6 ms in a fresh-clone run (53.3 against
+    # 1.7 + 40.0, app compute p99 11 ms). The proxy now runs in its own process (open_vehicle's
+    # faults= path): 10.6 ms above (69.97 against 19.35 + 39.98) at load average 8-10, app
+    # compute p99 29 ms, 2026-12-21; not measured on a quiet host, so the bound stays 20 ms.
+    # The check is that the probes see the applied delay: not missing (below), not doubled
     rt_clean, rt = clean.timing["link_rtt_p50_ms"], res.timing["link_rtt_p50_ms"]
     applied = stats["up"]["delay_mean_ms"] + stats["down"]["delay_mean_ms"]
     assert rt_clean < 10.0 and -5.0 < rt - rt_clean - applied < 20.0, (rt_clean, rt, applied)

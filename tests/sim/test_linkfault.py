@@ -361,3 +361,44 @@ def test_uplink_setpoints_are_counted_per_window_and_the_longest_gap_is_placed(p
     assert gap // 100 - 1 <= len(empty) <= gap // 100 and len(empty) >= 2, (empty, gap, w)
     assert abs(empty[0] * SETPOINT_WINDOW_S - t_pause) < 0.15, (empty, t_pause)
     assert "longest gap" in setpoint_report(up) and "setpoints 100" in setpoint_report(up)
+
+
+def test_proxy_in_its_own_process_forwards_counts_and_takes_outages_and_faults():
+    """tools/linkfault_process.py: the same proxy behind a pipe (open_vehicle's faults= path):
+    datagrams both ways, an outage and a fault change made from here act there, a port in use
+    is one OSError."""
+    from tools.linkfault_process import LinkFaultProcess
+
+    app = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    app.bind(("127.0.0.1", 0))
+    veh = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    veh.bind(("127.0.0.1", 0))
+    try:
+        with LinkFaultProcess(0, app.getsockname()[1], seed=2) as proxy:
+            assert abs(proxy.now() - proxy._call("now")) < 0.05  # one clock on both sides
+            to_proxy = ("127.0.0.1", proxy.vehicle_port)
+            app.settimeout(1.0)
+            for i in range(20):
+                veh.sendto(PKT.pack(i, 0.0), to_proxy)
+                assert PKT.unpack(app.recvfrom(2048)[0])[0] == i
+            app.sendto(PKT.pack(99, 0.0), ("127.0.0.1", proxy.app_side_port))
+            veh.settimeout(1.0)
+            assert PKT.unpack(veh.recvfrom(2048)[0])[0] == 99
+            o = proxy.add_outage(proxy.now(), 0.3)
+            assert o.duration == 0.3
+            for i in range(10):
+                veh.sendto(PKT.pack(i, 0.0), to_proxy)
+            time.sleep(0.4)
+            proxy.set_faults(DirectionFaults(), DirectionFaults(loss=1.0))
+            for i in range(10):
+                veh.sendto(PKT.pack(i, 0.0), to_proxy)
+            time.sleep(0.1)
+            s = proxy.stats()["down"]
+            assert (s["rx"], s["tx"], s["dropped_outage"], s["dropped_loss"]) == (40, 20, 10, 10)
+            assert proxy.stats()["up"]["rx"] == 1 and proxy.watch.snapshot()["armed"] is None
+            assert "down (vehicle -> app): in 40" in proxy.summary()
+            with pytest.raises(OSError, match="link fault proxy process: OSError"):
+                LinkFaultProcess(proxy.vehicle_port, app.getsockname()[1])
+    finally:
+        app.close()
+        veh.close()
