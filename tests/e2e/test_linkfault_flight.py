@@ -126,26 +126,8 @@ def test_ten_percent_loss_and_delay_completes_within_20_percent_of_clean(tmp_pat
     assert 0.65 < timed < 0.95, res.timing
 
 
-def test_outage_longer_than_stale_limit_fails_safe_with_log_intact(tmp_path):
-    res, stats, marks, _ = _fly_through(tmp_path, outage_after_offboard=(2.0, 2.0))
-    assert res.end == "failsafe", (res.end, res.failsafe)
-    assert "telemetry" in res.failsafe and "vehicle" in res.failsafe, res.failsafe
-    # the stale hold (0.5 s) then leaving offboard: the failsafe fires 0.5-0.8 s into the cut
-    react = marks["failsafe_at"] - marks["fault_start"]
-    assert 0.45 < react < 0.9, react
-    # the app stops streaming into the dead link after the stale hold: the last setpoint
-    # (SET_ATTITUDE_TARGET, id 82) the cut swallowed reached the proxy ~0.5-0.8 s into the 2 s
-    # cut, not at its end. Timed, not counted: the busy CI machine saw 385 swallowed against
-    # ~85 on a quiet one, and a count cannot tell a sender that kept going from a starved proxy
-    # thread draining datagrams sent before the cut into it; the last one's time can.
-    up = stats["up"]
-    cut = stats["outages"][0]["start"]
-    last_sp = up["outage_last_t"][82] - cut
-    assert 0.3 < last_sp < 1.2, (last_sp, up["outage_msgids"])
-    d = assert_log_intact(res.log)
-    assert str(d["failsafe"][-1]).startswith("stale telemetry")
-    events = Path(tmp_path / "events.txt").read_text()
-    assert "landed" in events and "disarmed" in events
+# a 2 s outage (longer than the stale limit) failing safe with the log intact is flown once, as
+# `offboard campaign`'s outage2 case: tests/e2e/test_campaign.py holds its checks
 
 
 def test_outage_longer_than_link_lost_time_ends_without_hanging(tmp_path):
