@@ -5,20 +5,42 @@ tools/linkfault.py between them. No mocks. A short mission (2 m line) keeps each
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import math
 import time
+from dataclasses import asdict
 from pathlib import Path
 
 import pytest
 
 from offboard.app.authority import Start
 from offboard.app.flight import Events, FlyOptions, fly
+from offboard.vehicles import LinkFaults, VehicleKind, open_vehicle
 from sim.vehicle import free_udp_port, spawn_vehicle
 from tests.app_support import assert_log_intact, short_line_mission, wait_until
-from tools.linkfault import DirectionFaults, LinkFaultProxy, first_msgid
+from tools.linkfault import DirectionFaults, LinkFaultProxy, first_msgid, setpoint_report
 
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(150)]
 
+
+
+@contextlib.contextmanager
+def _vehicle_behind_proxy(faults: DirectionFaults, in_process: bool):
+    """(proxy, app's MAVSDK URL): the bundled vehicle (config default, seed 3) in its own
+    process, behind the fault proxy (seed 4, `faults` both ways). The proxy runs in its own
+    process (open_vehicle's faults= path), unless in_process: a hook that rewrites the
+    downlink needs the proxy in this process."""
+    if not in_process:
+        lf = LinkFaults(up=asdict(faults), down=asdict(faults), seed=4)
+        with open_vehicle(VehicleKind.BUNDLED, None, sim="default", seed=3, faults=lf) as v:
+            yield v.proxy, v.url
+        return
+    app_port = free_udp_port()
+    with LinkFaultProxy(0, app_port, up=faults, down=DirectionFaults(**vars(faults)),
+                        seed=4) as proxy, \
+            spawn_vehicle(["--config", "default", "--seed", "3", "--port-offboard",
+                           str(proxy.vehicle_port)]):
+        yield proxy, f"udpin://0.0.0.0:{app_port}"
 
 
 def _fly_through(tmp_path: Path, faults: DirectionFaults | None = None,
@@ -26,23 +48,19 @@ def _fly_through(tmp_path: Path, faults: DirectionFaults | None = None,
                  faults_from_offboard: DirectionFaults | None = None, hook=None):
     """One flight through a fresh proxy and vehicle. outage_after_offboard: (s after the app's
     "OFFBOARD active" event, duration s); faults_from_offboard: both directions' faults from
-    that event on (before it: `faults`); hook(proxy, t, msg, marks): called with each event.
-    Returns (FlightResult, proxy stats, marks, wall s)."""
+    that event on (before it: `faults`); hook(proxy, t, msg, marks): called with each event
+    (the proxy then runs in this process). Returns (FlightResult, proxy stats, marks, wall s)."""
     mission = short_line_mission(tmp_path, final_hold=3.0)
-    app_port = free_udp_port()
     faults = faults or DirectionFaults()
-    with LinkFaultProxy(0, app_port, up=faults, down=DirectionFaults(**vars(faults)),
-                        seed=4) as proxy, \
-            spawn_vehicle(["--config", "default", "--seed", "3", "--port-offboard",
-                           str(proxy.vehicle_port)]):
+    with _vehicle_behind_proxy(faults, in_process=hook is not None) as (proxy, url):
         ev = Events(tmp_path / "events.txt", echo=False)
         marks: dict[str, float] = {}
 
         def on_event(t: float, msg: str) -> None:
             if msg.startswith("OFFBOARD active") and faults_from_offboard:
                 marks["fault_start"] = t
-                proxy.up.faults = faults_from_offboard
-                proxy.down.faults = DirectionFaults(**vars(faults_from_offboard))
+                proxy.set_faults(faults_from_offboard,
+                                 DirectionFaults(**vars(faults_from_offboard)))
             if msg.startswith("OFFBOARD active") and outage_after_offboard:
                 marks["fault_start"] = t + outage_after_offboard[0]
                 proxy.add_outage(proxy.now() + outage_after_offboard[0],
@@ -54,7 +72,7 @@ def _fly_through(tmp_path: Path, faults: DirectionFaults | None = None,
                 hook(proxy, t, msg, marks)
 
         ev.listeners.append(on_event)
-        opts = FlyOptions(start=Start.AUTO, fc_log=False, url=f"udpin://0.0.0.0:{app_port}",
+        opts = FlyOptions(start=Start.AUTO, fc_log=False, url=url,
                           mission=str(mission),
                           output="rates", log_dir=str(tmp_path / "run"), echo_events=False)
         t0 = time.monotonic()
@@ -76,11 +94,13 @@ def test_ten_percent_loss_and_delay_completes_within_20_percent_of_clean(tmp_pat
     real-time run-to-run variation at this level; before the rate lookahead kept its margin
     the faulted flight was 5-7x clean (a 2 Hz yaw limit cycle, psi 0.25-0.37 rad)."""
     (tmp_path / "clean").mkdir()
-    clean, _, _, _ = _fly_through(tmp_path / "clean")
-    assert clean.end == "complete", clean.failsafe
+    clean, clean_stats, _, _ = _fly_through(tmp_path / "clean")
+    # a "no offboard signal" end (the vehicle's failsafe; seen once at load 4-8) says where the
+    # app's setpoints stopped reaching the proxy
+    assert clean.end == "complete", (clean.failsafe, setpoint_report(clean_stats["up"]))
     res, stats, _, _ = _fly_through(tmp_path, DirectionFaults(loss=0.1, delay_ms=20.0,
                                                               jitter_ms=10.0))
-    assert res.end == "complete", res.failsafe
+    assert res.end == "complete", (res.failsafe, setpoint_report(stats["up"]))
     assert res.rmse is not None and math.isfinite(res.rmse["total"])
     assert res.rmse["total"] <= 1.2 * clean.rmse["total"] + 0.005, (res.rmse, clean.rmse)
     assert res.rmse["psi"] < 0.02, res.rmse  # no yaw limit cycle
@@ -92,11 +112,13 @@ def test_ten_percent_loss_and_delay_completes_within_20_percent_of_clean(tmp_pat
     # the link-quality probes timed the link in flight: ~1 ms clean, and through the proxy the
     # 40 +- 10 ms it applied (its own record) on top of that; about 19 % of round trips lost.
     # The clean round trip is the hosts' own latency (both ends' scheduling): 1 ms on a quiet
-    # machine, 6.4 ms on a busy CI one. The faulted flight adds the in-process proxy's own
-    # scheduling under the app's GIL (its delayed sends compete with the app's callbacks):
-    # measured 7.3 ms above clean + applied on CI (53.7 against 6.4 + 40.0) and 11.6 ms in a
-    # fresh-clone run (53.3 against 1.7 + 40.0, app compute p99 11 ms in that flight). The
-    # check is that the probes see the applied delay: not missing (below), not doubled (above)
+    # machine, 6.4 ms on a busy CI one. The faulted flight adds the host's scheduling of each
+    # delayed send: with the proxy in this process, under the app's GIL, 7.3 ms above clean +
+    # applied on CI (53.7 against 6.4 + 40.0) and 11.6 ms in a fresh-clone run (53.3 against
+    # 1.7 + 40.0, app compute p99 11 ms). The proxy now runs in its own process (open_vehicle's
+    # faults= path): 10.6 ms above (69.97 against 19.35 + 39.98) at load average 8-10, app
+    # compute p99 29 ms, 2026-12-21; not measured on a quiet host, so the bound stays 20 ms.
+    # The check is that the probes see the applied delay: not missing (below), not doubled
     rt_clean, rt = clean.timing["link_rtt_p50_ms"], res.timing["link_rtt_p50_ms"]
     applied = stats["up"]["delay_mean_ms"] + stats["down"]["delay_mean_ms"]
     assert rt_clean < 10.0 and -5.0 < rt - rt_clean - applied < 20.0, (rt_clean, rt, applied)
@@ -104,26 +126,8 @@ def test_ten_percent_loss_and_delay_completes_within_20_percent_of_clean(tmp_pat
     assert 0.65 < timed < 0.95, res.timing
 
 
-def test_outage_longer_than_stale_limit_fails_safe_with_log_intact(tmp_path):
-    res, stats, marks, _ = _fly_through(tmp_path, outage_after_offboard=(2.0, 2.0))
-    assert res.end == "failsafe", (res.end, res.failsafe)
-    assert "telemetry" in res.failsafe and "vehicle" in res.failsafe, res.failsafe
-    # the stale hold (0.5 s) then leaving offboard: the failsafe fires 0.5-0.8 s into the cut
-    react = marks["failsafe_at"] - marks["fault_start"]
-    assert 0.45 < react < 0.9, react
-    # the app stops streaming into the dead link after the stale hold: the last setpoint
-    # (SET_ATTITUDE_TARGET, id 82) the cut swallowed reached the proxy ~0.5-0.8 s into the 2 s
-    # cut, not at its end. Timed, not counted: the busy CI machine saw 385 swallowed against
-    # ~85 on a quiet one, and a count cannot tell a sender that kept going from a starved proxy
-    # thread draining datagrams sent before the cut into it; the last one's time can.
-    up = stats["up"]
-    cut = stats["outages"][0]["start"]
-    last_sp = up["outage_last_t"][82] - cut
-    assert 0.3 < last_sp < 1.2, (last_sp, up["outage_msgids"])
-    d = assert_log_intact(res.log)
-    assert str(d["failsafe"][-1]).startswith("stale telemetry")
-    events = Path(tmp_path / "events.txt").read_text()
-    assert "landed" in events and "disarmed" in events
+# a 2 s outage (longer than the stale limit) failing safe with the log intact is flown once, as
+# `offboard campaign`'s outage2 case: tests/e2e/test_campaign.py holds its checks
 
 
 def test_outage_longer_than_link_lost_time_ends_without_hanging(tmp_path):
