@@ -32,10 +32,12 @@ Segment keys (all positions in the mission frame, m; angles rad, a number or "pi
             center (default: the start, which is then the crossing point at phase 0), phase,
             clock, yaw (angle | tangent)
   excite:   axis (roll | pitch | yaw | thrust), amplitude (rad/s of body rate, or a fraction of
-            the thrust), width (s, each half of a doublet, 0.15), count (doublets, 3), gap (s of
-            rest after each, 1.0), position (default: where the previous segment ended); no
-            duration (it is count (2 width + gap)). Holds position while it excites
-            (offboard.mission.segments.Excite; flown for offboard identify).
+            the thrust), shape (doublet | chirp), width (s, each half of a doublet, 0.15; a
+            chirp's sweep, 5), f0, f1 (Hz, a chirp's start and end, 1 and 10), count (3), gap
+            (s of rest after each, 1.0), position (default: where the previous segment
+            ended); no duration (it is count (2 width + gap), a chirp's count (width + gap)).
+            Holds position while it excites (offboard.mission.segments.Excite; flown for
+            offboard identify).
   sinusoid: amplitude, frequency (rad/s, default 1), phase (per axis; 3 numbers or one),
             offset (default: placed so that the segment starts at the previous end), clock
 `clock: mission` evaluates the formula with mission time t instead of the segment's own time
@@ -170,11 +172,12 @@ class ExciteSpec(_Spec):
     width: float
     count: int
     gap: float
+    chirp: tuple[float, float] | None
 
     def build(self, ctx: BuildContext) -> Segment:
         pos = self.position if self.position is not None else ctx.start.position
         return Excite(self.name, pos, _fixed_yaw(self.yaw, ctx).value, self.axis,
-                      self.amplitude, self.width, self.count, self.gap)
+                      self.amplitude, self.width, self.count, self.gap, self.chirp)
 
 
 @dataclass(frozen=True)
@@ -328,10 +331,18 @@ def _parse_segment(s: Section) -> _Spec:
         amp = s.number("amplitude", positive=True)
         s.check("amplitude", axis != "thrust" or amp < 0.5,
                 f"expected a thrust fraction < 0.5, got {amp}")
+        shape = s.string("shape", "doublet", choices=("doublet", "chirp"))
+        chirp = None
+        if shape == "chirp":
+            f0 = s.number("f0", 1.0, positive=True)
+            f1 = s.number("f1", 10.0, positive=True)
+            s.check("f1", f1 > f0, f"expected f1 above f0 ({f0:g} Hz), got {f1:g}")
+            chirp = (f0, f1)
         spec = ExciteSpec(**common, position=_vec(s, "position"), yaw=_yaw_law(s, ()),
-                          axis=axis, amplitude=amp, width=s.number("width", 0.15, positive=True),
+                          axis=axis, amplitude=amp,
+                          width=s.number("width", 0.15 if chirp is None else 5.0, positive=True),
                           count=int(s.number("count", 3, integer=True, min=1)),
-                          gap=s.number("gap", 1.0, min=0.0))
+                          gap=s.number("gap", 1.0, min=0.0), chirp=chirp)
     elif t == "circle":
         spec = CircleSpec(
             **common, radius=s.number("radius", positive=True),

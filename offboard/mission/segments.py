@@ -108,24 +108,38 @@ EXCITE_AXES = ("roll", "pitch", "yaw", "thrust")
 
 
 class Excite(Segment):
-    """Hold `position` at a fixed yaw while `count` doublets excite one axis (system
-    identification, offboard.identify): +amplitude for `width` s, -amplitude for `width` s,
-    then `gap` s of rest, repeated. amplitude is rad/s of body rate for roll/pitch/yaw and a
-    fraction of the commanded thrust for thrust. A doublet has no net rate integral, so the
-    attitude returns to level by itself; its spectrum peaks near 0.37 / width Hz."""
+    """Hold `position` at a fixed yaw while `count` doublets or chirps excite one axis (system
+    identification, offboard.identify), each followed by `gap` s of rest. amplitude is rad/s
+    of body rate for roll/pitch/yaw and a fraction of the commanded thrust for thrust.
+    Doublet (chirp None): +amplitude for `width` s, -amplitude for `width` s; it has no net
+    rate integral, so the attitude returns to level by itself; its spectrum peaks near
+    0.37 / width Hz. Chirp ((f0, f1) Hz): amplitude sin(2 pi (f0 t + (f1 - f0) t^2 / 2 T))
+    over T = `width` s, a linear sweep that spreads the same amplitude over every frequency
+    from f0 to f1, so the motor lag and the delay (seen above ~5 Hz) get far more signal
+    than a few doublets give; the tilt it leaves is at most about amplitude / (pi f0) rad."""
 
     kind = "excite"
 
     def __init__(self, name: str, position: Vec3, yaw: float, axis: str, amplitude: float,
-                 width: float, count: int, gap: float) -> None:
-        super().__init__(name, count * (2.0 * width + gap))
+                 width: float, count: int, gap: float,
+                 chirp: tuple[float, float] | None = None) -> None:
+        one = width if chirp is not None else 2.0 * width
+        super().__init__(name, count * (one + gap))
         self._hold = Sample(tuple(float(c) for c in position), ZERO, ZERO, float(yaw))
         self.axis, self.amplitude, self.width, self.gap = axis, amplitude, width, gap
+        self.chirp = chirp
+        self._period = one + gap
         self._k = EXCITE_AXES.index(axis)
 
     def value(self, tau: float) -> float:
         """The excitation at local time tau s (rad/s or thrust fraction)."""
-        phase = tau % (2.0 * self.width + self.gap)
+        phase = tau % self._period
+        if self.chirp is not None:
+            if phase >= self.width:
+                return 0.0
+            f0, f1 = self.chirp
+            k = (f1 - f0) / self.width
+            return self.amplitude * math.sin(2.0 * math.pi * (f0 * phase + 0.5 * k * phase ** 2))
         if phase < self.width:
             return self.amplitude
         if phase < 2.0 * self.width:
@@ -139,8 +153,9 @@ class Excite(Segment):
         return Sample(h.position, ZERO, ZERO, h.yaw, 0.0, 0.0, (e[0], e[1], e[2], e[3]))
 
     def describe(self) -> str:
-        n = int(round(self.duration / (2.0 * self.width + self.gap)))
-        return f"excite {self.axis} {self.amplitude:g} x{n} {self.duration:g}s"
+        n = int(round(self.duration / self._period))
+        what = "" if self.chirp is None else f" chirp {self.chirp[0]:g}-{self.chirp[1]:g} Hz"
+        return f"excite {self.axis} {self.amplitude:g}{what} x{n} {self.duration:g}s"
 
 
 def _ramp(tau: float, v: float, ta: float) -> tuple[float, float, float]:

@@ -2,6 +2,7 @@
 
 import math
 
+import numpy as np
 import pytest
 
 from offboard.config import ConfigError
@@ -117,4 +118,27 @@ def test_excite_segment_carries_its_doublets_into_the_reference(tmp_path):
     assert ref.position == pytest.approx(m.reference(t0 - 0.1).position)  # holds position
     f.write_text(HEAD + "segments:\n  - {type: excite, axis: thrust, amplitude: 0.7}\n")
     with pytest.raises(ConfigError, match=r"segments\[0\].amplitude: expected a thrust fraction"):
+        load_mission(f)
+
+
+def test_excite_chirp_sweeps_from_f0_to_f1_then_rests(tmp_path):
+    from offboard.mission import load_mission
+
+    f = tmp_path / "x.yaml"
+    f.write_text(HEAD + "segments:\n" + HOLD + "  - {type: excite, axis: roll, shape: chirp, "
+                 "amplitude: 1.0, f0: 2.0, f1: 12.0, width: 5.0, count: 1, gap: 1.0}\n")
+    m = load_mission(f).with_origin((0.0, 0.0, -5.0), 0.0)
+    seg = m.segments[1]
+    assert seg.t_end - seg.t_start == pytest.approx(6.0)
+    t = np.arange(0.0, 6.0, 0.001)
+    v = np.array([m.reference(seg.t_start + x).excitation.body_rates[0] for x in t])
+    assert np.max(np.abs(v)) == pytest.approx(1.0, abs=1e-3) and np.all(v[t > 5.0] == 0.0)
+    # frequency from the zero crossings: f0 + (f1 - f0) t / width, 2 Hz at 0 and 12 Hz at 5 s
+    z = t[2:5000][np.diff(np.signbit(v[1:5000])) != 0]
+    for a, b in ((z[0], z[1]), (z[-2], z[-1])):
+        assert 1 / (2 * (b - a)) == pytest.approx(2.0 + 2.0 * (a + b) / 2, rel=0.02)
+    assert z[0] < 0.3 and z[-1] > 4.9
+    f.write_text(HEAD + "segments:\n  - {type: excite, axis: yaw, shape: chirp, amplitude: 1, "
+                 "f0: 5, f1: 3}\n")
+    with pytest.raises(ConfigError, match=r"segments\[0\].f1: expected f1 above f0"):
         load_mission(f)
