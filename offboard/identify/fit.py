@@ -217,8 +217,18 @@ def fit_rate_axis(axis: str, h: float, u: np.ndarray, w: np.ndarray, *,
     loo_beta = np.array([v[2] for v in loo])
     yy = y[sl]
     r2 = 1.0 - float(sse[i, j]) / float(np.sum((yy - yy.mean()) ** 2))
+    d_est = _jackknife(d, loo_d)
+    if len(delays) > 1:
+        # the delay is resolved to about half a grid step, whatever the jackknife says; and
+        # one on the edge of the search only says "here or beyond": its jackknife is 0 (every
+        # block hits the same edge), so it gets the search range as its error and no weight
+        # in the axes' common delay (it had pulled the light SIH quad's delay to 0 and its
+        # roll authority 12 % high)
+        edge = j in (0, len(delays) - 1)
+        span = float(delays[-1] - delays[0]) * h
+        d_est = Estimate(d_est.value, span if edge else max(d_est.sigma, 0.5 * h))
     return AxisFit(axis, _jackknife(beta[0], loo_beta[:, 0]), _jackknife(beta[1], loo_beta[:, 1]),
-                   _jackknife(tau, loo_tau), _jackknife(d, loo_d), r2, peak, len(yy))
+                   _jackknife(tau, loo_tau), d_est, r2, peak, len(yy))
 
 
 def fit_axes(h: float, torque: np.ndarray, rates: np.ndarray, smooth: float = 0.008

@@ -84,3 +84,23 @@ def test_thrust_refuses_a_steady_hover():
     motors[:] = motors.mean(axis=1, keepdims=True)  # no differential either
     with pytest.raises(NotExcited, match=r"^thrust: no thrust excitation in the window"):
         fit_thrust(H, motors, fz, vz, tau=0.05, delay=0.01)
+
+
+def test_an_axis_with_its_delay_on_the_search_edge_does_not_set_the_common_delay():
+    """Roll and pitch with a 10 ms delay; yaw's input logged 6 ms late, so its own best delay
+    lies below the search range, on its edge at 0, where every jackknife block hits the same
+    edge (error 0). It must get no weight in the common delay; with weight 1/1e-4^2 it pulled
+    the delay to 0 and roll's refit put the missing 10 ms into its motor lag."""
+    from offboard.identify.fit import fit_axes
+
+    u1, w1 = _rate_flight(seed=1, T=12.0)
+    u2, w2 = _rate_flight(seed=2, T=12.0)
+    u3, w3 = _rate_flight(delay=0.0, seed=3, T=12.0)
+    u3 = np.concatenate([np.full(3, u3[0]), u3[:-3]])  # 6 ms late: its delay would be -6 ms
+    fits, refused = fit_axes(H, np.column_stack([u1, u2, u3]), np.column_stack([w1, w2, w3]))
+    assert not refused
+    assert fits["yaw"].delay.value == pytest.approx(0.0, abs=1e-9)
+    assert fits["yaw"].delay.sigma >= 0.03  # the search range, not 0
+    for ax in ("roll", "pitch"):
+        assert fits[ax].tau.value == pytest.approx(0.08, rel=0.10), ax
+        assert fits[ax].authority.value == pytest.approx(85.0, rel=0.05), ax
