@@ -37,7 +37,8 @@ def _off(got, want: dict[str, float]) -> dict:
     return {k: (round(got[k], 5), v) for k, v in want.items() if abs(got[k] / v - 1) > 0.10}
 
 
-@pytest.mark.timeout(200)
+# 46 s of tracking since the chirps; 194 s at load average 9 (2026-12-21), hence 300
+@pytest.mark.timeout(300)
 def test_identify_bundled_vehicle_from_flight_csv(tmp_path):
     with vehicle(airframe="px4_sih", sim_config="rotors") as ep:
         # the app flies with the vehicle's own airframe file: with paper_hw's the preflight
@@ -91,29 +92,40 @@ def px4_light_quad(tmp_path_factory):
     return load_airframe(tmp_path / "t.yaml"), ulog
 
 
-# Issue 17, open, the same defect as the accuracy test below: a fresh-clone run on 2026-12-21
-# (quiet host) identified the light quad's 30 ms motor lag as 23.4 +- 3.8 ms (-22 %; roll fit
-# r^2 0.64, its lag 15 ms, delay 8 ms: a noisy axis trades delay for lag) while its authority
-# came within 5 %; the run before gave it within 10 %. Reported every run, XFAIL or XPASS, until
-# the PX4 fit is repeatable.
-@pytest.mark.xfail(strict=False, reason="issue 17: PX4 light-quad motor lag not repeatable "
-                   "(23.4 ms against 30 ms in one run; within 10 % in others)")
+def _sih_motor_lag(ulog, t_tau: float) -> float:
+    """s: the continuous first-order lag SIH really flies for SIH_T_TAU t_tau. sih.cpp
+    read_motors steps u += dt / T_TAU (u_sp - u) once per simulation step dt (lockstep_loop:
+    1 / min(IMU_GYRO_RATEMAX, IMU_INTEG_RATE), 4 ms here), the explicit Euler form of the lag,
+    whose pole 1 - dt / T_TAU is the continuous lag -dt / ln(1 - dt / T_TAU): 27.95 ms for 30.
+    A fit on the same ULog's ground-truth body rate gives 28.1-28.5 ms on all three axes."""
+    from offboard.ulog import ulog_params
+
+    p = ulog_params(ulog, ("IMU_GYRO_RATEMAX", "IMU_INTEG_RATE"))
+    dt = 1.0 / min(p["IMU_GYRO_RATEMAX"], p["IMU_INTEG_RATE"])
+    return -dt / math.log(1.0 - dt / t_tau)
+
+
+# Issue 17, open. The fit is no longer what moves (docs/identify.md, "Repeatability"): the one
+# complete flight of the chirp mission on 2026-12-21 gave the lag 26.4 +- 1.7 ms (-5.5 % of
+# SIH's 27.95) and every other quantity within 3 %. What fails under load is the flight: at load
+# average 7-11 the app's loop stalled up to 276 ms, PX4 held a doublet's rate setpoint for up to
+# 260 ms, and 5 of 6 flights ended in the follow-check failsafe (the fixture then errors).
+@pytest.mark.xfail(strict=False, reason="issue 17: the identification flight aborts when the "
+                   "app's loop stalls under host load (PX4 holds a doublet's rate setpoint)")
 @pytest.mark.timeout(420)
 def test_identify_px4_sitl_light_quad_motor_lag_and_delay(px4_light_quad):
-    af, _ = px4_light_quad
-    bad = _off({"tau": af.motor_time_constant}, {"tau": LIGHT["SIH_T_TAU"]})
+    af, ulog = px4_light_quad
+    bad = _off({"tau": af.motor_time_constant},
+               {"tau": _sih_motor_lag(ulog, LIGHT["SIH_T_TAU"])})
     assert not bad, bad
     assert not math.isnan(af.delay) and af.delay < 0.02
 
 
-# Issue 17, open: on a quiet host the fit is within 3.6 % (roll/pitch authority) and 2.5 %
-# (thrust) of the light quad's truth; in three CI-like runs on 2026-12-20 (PX4 SITL at
-# 0.65-0.75x real time, the suite beside it) it was biased: roll authority +11 % (r^2 0.62),
-# F/m -9 %, so Ixx 0.00654-0.00714 against 0.008 (-11 to -18 %), c +10.5 %; the ULog had no
-# dropouts. The accuracy is asserted and reported here; it does not fail the suite until the
-# fit is robust to it (strict=False: a pass is reported as XPASS).
-@pytest.mark.xfail(strict=False, reason="issue 17: PX4 light-quad fit biased on a loaded host "
-                   "(ixx -11..-18 %, F -9 %); within 3.6 % on a quiet one")
+# Issue 17, open: the same flight. One cause of the authority bias (roll +11 %, Ixx -11..-18 % on
+# loaded hosts) is fixed: the axes' common delay was taken from an axis on the search edge (the
+# chirp flight's Ixx -10.5 % -> +1.6 %); the older loaded logs were not re-fitted.
+@pytest.mark.xfail(strict=False, reason="issue 17: the identification flight aborts when the "
+                   "app's loop stalls under host load (PX4 holds a doublet's rate setpoint)")
 @pytest.mark.timeout(420)
 def test_identify_px4_sitl_light_quad_within_10_percent(px4_light_quad):
     af, _ = px4_light_quad
