@@ -198,6 +198,8 @@ def test_px4_pilot_engaged_flight(tmp_path):
         assert pilot.mode != "OFFBOARD" and not pilot.armed  # the app armed nothing
         assert pilot.arm() == 0
         assert pilot.takeoff(5.0) == 0
+        # the mode before takeoff may be Hold too: see the takeoff first (HEARTBEAT at 1 Hz)
+        assert pilot.wait_mode("AUTO.TAKEOFF", 10.0)
         assert pilot.wait_mode("AUTO.LOITER", 40.0)  # PX4's takeoff done: Hold
         time.sleep(3.0)
         assert fl.is_alive(), (fl.error, _events(tmp_path))
