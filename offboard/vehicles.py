@@ -157,13 +157,19 @@ class RunningVehicle:
         return r
 
 
+#: the bundled vehicle's own output in a run directory (its first line and exit summary)
+VEHICLE_LOG = "vehicle.txt"
+
+
 @contextlib.contextmanager
 def bundled_vehicle(sim_config: str, seed: int, airframe: str = BUNDLED_AIRFRAME,
                     speed: float | None = None, lockstep: bool = False,
-                    port_offboard: int | None = None) -> Iterator:
+                    port_offboard: int | None = None,
+                    run_dir: Path | None = None) -> Iterator:
     """The bundled vehicle in a subprocess (its own GIL: real timing), in real time, at
     `speed` x real time, or in lockstep; sending to port_offboard (None: a free port). Yields
-    its sim.vehicle.Endpoints; UserError (one line) when it cannot start."""
+    its sim.vehicle.Endpoints; UserError (one line) when it cannot start. run_dir: where its
+    own account of the run goes (VEHICLE_LOG: environment, seed, timing summary)."""
     from offboard.cli import UserError
     from sim.vehicle import spawn_vehicle
 
@@ -176,7 +182,8 @@ def bundled_vehicle(sim_config: str, seed: int, airframe: str = BUNDLED_AIRFRAME
         args += ["--port-offboard", str(port_offboard)]
     with contextlib.ExitStack() as stack:
         try:
-            ep = stack.enter_context(spawn_vehicle(args))
+            ep = stack.enter_context(spawn_vehicle(
+                args, stderr_path=None if run_dir is None else run_dir / VEHICLE_LOG))
         except RuntimeError as e:
             raise UserError(f"cannot start the bundled vehicle: {e}") from None
         yield ep
@@ -230,7 +237,7 @@ def open_vehicle(kind: str | VehicleKind, run_dir: str | Path | None, sim: str =
                 ep = stack.enter_context(start_vehicle(opts))
             else:
                 ep = stack.enter_context(bundled_vehicle(sim, seed, af, speed, lockstep,
-                                                         port_offboard=port))
+                                                         port_offboard=port, run_dir=run_dir))
             v.sim, v.system_id = ep, ep.system_id
             v.url = v.url or ep.offboard_url
             yield v

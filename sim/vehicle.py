@@ -234,6 +234,7 @@ class Vehicle:
         self.env = env
         seed = opts.seed if opts.seed is not None else getattr(getattr(env, "wind", None),
                                                                 "seed", 0)
+        self.seed = seed  # of the wind's gusts and the sensor noise
         self.plant = plant_mod.Plant(self.airframe, env, rng_seed=seed)
         _warm_up(plant_mod, self.airframe, env)
         self.params = load_params(opts.params_file, hover_thrust=self.airframe.hover_thrust,
@@ -931,10 +932,11 @@ READY_PREFIX = "offboard sim: ready "
 
 @contextlib.contextmanager
 def spawn_vehicle(args: list[str] | None = None, timeout: float = 20.0,
-                  **kw) -> Iterator[Endpoints]:
+                  stderr_path: str | Path | None = None, **kw) -> Iterator[Endpoints]:
     """Start `python -m sim ARGS` in a subprocess (its own GIL, real timing) and yield its
     endpoints once it is ready. Without --port-offboard, a free port is chosen. On exit the
-    process gets SIGTERM (its timing summary is in ep.process's stdout/stderr)."""
+    process gets SIGTERM (its timing summary is in ep.process's stdout/stderr, or in the file
+    stderr_path: the vehicle's own account of the run, from its first line to its summary)."""
     args = list(args or [])
     if "--port-offboard" not in args:
         args += ["--port-offboard", str(free_udp_port())]
@@ -948,8 +950,10 @@ def spawn_vehicle(args: list[str] | None = None, timeout: float = 20.0,
     env["PYTHONUNBUFFERED"] = "1"
     root = str(Path(__file__).resolve().parent.parent)
     env["PYTHONPATH"] = root + os.pathsep + env.get("PYTHONPATH", "")
+    err_file = open(stderr_path, "w") if stderr_path is not None else None  # noqa: SIM115
     proc = subprocess.Popen([sys.executable, "-m", "sim", *args, "--ready-json"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+                            stdout=subprocess.PIPE, text=True, env=env,
+                            stderr=subprocess.PIPE if err_file is None else err_file)
     ep = None
     try:
         deadline = time.monotonic() + timeout
@@ -964,6 +968,9 @@ def spawn_vehicle(args: list[str] | None = None, timeout: float = 20.0,
         if ep is None:
             proc.kill()
             out, errout = proc.communicate(timeout=5)
+            if err_file is not None:
+                err_file.flush()
+                errout = Path(stderr_path).read_text()
             raise RuntimeError(f"vehicle did not start: {errout.strip()[-500:]}")
         yield ep
     finally:
@@ -973,6 +980,8 @@ def spawn_vehicle(args: list[str] | None = None, timeout: float = 20.0,
                 proc.wait(10)
             except subprocess.TimeoutExpired:
                 proc.kill()
+        if err_file is not None:
+            err_file.close()
 
 
 def pack_int_param(v: int) -> float:

@@ -127,7 +127,8 @@ def run(args: argparse.Namespace) -> int:
           f"{opts.remote_host}:{ep.offboard_port} (local {ep.local_offboard_port}; connect "
           f"MAVSDK with {ep.offboard_url.replace('127.0.0.1', '0.0.0.0')}), {gcs}; "
           f"{'lockstep' if opts.lockstep else f'speed {opts.speed:g}x'}; "
-          f"environment {getattr(vehicle.env, 'name', '?')}. Ctrl-C to stop.",
+          f"environment {getattr(vehicle.env, 'name', '?')}, seed {vehicle.seed}. Ctrl-C to "
+          "stop.",
           file=sys.stderr, flush=True)
     if args.ready_json:
         print(READY_PREFIX + json.dumps(ep.as_dict()), flush=True)

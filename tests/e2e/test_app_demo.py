@@ -36,8 +36,10 @@ def test_demo_json(tmp_path):
 
 @pytest.mark.slow
 def test_demo_flies_the_controller_output_and_environment_it_is_given(tmp_path):
-    """--controller pid --output rates --sim default --seed 3: the log says PID on rates, and
-    the calm default environment (no wind, ideal sensors) holds far tighter than windy."""
+    """--controller pid --output rates --sim default --seed 3: the log says PID on rates, the
+    vehicle itself says it ran that environment and seed (its vehicle.txt in the run directory:
+    the demo's default seed is 7), and the calm default environment (no wind, ideal sensors)
+    holds far tighter than windy."""
     from offboard.log import read_meta
 
     m = tmp_path / "hold4.yaml"
@@ -51,6 +53,8 @@ def test_demo_flies_the_controller_output_and_environment_it_is_given(tmp_path):
     meta = read_meta(d["log"])
     assert meta["controller"].lower().startswith("pid") and meta["output"] == "rates", meta
     assert d["failsafe"] is None and d["plot"] is None
+    said = (Path(d["log"]).parent / "vehicle.txt").read_text()
+    assert "environment default, seed 3." in said and "ran " in said, said  # ... and its summary
     # calm air, ideal sensors: measured 0.0002 m total; the windy demo hold (seed 7) is
     # 0.044-0.058 (tests/app_support.py), so a demo that flew windy fails here
     assert d["rmse"]["total"] < 0.01, d["rmse"]
