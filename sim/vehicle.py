@@ -968,8 +968,7 @@ def spawn_vehicle(args: list[str] | None = None, timeout: float = 20.0,
         if ep is None:
             proc.kill()
             out, errout = proc.communicate(timeout=5)
-            if err_file is not None:
-                err_file.flush()
+            if err_file is not None:  # the vehicle wrote its error into the file
                 errout = Path(stderr_path).read_text()
             raise RuntimeError(f"vehicle did not start: {errout.strip()[-500:]}")
         yield ep
