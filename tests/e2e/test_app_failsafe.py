@@ -29,6 +29,16 @@ def _offboard(ep) -> bool:
     return ep.vehicle.autopilot.mode == "OFFBOARD"
 
 
+def _offboard_for(ep, sim_s: float) -> bool:
+    """Wait until the vehicle has flown OFFBOARD for sim_s seconds of its own (lockstep) clock:
+    a wall-clock wait gives a varying number of control cycles on a slow host (seen: under 100
+    tracking rows after 1 s of wall time in CI)."""
+    if not wait_until(lambda: _offboard(ep), 60):
+        return False
+    t0 = ep.vehicle.t
+    return wait_until(lambda: ep.vehicle.t >= t0 + sim_s, 60)
+
+
 def test_nan_in_controller_leaves_offboard_and_lands(tmp_path, hold_mission):
     with vehicle() as ep:
         res = fly_against(ep, tmp_path, mission=hold_mission, inject_nan_at=2.0)
@@ -58,8 +68,7 @@ def test_geofence_breach(tmp_path):
 def test_vehicle_stops_sending_telemetry(tmp_path, hold_mission):
     with vehicle() as ep:
         def fault():
-            if wait_until(lambda: _offboard(ep), 60):
-                threading.Event().wait(1.0)
+            if _offboard_for(ep, 1.0):
                 ep.vehicle.pause_telemetry(2.5)
 
         th = threading.Thread(target=fault, daemon=True)
@@ -81,8 +90,7 @@ def test_sigint_to_the_app_process(tmp_path, hold_mission):
              "--log", str(tmp_path / "run")],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
         try:
-            assert wait_until(lambda: _offboard(ep), 60)
-            threading.Event().wait(1.0)
+            assert _offboard_for(ep, 1.0)
             proc.send_signal(signal.SIGINT)
             out, err = proc.communicate(timeout=60)
         finally:
