@@ -86,6 +86,7 @@ def test_thrust_refuses_a_steady_hover():
         fit_thrust(H, motors, fz, vz, tau=0.05, delay=0.01)
 
 
+@pytest.mark.slow  # three 12 s axes with jackknife refits: 4.4 s quiet, 5.3 s in CI
 def test_an_axis_with_its_delay_on_the_search_edge_does_not_set_the_common_delay():
     """Roll and pitch with a 10 ms delay; yaw's input logged 6 ms late, so its own best delay
     lies below the search range, on its edge at 0, where every jackknife block hits the same
