@@ -114,6 +114,7 @@ def build_airframe(ident: Identification, name: str, mass: float, arm: float | N
         f"  motor time constant {tau:.4f} +- {tau_sd:.4f} s, delay {delay:.4f} +- "
         f"{delay_sd:.4f} s (the three axes combined, 1/sigma^2 weights)",
         f"  drag along body z D/m = {th.drag:.3g} 1/s",
+        *(f"  {n}" for n in ident.notes),
         "",
         "Given, not measured: mass " + f"{mass:g} kg (--mass); arm "
         + (f"{d:g} m (--arm)" if arm is not None else

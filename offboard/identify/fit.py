@@ -7,8 +7,12 @@ Rate axis (roll, pitch or yaw), on a uniform grid of step h:
 u: the autopilot's normalised torque setpoint (PX4 vehicle_torque_setpoint, [-1, 1]); w: the
 measured body rate, rad/s; a: the torque authority over inertia, rad/s^2 per unit of u; b:
 angular damping, 1/s (SIH_KDW / I); c: a bias, rad/s^2; tau: the motor time constant, s; d: the
-dead time from command to rotor, s (it also holds the gyro filter's lag: it is the delay a
-controller sees). For given (tau, d) the model is linear in (a, b, c): ordinary least squares.
+dead time from command to rotor, s. When the measured rate went through a known filter F
+(PX4's gyro low-pass), the model's torque passes through the same F before the fit: the model is
+linear, so F w' = a F m - b F w + c, and the filter's lag is not read as motor lag (on the light
+SIH quad, fitted as a dead time it took 2-5 ms out of the 28 ms lag). d may be slightly negative:
+a command that acts before its log timestamp (SIH steps its motors before it integrates).
+For given (tau, d) the model is linear in (a, b, c): ordinary least squares.
 (tau, d) are found on a grid (2 ms in d, 2.5 ms in tau) by the smallest residual, then refined by
 a parabola through the neighbours. w' is the central difference of w; both sides are smoothed
 by the same zero-phase Gaussian (sigma `smooth`), which a linear model commutes with, so the
@@ -33,6 +37,7 @@ block, cheaply: each block's normal-equation sums are kept and subtracted).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -104,6 +109,28 @@ def gaussian_smooth(x: np.ndarray, sigma: float, h: float) -> np.ndarray:
     return num / den
 
 
+def butterworth2(x: np.ndarray, cutoff: float, h: float) -> np.ndarray:
+    """x through a second-order Butterworth low-pass of cutoff Hz, sampled every h s (bilinear
+    transform with the cutoff prewarped, the form PX4's gyro filter takes; started at rest on
+    x[0]). Its low-frequency group delay is sqrt(2) / (2 pi cutoff): 5.6 ms at 40 Hz."""
+    k = math.tan(math.pi * cutoff * h)
+    den = 1.0 + math.sqrt(2.0) * k + k * k
+    b0 = k * k / den
+    a1, a2 = 2.0 * (k * k - 1.0) / den, (1.0 - math.sqrt(2.0) * k + k * k) / den
+    out = np.empty_like(x)
+    x1 = x2 = y1 = y2 = float(x[0])
+    for i, v in enumerate(x.tolist()):
+        y = b0 * (v + 2.0 * x1 + x2) - a1 * y1 - a2 * y2
+        x2, x1, y2, y1 = x1, v, y1, y
+        out[i] = y
+    return out
+
+
+def butterworth2_delay(cutoff: float) -> float:
+    """s: the low-frequency group delay of butterworth2 at cutoff Hz."""
+    return math.sqrt(2.0) / (2.0 * math.pi * cutoff)
+
+
 def first_order_lag(u: np.ndarray, tau: float, h: float) -> np.ndarray:
     """tau m' = u - m on a grid of step h (exact for u held over each step), m(0) = u(0)."""
     if tau <= 0:
@@ -119,9 +146,12 @@ def first_order_lag(u: np.ndarray, tau: float, h: float) -> np.ndarray:
 
 
 def _shift(x: np.ndarray, n: int) -> np.ndarray:
-    """x delayed by n samples (the first n repeat x[0])."""
-    if n <= 0:
+    """x delayed by n samples (the first n repeat x[0]); n < 0 advances it (the last repeat
+    x[-1])."""
+    if n == 0:
         return x
+    if n < 0:
+        return np.concatenate([x[-n:], np.full(-n, x[-1])])
     return np.concatenate([np.full(n, x[0]), x[:-n]])
 
 
@@ -160,11 +190,14 @@ def _jackknife(full: float, loo: np.ndarray) -> Estimate:
 def fit_rate_axis(axis: str, h: float, u: np.ndarray, w: np.ndarray, *,
                   min_rate: float = 0.5, smooth: float = 0.008, blocks: int = 8,
                   taus: np.ndarray | None = None, max_delay: float = 0.04,
-                  delay: float | None = None) -> AxisFit:
+                  min_delay: float = 0.0, delay: float | None = None,
+                  measured: Callable[[np.ndarray], np.ndarray] | None = None) -> AxisFit:
     """Fit the rate-axis model (module docstring) to u (normalised torque setpoint) and w (body
-    rate rad/s), both on one uniform grid of step h s. delay: s, fixed (to the nearest grid
-    step) instead of fitted, e.g. the axes' common delay. Raises NotExcited when the rate never
-    leaves min_rate rad/s of its median or the torque setpoint does not move."""
+    rate rad/s), both on one uniform grid of step h s. Delays from min_delay to max_delay s are
+    searched; delay: s, fixed (to the nearest grid step) instead, e.g. the axes' common delay.
+    measured: the filter w went through (grid in, grid out), applied to the model's torque.
+    Raises NotExcited when the rate never leaves min_rate rad/s of its median or the torque
+    setpoint does not move."""
     w = np.asarray(w, float)
     u = np.asarray(u, float)
     peak = float(np.percentile(np.abs(w - np.median(w)), 99.5))
@@ -178,16 +211,17 @@ def fit_rate_axis(axis: str, h: float, u: np.ndarray, w: np.ndarray, *,
     ws = gaussian_smooth(w, smooth, h)
     one = np.ones_like(w)
     taus = np.arange(0.0, 0.2001, 0.0025) if taus is None else taus
-    delays = np.arange(0, int(round(max_delay / h)) + 1)
-    trim = len(delays) + 5
+    delays = np.arange(int(round(min_delay / h)), int(round(max_delay / h)) + 1)
+    trim = int(np.max(np.abs(delays))) + 5
     if delay is not None:
         delays = np.array([int(round(delay / h))])  # the first samples have no delayed input
-    sl = slice(trim, len(y) - 5)
+    sl = slice(trim, len(y) - trim)
     sse = np.full((len(taus), len(delays)), np.inf)
     sse_b = np.full((blocks, len(taus), len(delays)), np.inf)
     sums = {}
     for i, tau in enumerate(taus):
-        m = gaussian_smooth(first_order_lag(u, float(tau), h), smooth, h)
+        m = first_order_lag(u, float(tau), h)
+        m = gaussian_smooth(m if measured is None else measured(m), smooth, h)
         for j, n in enumerate(delays):
             X = np.column_stack([_shift(m, int(n)), -ws, one])[sl]
             A, b, c = _block_sums(X, y[sl], blocks)
@@ -231,18 +265,21 @@ def fit_rate_axis(axis: str, h: float, u: np.ndarray, w: np.ndarray, *,
                    _jackknife(tau, loo_tau), d_est, r2, peak, len(yy))
 
 
-def fit_axes(h: float, torque: np.ndarray, rates: np.ndarray, smooth: float = 0.008
+def fit_axes(h: float, torque: np.ndarray, rates: np.ndarray, smooth: float = 0.008,
+             min_delay: float = 0.0, measured: Callable[[np.ndarray], np.ndarray] | None = None
              ) -> tuple[dict[str, AxisFit], dict[str, str]]:
     """Fit roll, pitch, yaw (torque (N, 3) normalised, rates (N, 3) rad/s on one grid of step h
-    s) in two passes: each axis alone, then each again with the axes' common delay (1/sigma^2
-    weighted) held fixed. The rotors and the gyro are one chain, so the delay is one number;
-    alone, a noisy axis trades delay for motor lag (default SIH: roll 40 ms + 4.5 ms, yaw 48 ms
-    + 2.9 ms, true 50 ms), and the common delay pins the split. Returns (fits, refusals)."""
+    s; min_delay and measured as fit_rate_axis) in two passes: each axis alone, then each again
+    with the axes' common delay (1/sigma^2 weighted) held fixed. The rotors and the gyro are one
+    chain, so the delay is one number; alone, a noisy axis trades delay for motor lag (default
+    SIH: roll 40 ms + 4.5 ms, yaw 48 ms + 2.9 ms, true 50 ms), and the common delay pins the
+    split. Returns (fits, refusals)."""
     fits: dict[str, AxisFit] = {}
     refused: dict[str, str] = {}
     for i, ax in enumerate(AXES):
         try:
-            fits[ax] = fit_rate_axis(ax, h, torque[:, i], rates[:, i], smooth=smooth)
+            fits[ax] = fit_rate_axis(ax, h, torque[:, i], rates[:, i], smooth=smooth,
+                                     min_delay=min_delay, measured=measured)
         except NotExcited as e:
             refused[ax] = str(e)
     if len(fits) < 2:
@@ -251,7 +288,8 @@ def fit_axes(h: float, torque: np.ndarray, rates: np.ndarray, smooth: float = 0.
     d = float(np.sum(w * [f.delay.value for f in fits.values()]) / np.sum(w))
     for i, ax in enumerate(AXES):
         if ax in fits:
-            f = fit_rate_axis(ax, h, torque[:, i], rates[:, i], smooth=smooth, delay=d)
+            f = fit_rate_axis(ax, h, torque[:, i], rates[:, i], smooth=smooth, delay=d,
+                              measured=measured)
             fits[ax] = AxisFit(ax, f.authority, f.damping, f.tau, fits[ax].delay, f.r2,
                                f.peak_rate, f.samples)
     return fits, refused
@@ -277,7 +315,7 @@ def fit_thrust(h: float, motors: np.ndarray, fz: np.ndarray, vz: np.ndarray, tau
     x2 = gaussian_smooth((lagged ** 2).sum(axis=1), smooth, h)
     y = gaussian_smooth(-np.asarray(fz, float), smooth, h)
     v = gaussian_smooth(np.asarray(vz, float), smooth, h)
-    sl = slice(n + 5, len(y) - 5)
+    sl = slice(abs(n) + 5, len(y) - abs(n) - 5)
     X = np.column_stack([x1, x2, v])[sl]
     A, b, c = _block_sums(X, y[sl], blocks)
 

@@ -17,6 +17,16 @@ vehicle_torque_setpoint: when the allocator saturates (a yaw doublet on a heavy 
 and the rotors gave 0.42) the setpoint overstates the torque and the authority comes out low.
 Without actuator_motors at full rate the setpoint is used.
 
+Gyro filter: vehicle_angular_velocity is the gyro through PX4's second-order low-pass
+(IMU_GYRO_CUTOFF, 40 Hz by default: 5.6 ms of lag at low frequency). The rate fit applies the
+same filter to its model (fit.butterworth2, designed on the fit's 2 ms grid), searches delays
+down to MIN_DELAY, and smooths with SMOOTH; each axis's delay is then reported with the
+filter's group delay added back, as the delay a controller on that rate sees. On three flights
+of the light SIH quad (SIH's lag 27.95 ms) this gave 27.0-28.7 ms per axis, where the filter
+left to the delay term gave 19.3-27.7 ms; the same logs' ground-truth rate gives 28.1-28.5 ms
+and a delay of -1.9 ms. Notch filters (IMU_GYRO_NF*, IMU_GYRO_DNF_EN) are not modelled: the
+header says so when one is on.
+
 Window: the longest stretch in OFFBOARD (nav_state 14), else the longest airborne stretch
 (vehicle_land_detected), less `trim` s at each end; or the caller's (t0, t1) boot time s.
 
@@ -28,7 +38,7 @@ fitted against s, so the curvature found is the vehicle's, whatever k0 PX4 had.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -36,8 +46,11 @@ import numpy as np
 from offboard.identify.fit import (
     AXES,
     AxisFit,
+    Estimate,
     NotExcited,
     ThrustFit,
+    butterworth2,
+    butterworth2_delay,
     fit_axes,
     fit_thrust,
 )
@@ -53,6 +66,9 @@ QUAD_X_TORQUE = np.array([[-1.0, 1.0, 1.0, -1.0], [1.0, -1.0, 1.0, -1.0],
                           [1.0, 1.0, -1.0, -1.0]]) * np.array([[2 ** 0.5 / 4], [2 ** 0.5 / 4],
                                                                [0.25]])
 MAX_PERIOD = 0.006  # s: a topic logged slower than ~170 Hz cannot resolve the motor lag
+MIN_DELAY = -0.010  # s: SIH's commands act about 2 ms before their actuator_motors timestamp
+SMOOTH = 0.016  # s, Gaussian sigma: 8 ms left 19-24 ms of the light quad's roll lag (noise fed
+#                 back by PX4's rate loop biases the fit); 16 and 24 ms gave 27-29 ms
 
 
 @dataclass(frozen=True)
@@ -67,6 +83,7 @@ class Identification:
     refused: dict[str, str]
     px4_hover: float | None
     params: dict[str, float]
+    notes: tuple[str, ...] = ()
 
     @property
     def motor_tau(self) -> tuple[float, float]:
@@ -159,7 +176,7 @@ def identify_ulog(path: str | Path, window: tuple[float, float] | None = None,
     one-line reason in .refused; a log that supports none raises NotExcited."""
     ul = load(path, TOPICS)
     params = {k: float(v) for k, v in ul.initial_parameters.items()
-              if k.startswith(("SIH_", "THR_MDL_FAC", "MC_", "MPC_THR_HOVER", "SDLOG_"))}
+              if k.startswith(("SIH_", "THR_MDL_FAC", "MC_", "MPC_THR_HOVER", "SDLOG_", "IMU_"))}
     t0, t1 = window if window is not None else _window(ul, trim)
     tg = np.arange(t0, t1, H)
     refused: dict[str, str] = {}
@@ -180,8 +197,17 @@ def identify_ulog(path: str | Path, window: tuple[float, float] | None = None,
                                       for i in range(3)])
         w = np.column_stack([_grid(av["t_sample"], av[f"xyz[{i}]"].astype(float), tg, False)
                              for i in range(3)])
-        axes, refused = fit_axes(H, torque, w)
+        cutoff, notes = _gyro_filter(params)
+        if cutoff is None:
+            axes, refused = fit_axes(H, torque, w, smooth=SMOOTH, min_delay=MIN_DELAY)
+        else:
+            axes, refused = fit_axes(H, torque, w, smooth=SMOOTH, min_delay=MIN_DELAY,
+                                     measured=lambda m: butterworth2(m, cutoff, H))
+            lag = butterworth2_delay(cutoff)
+            axes = {k: replace(f, delay=Estimate(f.delay.value + lag, f.delay.sigma))
+                    for k, f in axes.items()}
     except NotExcited as e:
+        notes = ()
         for ax in AXES:
             refused[ax] = str(e)
     thrust = None
@@ -215,4 +241,19 @@ def identify_ulog(path: str | Path, window: tuple[float, float] | None = None,
             px4_hover = float(np.median(ht["hover_thrust"][ok]))
     except KeyError:
         pass
-    return Identification(str(path), (t0, t1), axes, thrust, refused, px4_hover, params)
+    return Identification(str(path), (t0, t1), axes, thrust, refused, px4_hover, params, notes)
+
+
+def _gyro_filter(params: dict[str, float]) -> tuple[float | None, tuple[str, ...]]:
+    """(the gyro low-pass cutoff Hz the fit models, or None; header notes)."""
+    fc = params.get("IMU_GYRO_CUTOFF", 0.0)
+    cutoff = fc if 0.0 < fc < 0.5 / H else None
+    notes = [f"gyro low-pass IMU_GYRO_CUTOFF {fc:g} Hz modelled in the rate fits; its "
+             f"{1e3 * butterworth2_delay(fc):.1f} ms is in each delay" if cutoff else
+             "no gyro low-pass in the log's parameters (IMU_GYRO_CUTOFF): none modelled"]
+    on = [k for k in ("IMU_GYRO_NF0_FRQ", "IMU_GYRO_NF1_FRQ", "IMU_GYRO_DNF_EN")
+          if params.get(k, 0.0) > 0]
+    if on:
+        notes.append(f"gyro notch filter(s) on ({', '.join(on)}): not modelled, their lag is "
+                     "read as motor lag and delay")
+    return cutoff, tuple(notes)

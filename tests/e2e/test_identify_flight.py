@@ -82,7 +82,10 @@ def px4_light_quad(tmp_path_factory):
                             "--no-fc-log", "--connect",
                             px4.offboard_url, "--mission", "identify", "--airframe", "px4_sih",
                             "--gains", "px4_sih", "--output", "rates", "--log",
-                            str(tmp_path / "run"), "--no-dashboard", "--no-tlog"],
+                            str(tmp_path / "run"), "--no-dashboard", "--no-tlog",
+                            # SCHED_FIFO as on a companion computer (README): a loop stall
+                            # holds a doublet's rate setpoint on PX4 (issue 17)
+                            "--rt-priority", "20"],
                            capture_output=True, text=True, timeout=300)
         assert r.returncode == 0, r.stderr[-1500:]
     assert px4.ulog_ok and px4.saved_ulogs
@@ -105,13 +108,11 @@ def _sih_motor_lag(ulog, t_tau: float) -> float:
     return -dt / math.log(1.0 - dt / t_tau)
 
 
-# Issue 17, open. The fit is no longer what moves (docs/identify.md, "Repeatability"): the one
-# complete flight of the chirp mission on 2026-12-21 gave the lag 26.4 +- 1.7 ms (-5.5 % of
-# SIH's 27.95) and every other quantity within 3 %. What fails under load is the flight: at load
-# average 7-11 the app's loop stalled up to 276 ms, PX4 held a doublet's rate setpoint for up to
-# 260 ms, and 5 of 6 flights ended in the follow-check failsafe (the fixture then errors).
-@pytest.mark.xfail(strict=False, reason="issue 17: the identification flight aborts when the "
-                   "app's loop stalls under host load (PX4 holds a doublet's rate setpoint)")
+# The flight flies with --rt-priority (above): without it, at load average 7-11 the app's loop
+# stalled up to 276 ms, PX4 held a doublet's rate setpoint and 5 of 6 flights ended in the
+# follow-check failsafe. The fit models PX4's gyro low-pass (offboard/identify/ulog.py): on three
+# flights on 2026-12-21 the lag came out 27.5, 27.4, 27.9 ms against SIH's 27.95, where the
+# filter lumped into the delay gave 22.8, 26.1, 26.3.
 @pytest.mark.timeout(420)
 def test_identify_px4_sitl_light_quad_motor_lag_and_delay(px4_light_quad):
     af, ulog = px4_light_quad
@@ -121,11 +122,8 @@ def test_identify_px4_sitl_light_quad_motor_lag_and_delay(px4_light_quad):
     assert not math.isnan(af.delay) and af.delay < 0.02
 
 
-# Issue 17, open: the same flight. One cause of the authority bias (roll +11 %, Ixx -11..-18 % on
-# loaded hosts) is fixed: the axes' common delay was taken from an axis on the search edge (the
-# chirp flight's Ixx -10.5 % -> +1.6 %); the older loaded logs were not re-fitted.
-@pytest.mark.xfail(strict=False, reason="issue 17: the identification flight aborts when the "
-                   "app's loop stalls under host load (PX4 holds a doublet's rate setpoint)")
+# The same flight. Every quantity within 5 % on those three flights (Ixx -4.6..-1.3 %,
+# F -2.9..+0.2 %, c +0.1..+3.2 %).
 @pytest.mark.timeout(420)
 def test_identify_px4_sitl_light_quad_within_10_percent(px4_light_quad):
     af, _ = px4_light_quad

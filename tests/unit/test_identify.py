@@ -8,7 +8,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from offboard.identify.fit import NotExcited, first_order_lag, fit_rate_axis, fit_thrust
+from offboard.identify.fit import (
+    NotExcited,
+    butterworth2,
+    first_order_lag,
+    fit_rate_axis,
+    fit_thrust,
+)
 
 H = 0.002  # s, the fit grid
 
@@ -18,23 +24,54 @@ def _doublets(t: np.ndarray, amp: float, width: float, period: float) -> np.ndar
     return np.where(ph < width, amp, np.where(ph < 2 * width, -amp, 0.0))
 
 
-def _rate_flight(a=85.0, b=0.3, tau=0.08, delay=0.010, noise=0.03, amp=1.5, seed=1, T=20.0):
-    """A rate axis in closed loop at 500 Hz: u = P (w_sp - w) - D w', w' = a m - b w."""
+class _Biquad:
+    """Second-order Butterworth low-pass, one sample at a time (bilinear, prewarped: the
+    textbook form, written apart from offboard.identify.fit.butterworth2 to check it)."""
+
+    def __init__(self, cutoff: float):
+        wc = np.tan(np.pi * cutoff * H)
+        q = 1 + np.sqrt(2) * wc + wc * wc
+        self.b = np.array([1.0, 2.0, 1.0]) * wc * wc / q
+        self.a = np.array([2 * (wc * wc - 1), 1 - np.sqrt(2) * wc + wc * wc]) / q
+        self.x = [0.0, 0.0]
+        self.y = [0.0, 0.0]
+
+    def __call__(self, v: float) -> float:
+        out = (self.b[0] * v + self.b[1] * self.x[0] + self.b[2] * self.x[1]
+               - self.a[0] * self.y[0] - self.a[1] * self.y[1])
+        self.x = [v, self.x[0]]
+        self.y = [out, self.y[0]]
+        return out
+
+
+def _rate_flight(a=85.0, b=0.3, tau=0.08, delay=0.010, noise=0.03, amp=1.5, seed=1, T=20.0,
+                 gyro_cutoff=None, gains=(0.15, 0.003)):
+    """A rate axis in closed loop at 500 Hz: u = P (w_sp - w) - D w', w' = a m - b w. With
+    gyro_cutoff (Hz) the rate the loop sees and the log records is the noisy gyro through
+    that second-order low-pass, as PX4's vehicle_angular_velocity."""
     rng = np.random.default_rng(seed)
     n = int(T / H)
     t = np.arange(n) * H
     wsp = _doublets(t, amp, 0.15, 1.3)
     u = np.zeros(n)
     w = np.zeros(n)
+    logged = np.zeros(n)
     m = 0.0
     nd = int(round(delay / H))
     wm = 0.0
+    lp = _Biquad(gyro_cutoff) if gyro_cutoff else None
     for k in range(1, n):
         ud = u[k - 1 - nd] if k - 1 - nd >= 0 else 0.0
         m += (1 - np.exp(-H / tau)) * (ud - m)
         w[k] = w[k - 1] + H * (a * m - b * w[k - 1])
-        wm_prev, wm = wm, w[k] + noise * rng.standard_normal()
-        u[k] = np.clip(0.15 * (wsp[k] - wm) - 0.003 * (wm - wm_prev) / H, -1, 1)
+        wm_prev = wm
+        wm = w[k] + noise * rng.standard_normal()
+        if lp is not None:
+            wm = lp(wm)
+        logged[k] = wm
+        u[k] = np.clip(gains[0] * (wsp[k] - wm) - gains[1] * (wm - wm_prev) / H, -1, 1)
+    if gyro_cutoff:
+        return u, logged
     return u, w + noise * rng.standard_normal(n)
 
 
@@ -45,6 +82,27 @@ def test_rate_axis_recovers_authority_motor_lag_and_delay():
     assert f.tau.value == pytest.approx(0.08, rel=0.10)
     assert f.delay.value == pytest.approx(0.010, abs=0.003)
     assert 0 < f.authority.rel() < 0.05 and f.r2 > 0.8
+
+
+@pytest.mark.slow  # three 10 s fits: 4.0 s here
+def test_a_gyro_low_pass_is_modelled_not_read_as_delay():
+    """The light SIH quad's numbers (authority 170, lag 28 ms, 4 ms delay) with the rate seen
+    through PX4's 40 Hz gyro low-pass: with the filter modelled the delay is the actuation's;
+    left out, the filter's ~5.6 ms is read as delay. A command logged 4 ms late (so acting
+    "before" its timestamp) is found at -4 ms, not on the search's old edge at 0."""
+    kw = dict(a=170.0, tau=0.028, noise=0.0, gyro_cutoff=40.0, gains=(0.08, 0.0015), T=10.0)
+    u, w = _rate_flight(delay=0.004, **kw)
+    lp = lambda x: butterworth2(x, 40.0, H)  # noqa: E731
+    f = fit_rate_axis("roll", H, u, w, smooth=0.016, min_delay=-0.01, measured=lp)
+    assert f.delay.value == pytest.approx(0.004, abs=0.001)
+    assert f.tau.value == pytest.approx(0.028, rel=0.10)
+    assert f.authority.value == pytest.approx(170.0, rel=0.05)
+    lumped = fit_rate_axis("roll", H, u, w, smooth=0.016, min_delay=-0.01)
+    assert lumped.delay.value > 0.004 + 0.004
+    u0, w0 = _rate_flight(delay=0.0, **kw)
+    late = np.concatenate([np.full(2, u0[0]), u0[:-2]])
+    f = fit_rate_axis("roll", H, late, w0, smooth=0.016, min_delay=-0.01, measured=lp)
+    assert f.delay.value == pytest.approx(-0.004, abs=0.001)
 
 
 def test_rate_axis_refuses_without_excitation():
