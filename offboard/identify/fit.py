@@ -12,7 +12,11 @@ dead time from command to rotor, s. When the measured rate went through a known 
 linear, so F w' = a F m - b F w + c, and the filter's lag is not read as motor lag (on the light
 SIH quad, fitted as a dead time it took 2-5 ms out of the 28 ms lag). d may be slightly negative:
 a command that acts before its log timestamp (SIH steps its motors before it integrates).
-For given (tau, d) the model is linear in (a, b, c): ordinary least squares.
+For given (tau, d) the model is linear in (a, b, c): ordinary least squares, or, with an
+instrument (the rate setpoint), two-stage least squares: in closed loop the torque depends on
+the measured rate's noise, which biases ordinary least squares; the setpoint's lags (0-0.6 s)
+span what the torque does because of the command and not of the noise, and (a, b, c) are fitted
+in that span. The grid search then minimises the residual projected onto the instruments.
 (tau, d) are found on a grid (2 ms in d, 2.5 ms in tau) by the smallest residual, then refined by
 a parabola through the neighbours. w' is the central difference of w; both sides are smoothed
 by the same zero-phase Gaussian (sigma `smooth`), which a linear model commutes with, so the
@@ -187,17 +191,28 @@ def _jackknife(full: float, loo: np.ndarray) -> Estimate:
     return Estimate(float(full), float(math.sqrt((k - 1) / k * np.sum((loo - loo.mean()) ** 2))))
 
 
+def _solve_iv(W: np.ndarray, ZX: np.ndarray, Zy: np.ndarray) -> tuple[np.ndarray, float]:
+    """Two-stage least squares from W = (Z'Z)^-1 and the instrument sums Z'X, Z'y: beta and
+    the residual projected on the instruments (the criterion the grid search minimises)."""
+    WX, Wy = W @ ZX, W @ Zy
+    beta = np.linalg.solve(ZX.T @ WX, ZX.T @ Wy)
+    return beta, float(Zy @ Wy - (ZX.T @ Wy) @ beta)
+
+
 def fit_rate_axis(axis: str, h: float, u: np.ndarray, w: np.ndarray, *,
                   min_rate: float = 0.5, smooth: float = 0.008, blocks: int = 8,
                   taus: np.ndarray | None = None, max_delay: float = 0.04,
                   min_delay: float = 0.0, delay: float | None = None,
-                  measured: Callable[[np.ndarray], np.ndarray] | None = None) -> AxisFit:
+                  measured: Callable[[np.ndarray], np.ndarray] | None = None,
+                  instrument: np.ndarray | None = None, instrument_span: float = 0.6
+                  ) -> AxisFit:
     """Fit the rate-axis model (module docstring) to u (normalised torque setpoint) and w (body
     rate rad/s), both on one uniform grid of step h s. Delays from min_delay to max_delay s are
     searched; delay: s, fixed (to the nearest grid step) instead, e.g. the axes' common delay.
     measured: the filter w went through (grid in, grid out), applied to the model's torque.
-    Raises NotExcited when the rate never leaves min_rate rad/s of its median or the torque
-    setpoint does not move."""
+    instrument: the rate setpoint on the same grid; then (a, b, c) are two-stage least squares
+    on its lags over instrument_span s (module docstring). Raises NotExcited when the rate never
+    leaves min_rate rad/s of its median or the torque setpoint does not move."""
     w = np.asarray(w, float)
     u = np.asarray(u, float)
     peak = float(np.percentile(np.abs(w - np.median(w)), 99.5))
@@ -215,42 +230,70 @@ def fit_rate_axis(axis: str, h: float, u: np.ndarray, w: np.ndarray, *,
     trim = int(np.max(np.abs(delays))) + 5
     if delay is not None:
         delays = np.array([int(round(delay / h))])  # the first samples have no delayed input
-    sl = slice(trim, len(y) - trim)
+    if instrument is None:
+        sl = slice(trim, len(y) - trim)
+        Z = None
+    else:
+        # the setpoint's lags every 4 grid steps, and a constant: what the closed loop's
+        # noise cannot reach
+        rs = gaussian_smooth(np.asarray(instrument, float), smooth, h)
+        lags = range(0, int(round(instrument_span / h)) + 1, 4)
+        sl = slice(max(trim, lags[-1] + 5), len(y) - trim)
+        Z = np.column_stack([_shift(rs, n) for n in lags] + [one])[sl]
+    nb = (len(y[sl]) // blocks) * blocks
+    yy = y[sl]
+    fixed = np.column_stack([-ws, one])[sl]
+    if Z is not None:
+        Zb = Z[:nb].reshape(blocks, -1, Z.shape[1])
+        ZZ = np.einsum("bni,bnj->bij", Zb, Zb)
+        Winv = {k: np.linalg.inv(ZZ.sum(0) - (0 if k is None else ZZ[k]))
+                for k in [None, *range(blocks)]}
+        Zf = np.einsum("bni,bnj->bij", Zb, fixed[:nb].reshape(blocks, -1, 2))
+        Zy = np.einsum("bni,bn->bi", Zb, yy[:nb].reshape(blocks, -1))
+    sums: dict[tuple[int, int], tuple[np.ndarray, ...]] = {}
+
+    def solve(i: int, j: int, k: int | None = None) -> tuple[np.ndarray, float]:
+        """(a, b, c) and the criterion at grid point (i, j), block k left out (None: none)."""
+        parts = [x.sum(0) - (0 if k is None else x[k]) for x in sums[i, j]]
+        return _solve(*parts) if Z is None else _solve_iv(Winv[k], *parts)
+
     sse = np.full((len(taus), len(delays)), np.inf)
     sse_b = np.full((blocks, len(taus), len(delays)), np.inf)
-    sums = {}
     for i, tau in enumerate(taus):
         m = first_order_lag(u, float(tau), h)
         m = gaussian_smooth(m if measured is None else measured(m), smooth, h)
+        if Z is not None:
+            M = np.column_stack([_shift(m, int(n))[sl][:nb] for n in delays])
+            Zm = np.einsum("bni,bnj->bij", Zb, M.reshape(blocks, -1, len(delays)))
         for j, n in enumerate(delays):
-            X = np.column_stack([_shift(m, int(n)), -ws, one])[sl]
-            A, b, c = _block_sums(X, y[sl], blocks)
-            At, bt, ct = A.sum(0), b.sum(0), c.sum()
-            _, sse[i, j] = _solve(At, bt, ct)
+            if Z is None:
+                X = np.column_stack([_shift(m, int(n))[sl], fixed])
+                sums[i, j] = _block_sums(X, yy, blocks)
+            else:
+                sums[i, j] = (np.concatenate([Zm[:, :, j:j + 1], Zf], axis=2), Zy)
+            _, sse[i, j] = solve(i, j)
             for k in range(blocks):
-                _, sse_b[k, i, j] = _solve(At - A[k], bt - b[k], ct - c[k])
-            sums[i, j] = (A, b, c)
+                _, sse_b[k, i, j] = solve(i, j, k)
 
-    def best(s: np.ndarray, A, b, c) -> tuple[float, float, np.ndarray]:
+    def best(s: np.ndarray, k: int | None = None) -> tuple[float, float, np.ndarray]:
         i, j = np.unravel_index(int(np.argmin(s)), s.shape)
         tau = _parabola_min(taus, s[:, j], i)
         d = _parabola_min(delays * h, s[i, :], j)
-        beta, _ = _solve(A, b, c)
+        beta, _ = solve(int(i), int(j), k)
         return tau, d, beta
 
     i, j = np.unravel_index(int(np.argmin(sse)), sse.shape)
-    A, b, c = sums[i, j]
-    tau, d, beta = best(sse, A.sum(0), b.sum(0), c.sum())
-    loo = []
-    for k in range(blocks):
-        ik, jk = np.unravel_index(int(np.argmin(sse_b[k])), sse_b[k].shape)
-        Ak, bk, ck = sums[ik, jk]
-        loo.append(best(sse_b[k], Ak.sum(0) - Ak[k], bk.sum(0) - bk[k], ck.sum() - ck[k]))
+    tau, d, beta = best(sse)
+    loo = [best(sse_b[k], k) for k in range(blocks)]
     loo_tau = np.array([v[0] for v in loo])
     loo_d = np.array([v[1] for v in loo])
     loo_beta = np.array([v[2] for v in loo])
-    yy = y[sl]
-    r2 = 1.0 - float(sse[i, j]) / float(np.sum((yy - yy.mean()) ** 2))
+    # r2 of the plain residual at the estimate (for 2SLS too: how much of w' the model explains)
+    m = first_order_lag(u, float(taus[i]), h)
+    m = gaussian_smooth(m if measured is None else measured(m), smooth, h)
+    X = np.column_stack([_shift(m, int(delays[j]))[sl], fixed])
+    b_ij, _ = solve(int(i), int(j))
+    r2 = 1.0 - float(np.sum((yy - X @ b_ij) ** 2)) / float(np.sum((yy - yy.mean()) ** 2))
     d_est = _jackknife(d, loo_d)
     if len(delays) > 1:
         # the delay is resolved to about half a grid step, whatever the jackknife says; and
@@ -266,20 +309,24 @@ def fit_rate_axis(axis: str, h: float, u: np.ndarray, w: np.ndarray, *,
 
 
 def fit_axes(h: float, torque: np.ndarray, rates: np.ndarray, smooth: float = 0.008,
-             min_delay: float = 0.0, measured: Callable[[np.ndarray], np.ndarray] | None = None
+             min_delay: float = 0.0, measured: Callable[[np.ndarray], np.ndarray] | None = None,
+             setpoints: np.ndarray | None = None
              ) -> tuple[dict[str, AxisFit], dict[str, str]]:
     """Fit roll, pitch, yaw (torque (N, 3) normalised, rates (N, 3) rad/s on one grid of step h
-    s; min_delay and measured as fit_rate_axis) in two passes: each axis alone, then each again
+    s; min_delay and measured as fit_rate_axis; setpoints (N, 3) rad/s, the rate setpoints, as
+    each axis's instrument) in two passes: each axis alone, then each again
     with the axes' common delay (1/sigma^2 weighted) held fixed. The rotors and the gyro are one
     chain, so the delay is one number; alone, a noisy axis trades delay for motor lag (default
     SIH: roll 40 ms + 4.5 ms, yaw 48 ms + 2.9 ms, true 50 ms), and the common delay pins the
     split. Returns (fits, refusals)."""
     fits: dict[str, AxisFit] = {}
     refused: dict[str, str] = {}
+    iv = [None] * 3 if setpoints is None else [setpoints[:, i] for i in range(3)]
     for i, ax in enumerate(AXES):
         try:
             fits[ax] = fit_rate_axis(ax, h, torque[:, i], rates[:, i], smooth=smooth,
-                                     min_delay=min_delay, measured=measured)
+                                     min_delay=min_delay, measured=measured,
+                                     instrument=iv[i])
         except NotExcited as e:
             refused[ax] = str(e)
     if len(fits) < 2:
@@ -289,7 +336,7 @@ def fit_axes(h: float, torque: np.ndarray, rates: np.ndarray, smooth: float = 0.
     for i, ax in enumerate(AXES):
         if ax in fits:
             f = fit_rate_axis(ax, h, torque[:, i], rates[:, i], smooth=smooth, delay=d,
-                              measured=measured)
+                              measured=measured, instrument=iv[i])
             fits[ax] = AxisFit(ax, f.authority, f.damping, f.tau, fits[ax].delay, f.r2,
                                f.peak_rate, f.samples)
     return fits, refused

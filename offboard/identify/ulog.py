@@ -21,11 +21,16 @@ Gyro filter: vehicle_angular_velocity is the gyro through PX4's second-order low
 (IMU_GYRO_CUTOFF, 40 Hz by default: 5.6 ms of lag at low frequency). The rate fit applies the
 same filter to its model (fit.butterworth2, designed on the fit's 2 ms grid), searches delays
 down to MIN_DELAY, and smooths with SMOOTH; each axis's delay is then reported with the
-filter's group delay added back, as the delay a controller on that rate sees. On three flights
-of the light SIH quad (SIH's lag 27.95 ms) this gave 27.0-28.7 ms per axis, where the filter
-left to the delay term gave 19.3-27.7 ms; the same logs' ground-truth rate gives 28.1-28.5 ms
-and a delay of -1.9 ms. Notch filters (IMU_GYRO_NF*, IMU_GYRO_DNF_EN) are not modelled: the
-header says so when one is on.
+filter's group delay added back, as the delay a controller on that rate sees. Notch filters
+(IMU_GYRO_NF*, IMU_GYRO_DNF_EN) are not modelled: the header says so when one is on.
+
+Closed loop: PX4's rate loop turns gyro noise into torque, so the logged torque is correlated
+with the rate's noise and ordinary least squares reads the motor lag low (light SIH quad,
+doublet flight: 25.0 ms for SIH's 27.95). The fit uses vehicle_rates_setpoint (the app's
+command, which that noise does not reach) as its instrument: two-stage least squares
+(fit.fit_rate_axis). On seven PX4 SITL logs of three SIH quads this gave 26.3-28.3 ms (light),
+46.5-46.9 (default, 47.97) and 75.6-81.2 (heavy, 77.98) per axis, and a delay of -1.3 to -4.7 ms
+before the filter's, where SIH's ground-truth rate gives -1.9 ms (docs/identify.md).
 
 Window: the longest stretch in OFFBOARD (nav_state 14), else the longest airborne stretch
 (vehicle_land_detected), less `trim` s at each end; or the caller's (t0, t1) boot time s.
@@ -60,12 +65,13 @@ H = 0.002  # s, the uniform grid the fits run on
 OFFBOARD = 14  # vehicle_status.nav_state NAVIGATION_STATE_OFFBOARD
 TOPICS = ("vehicle_torque_setpoint", "vehicle_angular_velocity", "actuator_motors",
           "vehicle_acceleration", "vehicle_attitude", "vehicle_local_position", "vehicle_status",
-          "vehicle_land_detected", "hover_thrust_estimate")
+          "vehicle_land_detected", "hover_thrust_estimate", "vehicle_rates_setpoint")
 #: normalised (roll, pitch, yaw) torque from the four rotor commands of a PX4 quad X (rows)
 QUAD_X_TORQUE = np.array([[-1.0, 1.0, 1.0, -1.0], [1.0, -1.0, 1.0, -1.0],
                           [1.0, 1.0, -1.0, -1.0]]) * np.array([[2 ** 0.5 / 4], [2 ** 0.5 / 4],
                                                                [0.25]])
 MAX_PERIOD = 0.006  # s: a topic logged slower than ~170 Hz cannot resolve the motor lag
+MAX_SETPOINT_PERIOD = 0.05  # s: the rate setpoint is an instrument, not a regressor: 50 Hz do
 MIN_DELAY = -0.010  # s: SIH's commands act about 2 ms before their actuator_motors timestamp
 SMOOTH = 0.016  # s, Gaussian sigma: 8 ms left 19-24 ms of the light quad's roll lag (noise fed
 #                 back by PX4's rate loop biases the fit); 16 and 24 ms gave 27-29 ms
@@ -142,14 +148,15 @@ def _need(ul, name: str) -> dict[str, np.ndarray]:
     return d
 
 
-def _rate_check(name: str, t: np.ndarray, t0: float, t1: float) -> None:
+def _rate_check(name: str, t: np.ndarray, t0: float, t1: float,
+                max_period: float = MAX_PERIOD) -> None:
     sel = (t >= t0) & (t <= t1)
     if np.count_nonzero(sel) < 10:
         raise NotExcited(f"{name}: fewer than 10 samples in the window {t0:.1f}-{t1:.1f} s")
     period = float(np.median(np.diff(t[sel])))
-    if period > MAX_PERIOD:
+    if period > max_period:
         raise NotExcited(f"{name} is logged at {1 / period:.0f} Hz: need >= "
-                         f"{1 / MAX_PERIOD:.0f} Hz (set SDLOG_PROFILE bit 3, system "
+                         f"{1 / max_period:.0f} Hz (set SDLOG_PROFILE bit 3, system "
                          f"identification, e.g. 9, before the flight)")
 
 
@@ -198,11 +205,12 @@ def identify_ulog(path: str | Path, window: tuple[float, float] | None = None,
         w = np.column_stack([_grid(av["t_sample"], av[f"xyz[{i}]"].astype(float), tg, False)
                              for i in range(3)])
         cutoff, notes = _gyro_filter(params)
-        if cutoff is None:
-            axes, refused = fit_axes(H, torque, w, smooth=SMOOTH, min_delay=MIN_DELAY)
-        else:
-            axes, refused = fit_axes(H, torque, w, smooth=SMOOTH, min_delay=MIN_DELAY,
-                                     measured=lambda m: butterworth2(m, cutoff, H))
+        setpoints, note = _rate_setpoints(ul, tg)
+        notes += (note,)
+        lp = None if cutoff is None else (lambda m: butterworth2(m, cutoff, H))
+        axes, refused = fit_axes(H, torque, w, smooth=SMOOTH, min_delay=MIN_DELAY, measured=lp,
+                                 setpoints=setpoints)
+        if cutoff is not None:
             lag = butterworth2_delay(cutoff)
             axes = {k: replace(f, delay=Estimate(f.delay.value + lag, f.delay.sigma))
                     for k, f in axes.items()}
@@ -242,6 +250,20 @@ def identify_ulog(path: str | Path, window: tuple[float, float] | None = None,
     except KeyError:
         pass
     return Identification(str(path), (t0, t1), axes, thrust, refused, px4_hover, params, notes)
+
+
+def _rate_setpoints(ul, tg: np.ndarray) -> tuple[np.ndarray | None, str]:
+    """(the rate setpoints (N, 3) rad/s on the grid, or None; a header note)."""
+    try:
+        rs = topic(ul, "vehicle_rates_setpoint")
+        _rate_check("vehicle_rates_setpoint", rs["t"], float(tg[0]), float(tg[-1]),
+                    max_period=MAX_SETPOINT_PERIOD)
+    except (KeyError, NotExcited):
+        return None, ("no vehicle_rates_setpoint at 20 Hz or more: ordinary least squares, "
+                      "which PX4's rate loop biases (motor lag reads low)")
+    r = np.column_stack([_grid(rs["t"], rs[k].astype(float), tg, False)
+                         for k in ("roll", "pitch", "yaw")])
+    return r, "rate fits: two-stage least squares on the rate setpoints' lags (0-0.6 s)"
 
 
 def _gyro_filter(params: dict[str, float]) -> tuple[float | None, tuple[str, ...]]:

@@ -105,6 +105,24 @@ def test_a_gyro_low_pass_is_modelled_not_read_as_delay():
     assert f.delay.value == pytest.approx(-0.004, abs=0.001)
 
 
+@pytest.mark.slow  # two 20 s fits: about 5 s here
+def test_the_rate_setpoint_as_instrument_removes_the_closed_loop_noise_bias():
+    """Gyro noise 0.2 rad/s through the 40 Hz filter and the rate loop: ordinary least squares
+    reads the 28 ms lag about a fifth low (the loop's torque follows the noise); two-stage least
+    squares on the doublet setpoint recovers it."""
+    kw = dict(a=170.0, tau=0.028, noise=0.2, gyro_cutoff=40.0, gains=(0.08, 0.0015), seed=1,
+              delay=0.004)
+    u, w = _rate_flight(**kw)
+    wsp = _doublets(np.arange(len(u)) * H, 1.5, 0.15, 1.3)
+    lp = lambda x: butterworth2(x, 40.0, H)  # noqa: E731
+    ols = fit_rate_axis("roll", H, u, w, smooth=0.016, min_delay=-0.01, measured=lp)
+    assert ols.tau.value < 0.9 * 0.028  # the bias this is about
+    iv = fit_rate_axis("roll", H, u, w, smooth=0.016, min_delay=-0.01, measured=lp,
+                       instrument=wsp)
+    assert iv.tau.value == pytest.approx(0.028, rel=0.10)
+    assert iv.authority.value == pytest.approx(170.0, rel=0.05)
+
+
 def test_rate_axis_refuses_without_excitation():
     u, w = _rate_flight(amp=0.05)
     with pytest.raises(NotExcited, match=r"^pitch: no rate excitation above 0.5 rad/s"):
