@@ -1,11 +1,11 @@
 # Designed by `offboard gains design --airframe sih_default_id` (rule: offboard/gains_design.py, the derivation of config/gains/px4_sih.yaml as code).
-# Airframe: m 1 kg, 4 F = 19.94 N: T/W 2.033; motor lag 0.04597 s; measured delay 0.004 s, 0.0 ms beyond SIH's 4 ms; yaw torque filter 0.0796 s (2 Hz).
+# Airframe: m 1 kg, 4 F = 19.94 N: T/W 2.033; motor lag 0.04683 s; measured delay 0.0031 s, 0.0 ms beyond SIH's 4 ms; yaw torque filter 0.0796 s (2 Hz).
 # 1. max_tilt = min(45 deg, acos(1 / (0.8 T/W)) = 52.1 deg) = 45.0 deg
-# 2. roll/pitch: paper's (10) x lam = 1: gain margin 6.2 dB (>= 6) through 0.04597 s at 20.0 ms
-# 3. yaw: (s + 2.5)^2: gain margin 12.8 dB (>= 12) through (0.04597, 0.0796) s at 10.0 ms
+# 2. roll/pitch: paper's (10) x lam = 1: gain margin 6.2 dB (>= 6) through 0.04683 s at 20.0 ms
+# 3. yaw: (s + 2.5)^2: gain margin 12.7 dB (>= 12) through (0.04683, 0.0796) s at 10.0 ms
 # 4. x, y: a = g tan(tilt) = 9.802 m/s^2 (PX4 SIH quad 9.802), s = min(lam, sqrt(a / a0)) = 1: (s + 2)(s + 4); z: a = g (0.8 T/W - 1) = 6.142 (6.190), s = 0.99: (s + 1.98)(s + 3.96)
 # 5. observers: (s + 8)^3 translational; (s + 50)(s + 5) rotational (q = min(5, 0.25 / tau))
-# 6. rate_lookahead from PX4's default rate gains: (0.0807, 0.0797, 0.378) s from MC_*RATE_P/D/K; gain margin (6.23, 6.23, 11) dB through lags roll/pitch (0.046) s, yaw (0.046, 0.0796) s and 0.02 s latency; all >= 6 dB, kept: t_r (0.0807, 0.0797, 0.378) s
+# 6. rate_lookahead from PX4's default rate gains: (0.0789, 0.079, 0.374) s from MC_*RATE_P/D/K; gain margin (6.2, 6.2, 10.9) dB through lags roll/pitch (0.0468) s, yaw (0.0468, 0.0796) s and 0.02 s latency; all >= 6 dB, kept: t_r (0.0789, 0.079, 0.374) s
 extends: paper_hw
 name: sih_default_id
 source: "offboard gains design --airframe sih_default_id (rule and numbers above)"
@@ -22,6 +22,6 @@ rotational:
   k1: 2                 # paper's (10) time-scaled by 1
   k2: 4
   yaw: {k1: 0.2025, k2: 0.9}   # (s + 2.5)^2
-rate_lookahead: [0.081, 0.08, 0.378]
+rate_lookahead: [0.079, 0.079, 0.374]
 saturation:
   torque: airframe
