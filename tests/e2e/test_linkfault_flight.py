@@ -118,10 +118,15 @@ def test_ten_percent_loss_and_delay_completes_within_20_percent_of_clean(tmp_pat
     # 1.7 + 40.0, app compute p99 11 ms). The proxy now runs in its own process (open_vehicle's
     # faults= path): 10.6 ms above (69.97 against 19.35 + 39.98) at load average 8-10, app
     # compute p99 29 ms, 2026-12-21; not measured on a quiet host, so the bound stays 20 ms.
-    # The check is that the probes see the applied delay: not missing (below), not doubled
+    # The check is that the probes see the applied delay: not missing (below), not doubled.
+    # The clean round trip is bounded by 10 ms or two of the app's own loop periods in that
+    # flight, whichever is longer: a starved host (fresh-clone run 2026-12-21 10:00, loop at
+    # 118 Hz for 250) gave 11.25 ms with nothing wrong on the link
     rt_clean, rt = clean.timing["link_rtt_p50_ms"], res.timing["link_rtt_p50_ms"]
     applied = stats["up"]["delay_mean_ms"] + stats["down"]["delay_mean_ms"]
-    assert rt_clean < 10.0 and -5.0 < rt - rt_clean - applied < 20.0, (rt_clean, rt, applied)
+    clean_bound = max(10.0, 2 * 1000.0 / clean.timing["rate_hz"])
+    assert rt_clean < clean_bound and -5.0 < rt - rt_clean - applied < 20.0, \
+        (rt_clean, clean_bound, rt, applied)
     timed = res.timing["link_probes_timed"] / res.timing["link_probes_sent"]
     assert 0.65 < timed < 0.95, res.timing
 
