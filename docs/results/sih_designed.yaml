@@ -1,7 +1,9 @@
 # Gains designed from each identified SIH airframe, flown on that airframe (issue 17): PX4 SITL
-# (PX4 main 2026-03, SIH quad, calm air, SIH's sensor noise told to EKF2, rates output), flown
-# 2026-12-21 (2 cores shared with another helper's PX4 runs; 1-min load average at each
-# command's start 1.2-3.9), one command per vehicle and mission M (hold_circle_hold_smooth,
+# (PX4 main 2026-03, SIH quad, calm air, SIH's sensor noise told to EKF2, rates output). heavy_*
+# and default_* flown 2026-12-21 10:13-10:42 with the files re-identified by the 2SLS fit
+# (quiet host, 1-min load 0.9-2.8); light_* flown earlier that day with the previous files (2
+# cores shared with another helper's PX4 runs; load 1.2-3.9), whose gains differ from the
+# current ones only in rate_lookahead (0.001-0.002 s). One command per vehicle and mission M (hold_circle_hold_smooth,
 # hold_circle_hold, figure_eight, square: run ids *_smooth, *_literal, *_figure_eight, *_square):
 #   heavy:   offboard compare --vehicle px4 --px4-param SIH_MASS=2.4 --px4-param SIH_IXX=0.09
 #            --px4-param SIH_IYY=0.09 --px4-param SIH_IZZ=0.15 --px4-param SIH_T_MAX=9
@@ -29,26 +31,26 @@ runs:
     label: "heavy SIH, hold_circle_hold_smooth"
     against: estimate
     rmse:
-      ehgo-rls-di: {total: 0.1515, x: 0.0485, y: 0.0567, z: 0.0380, psi: 0.0083}
-      px4-native: {total: 0.4330, x: 0.1292, y: 0.1976, z: 0.0944, psi: 0.0118}
+      ehgo-rls-di: {total: 0.1433, x: 0.0442, y: 0.0543, z: 0.0373, psi: 0.0075}
+      px4-native: {total: 0.3782, x: 0.0949, y: 0.1642, z: 0.1083, psi: 0.0108}
   - id: heavy_literal
     label: "heavy SIH, hold_circle_hold"
     against: estimate
     rmse:
-      ehgo-rls-di: {total: 0.5315, x: 0.0617, y: 0.3817, z: 0.0736, psi: 0.0145}
-      px4-native: {total: 0.6699, x: 0.1319, y: 0.4420, z: 0.0883, psi: 0.0076}
+      ehgo-rls-di: {total: 0.5288, x: 0.0571, y: 0.3856, z: 0.0748, psi: 0.0113}
+      px4-native: {total: 0.7141, x: 0.1562, y: 0.4498, z: 0.0857, psi: 0.0224}
   - id: heavy_figure_eight
     label: "heavy SIH, figure_eight"
     against: estimate
     rmse:
-      ehgo-rls-di: {total: 0.1671, x: 0.0514, y: 0.0645, z: 0.0413, psi: 0.0099}
-      px4-native: {total: 0.4559, x: 0.1722, y: 0.1720, z: 0.0979, psi: 0.0138}
+      ehgo-rls-di: {total: 0.1610, x: 0.0486, y: 0.0647, z: 0.0394, psi: 0.0083}
+      px4-native: {total: 0.4990, x: 0.1513, y: 0.2404, z: 0.0976, psi: 0.0097}
   - id: heavy_square
     label: "heavy SIH, square"
     against: estimate
     rmse:
-      ehgo-rls-di: {total: 0.1586, x: 0.0402, y: 0.0711, z: 0.0382, psi: 0.0091}
-      px4-native: {total: 0.3714, x: 0.1005, y: 0.1977, z: 0.0606, psi: 0.0126}
+      ehgo-rls-di: {total: 0.1578, x: 0.0376, y: 0.0687, z: 0.0426, psi: 0.0088}
+      px4-native: {total: 0.3579, x: 0.0768, y: 0.1798, z: 0.0887, psi: 0.0125}
   - id: light_smooth
     label: "light SIH, hold_circle_hold_smooth"
     against: estimate
@@ -77,26 +79,26 @@ runs:
     label: "default SIH, hold_circle_hold_smooth"
     against: estimate
     rmse:
-      ehgo-rls-di: {total: 0.1065, x: 0.0367, y: 0.0404, z: 0.0232, psi: 0.0061}
-      px4-native: {total: 0.5081, x: 0.1750, y: 0.2198, z: 0.1085, psi: 0.0049}
+      ehgo-rls-di: {total: 0.1067, x: 0.0365, y: 0.0418, z: 0.0224, psi: 0.0061}
+      px4-native: {total: 0.5973, x: 0.2473, y: 0.2313, z: 0.1151, psi: 0.0035}
   - id: default_literal
     label: "default SIH, hold_circle_hold"
     against: estimate
     rmse:
-      ehgo-rls-di: {total: 0.4409, x: 0.0426, y: 0.3515, z: 0.0347, psi: 0.0121}
-      px4-native: {total: 0.8043, x: 0.1868, y: 0.5121, z: 0.1004, psi: 0.0050}
+      ehgo-rls-di: {total: 0.4401, x: 0.0437, y: 0.3481, z: 0.0365, psi: 0.0118}
+      px4-native: {total: 0.8368, x: 0.1860, y: 0.5328, z: 0.1117, psi: 0.0063}
   - id: default_figure_eight
     label: "default SIH, figure_eight"
     against: estimate
     rmse:
-      ehgo-rls-di: {total: 0.1372, x: 0.0435, y: 0.0616, z: 0.0225, psi: 0.0096}
-      px4-native: {total: 0.7307, x: 0.3311, y: 0.3210, z: 0.0741, psi: 0.0045}
+      ehgo-rls-di: {total: 0.1391, x: 0.0437, y: 0.0653, z: 0.0209, psi: 0.0091}
+      px4-native: {total: 0.7539, x: 0.3254, y: 0.3408, z: 0.0824, psi: 0.0053}
   - id: default_square
     label: "default SIH, square"
     against: estimate
     rmse:
-      ehgo-rls-di: {total: 0.1159, x: 0.0424, y: 0.0431, z: 0.0221, psi: 0.0083}
-      px4-native: {total: 0.5470, x: 0.2233, y: 0.2102, z: 0.1066, psi: 0.0068}
+      ehgo-rls-di: {total: 0.1197, x: 0.0431, y: 0.0449, z: 0.0227, psi: 0.0090}
+      px4-native: {total: 0.5182, x: 0.2049, y: 0.2047, z: 0.1030, psi: 0.0057}
   - id: px4_sih_smooth
     label: "default SIH, hold_circle_hold_smooth, px4_sih's hand-made gains (px4_compare.yaml smooth, 2026-12-17)"
     against: estimate
@@ -131,26 +133,26 @@ runs:
     label: "heavy SIH, hold_circle_hold_smooth"
     against: ground truth
     rmse:
-      ehgo-rls-di: {total: 0.3975, x: 0.0808, y: 0.1290, z: 0.1705, psi: 0.0173}
-      px4-native: {total: 0.6423, x: 0.1596, y: 0.2292, z: 0.2191, psi: 0.0344}
+      ehgo-rls-di: {total: 0.4555, x: 0.1406, y: 0.1359, z: 0.1502, psi: 0.0288}
+      px4-native: {total: 0.5971, x: 0.0986, y: 0.2315, z: 0.2481, psi: 0.0189}
   - id: heavy_literal_gt
     label: "heavy SIH, hold_circle_hold"
     against: ground truth
     rmse:
-      ehgo-rls-di: {total: 0.7063, x: 0.0934, y: 0.3964, z: 0.1852, psi: 0.0313}
-      px4-native: {total: 0.8204, x: 0.1419, y: 0.4722, z: 0.1725, psi: 0.0338}
+      ehgo-rls-di: {total: 0.7667, x: 0.1113, y: 0.4103, z: 0.2288, psi: 0.0163}
+      px4-native: {total: 0.8488, x: 0.1703, y: 0.4772, z: 0.1718, psi: 0.0295}
   - id: heavy_figure_eight_gt
     label: "heavy SIH, figure_eight"
     against: ground truth
     rmse:
-      ehgo-rls-di: {total: 0.6713, x: 0.0891, y: 0.1720, z: 0.3832, psi: 0.0269}
-      px4-native: {total: 0.6919, x: 0.2065, y: 0.2062, z: 0.2481, psi: 0.0312}
+      ehgo-rls-di: {total: 0.3461, x: 0.1087, y: 0.0937, z: 0.1159, psi: 0.0278}
+      px4-native: {total: 0.7346, x: 0.1664, y: 0.3011, z: 0.2449, psi: 0.0221}
   - id: heavy_square_gt
     label: "heavy SIH, square"
     against: ground truth
     rmse:
-      ehgo-rls-di: {total: 0.3664, x: 0.0735, y: 0.1385, z: 0.1207, psi: 0.0337}
-      px4-native: {total: 0.5179, x: 0.1152, y: 0.2265, z: 0.1519, psi: 0.0243}
+      ehgo-rls-di: {total: 0.3112, x: 0.0695, y: 0.0993, z: 0.1216, psi: 0.0208}
+      px4-native: {total: 0.5569, x: 0.0819, y: 0.2502, z: 0.1975, psi: 0.0274}
   - id: light_smooth_gt
     label: "light SIH, hold_circle_hold_smooth"
     against: ground truth
@@ -179,26 +181,26 @@ runs:
     label: "default SIH, hold_circle_hold_smooth"
     against: ground truth
     rmse:
-      ehgo-rls-di: {total: 0.3831, x: 0.0749, y: 0.0904, z: 0.1866, psi: 0.0311}
-      px4-native: {total: 0.6945, x: 0.1744, y: 0.2355, z: 0.2531, psi: 0.0316}
+      ehgo-rls-di: {total: 0.3334, x: 0.0683, y: 0.0895, z: 0.1466, psi: 0.0291}
+      px4-native: {total: 0.8766, x: 0.2667, y: 0.2711, z: 0.2678, psi: 0.0711}
   - id: default_literal_gt
     label: "default SIH, hold_circle_hold"
     against: ground truth
     rmse:
-      ehgo-rls-di: {total: 0.6654, x: 0.0653, y: 0.3939, z: 0.1726, psi: 0.0337}
-      px4-native: {total: 0.9038, x: 0.1818, y: 0.5040, z: 0.1901, psi: 0.0278}
+      ehgo-rls-di: {total: 0.5964, x: 0.0800, y: 0.3574, z: 0.1324, psi: 0.0267}
+      px4-native: {total: 1.0263, x: 0.1926, y: 0.5260, z: 0.2844, psi: 0.0232}
   - id: default_figure_eight_gt
     label: "default SIH, figure_eight"
     against: ground truth
     rmse:
-      ehgo-rls-di: {total: 0.3158, x: 0.0680, y: 0.1053, z: 0.1112, psi: 0.0313}
-      px4-native: {total: 0.8889, x: 0.3480, y: 0.3427, z: 0.1849, psi: 0.0133}
+      ehgo-rls-di: {total: 0.3861, x: 0.0664, y: 0.0882, z: 0.1871, psi: 0.0444}
+      px4-native: {total: 0.9240, x: 0.3250, y: 0.3752, z: 0.1847, psi: 0.0390}
   - id: default_square_gt
     label: "default SIH, square"
     against: ground truth
     rmse:
-      ehgo-rls-di: {total: 0.3541, x: 0.0682, y: 0.1055, z: 0.1593, psi: 0.0211}
-      px4-native: {total: 0.7765, x: 0.2374, y: 0.2345, z: 0.2507, psi: 0.0539}
+      ehgo-rls-di: {total: 0.3712, x: 0.0688, y: 0.1160, z: 0.1639, psi: 0.0225}
+      px4-native: {total: 0.7539, x: 0.2068, y: 0.2238, z: 0.2755, psi: 0.0477}
   - id: px4_sih_literal_today_gt
     label: "default SIH, hold_circle_hold, px4_sih's hand-made gains (2026-12-21)"
     against: ground truth
