@@ -1,9 +1,7 @@
 # Gains designed from each identified SIH airframe, flown on that airframe (issue 17): PX4 SITL
-# (PX4 main 2026-03, SIH quad, calm air, SIH's sensor noise told to EKF2, rates output). heavy_*
-# and default_* flown 2026-12-21 10:13-10:42 with the files re-identified by the 2SLS fit
-# (quiet host, 1-min load 0.9-2.8); light_* flown earlier that day with the previous files (2
-# cores shared with another helper's PX4 runs; load 1.2-3.9), whose gains differ from the
-# current ones only in rate_lookahead (0.001-0.002 s). One command per vehicle and mission M (hold_circle_hold_smooth,
+# (PX4 main 2026-03, SIH quad, calm air, SIH's sensor noise told to EKF2, rates output), flown
+# 2026-12-21 10:13-10:58 with the files re-identified by the 2SLS fit (quiet host, 1-min load
+# 0.4-3.3 at each command's start). One command per vehicle and mission M (hold_circle_hold_smooth,
 # hold_circle_hold, figure_eight, square: run ids *_smooth, *_literal, *_figure_eight, *_square):
 #   heavy:   offboard compare --vehicle px4 --px4-param SIH_MASS=2.4 --px4-param SIH_IXX=0.09
 #            --px4-param SIH_IYY=0.09 --px4-param SIH_IZZ=0.15 --px4-param SIH_T_MAX=9
@@ -55,26 +53,26 @@ runs:
     label: "light SIH, hold_circle_hold_smooth"
     against: estimate
     rmse:
-      ehgo-rls-di: {total: 0.1300, x: 0.0508, y: 0.0467, z: 0.0251, psi: 0.0074}
-      px4-native: {total: 0.7704, x: 0.3035, y: 0.3477, z: 0.1133, psi: 0.0059}
+      ehgo-rls-di: {total: 0.1170, x: 0.0459, y: 0.0445, z: 0.0207, psi: 0.0059}
+      px4-native: {total: 0.7749, x: 0.3301, y: 0.3396, z: 0.1004, psi: 0.0048}
   - id: light_literal
     label: "light SIH, hold_circle_hold"
     against: estimate
     rmse:
-      ehgo-rls-di: {total: 0.4688, x: 0.0460, y: 0.3876, z: 0.0282, psi: 0.0071}
-      px4-native: {total: 1.0737, x: 0.3450, y: 0.6228, z: 0.1013, psi: 0.0046}
+      ehgo-rls-di: {total: 0.4596, x: 0.0461, y: 0.3790, z: 0.0275, psi: 0.0070}
+      px4-native: {total: 1.0716, x: 0.3488, y: 0.6020, z: 0.1161, psi: 0.0047}
   - id: light_figure_eight
     label: "light SIH, figure_eight"
     against: estimate
     rmse:
-      ehgo-rls-di: {total: 0.1817, x: 0.0627, y: 0.0894, z: 0.0223, psi: 0.0072}
-      px4-native: {total: 1.0804, x: 0.5240, y: 0.4346, z: 0.1174, psi: 0.0044}
+      ehgo-rls-di: {total: 0.1782, x: 0.0611, y: 0.0876, z: 0.0219, psi: 0.0076}
+      px4-native: {total: 1.0576, x: 0.5360, y: 0.4288, z: 0.0883, psi: 0.0045}
   - id: light_square
     label: "light SIH, square"
     against: estimate
     rmse:
-      ehgo-rls-di: {total: 0.1402, x: 0.0542, y: 0.0579, z: 0.0211, psi: 0.0069}
-      px4-native: {total: 0.7444, x: 0.3276, y: 0.3051, z: 0.1057, psi: 0.0061}
+      ehgo-rls-di: {total: 0.1390, x: 0.0531, y: 0.0602, z: 0.0200, psi: 0.0056}
+      px4-native: {total: 0.7311, x: 0.3147, y: 0.3292, z: 0.0810, psi: 0.0062}
   - id: default_smooth
     label: "default SIH, hold_circle_hold_smooth"
     against: estimate
@@ -157,26 +155,26 @@ runs:
     label: "light SIH, hold_circle_hold_smooth"
     against: ground truth
     rmse:
-      ehgo-rls-di: {total: 0.4151, x: 0.0864, y: 0.0879, z: 0.2118, psi: 0.0290}
-      px4-native: {total: 1.1207, x: 0.2948, y: 0.3507, z: 0.3553, psi: 0.1199}
+      ehgo-rls-di: {total: 0.4191, x: 0.0830, y: 0.0868, z: 0.2205, psi: 0.0288}
+      px4-native: {total: 0.9753, x: 0.3155, y: 0.3477, z: 0.2514, psi: 0.0607}
   - id: light_literal_gt
     label: "light SIH, hold_circle_hold"
     against: ground truth
     rmse:
-      ehgo-rls-di: {total: 0.7385, x: 0.0840, y: 0.3954, z: 0.2416, psi: 0.0175}
-      px4-native: {total: 1.2027, x: 0.3426, y: 0.6362, z: 0.2002, psi: 0.0237}
+      ehgo-rls-di: {total: 0.7238, x: 0.0809, y: 0.3900, z: 0.2354, psi: 0.0175}
+      px4-native: {total: 1.3294, x: 0.3520, y: 0.6217, z: 0.3454, psi: 0.0103}
   - id: light_figure_eight_gt
     label: "light SIH, figure_eight"
     against: ground truth
     rmse:
-      ehgo-rls-di: {total: 0.3464, x: 0.0892, y: 0.1001, z: 0.1442, psi: 0.0130}
-      px4-native: {total: 1.3884, x: 0.5351, y: 0.4600, z: 0.3376, psi: 0.0558}
+      ehgo-rls-di: {total: 0.4178, x: 0.0820, y: 0.1357, z: 0.1835, psi: 0.0166}
+      px4-native: {total: 1.1558, x: 0.5317, y: 0.4562, z: 0.1416, psi: 0.0262}
   - id: light_square_gt
     label: "light SIH, square"
     against: ground truth
     rmse:
-      ehgo-rls-di: {total: 0.3140, x: 0.0729, y: 0.1100, z: 0.0941, psi: 0.0371}
-      px4-native: {total: 0.9070, x: 0.3391, y: 0.3239, z: 0.1763, psi: 0.0678}
+      ehgo-rls-di: {total: 0.2721, x: 0.0771, y: 0.1010, z: 0.0755, psi: 0.0185}
+      px4-native: {total: 0.8264, x: 0.3104, y: 0.3157, z: 0.1795, psi: 0.0209}
   - id: default_smooth_gt
     label: "default SIH, hold_circle_hold_smooth"
     against: ground truth
