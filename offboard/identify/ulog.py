@@ -27,7 +27,7 @@ filter's group delay added back, as the delay a controller on that rate sees. No
 Closed loop: PX4's rate loop turns gyro noise into torque, so the logged torque is correlated
 with the rate's noise and ordinary least squares reads the motor lag low (light SIH quad,
 doublet flight: 25.0 ms for SIH's 27.95). The fit uses vehicle_rates_setpoint (the app's
-command, which that noise does not reach) as its instrument: two-stage least squares
+rate command, which that noise barely reaches) as its instrument: two-stage least squares
 (fit.fit_rate_axis). On seven PX4 SITL logs of three SIH quads this gave 26.3-28.3 ms (light),
 46.5-46.9 (default, 47.97) and 75.6-81.2 (heavy, 77.98) per axis, and a delay of -1.3 to -4.7 ms
 before the filter's, where SIH's ground-truth rate gives -1.9 ms (docs/identify.md).
@@ -71,7 +71,8 @@ QUAD_X_TORQUE = np.array([[-1.0, 1.0, 1.0, -1.0], [1.0, -1.0, 1.0, -1.0],
                           [1.0, 1.0, -1.0, -1.0]]) * np.array([[2 ** 0.5 / 4], [2 ** 0.5 / 4],
                                                                [0.25]])
 MAX_PERIOD = 0.006  # s: a topic logged slower than ~170 Hz cannot resolve the motor lag
-MAX_SETPOINT_PERIOD = 0.05  # s: the rate setpoint is an instrument, not a regressor: 50 Hz do
+MAX_SETPOINT_PERIOD = 0.05  # s: the rate setpoint is an instrument, not a regressor: 20 Hz will
+#                             do (PX4 logs it at 50 Hz)
 MIN_DELAY = -0.010  # s: SIH's commands act about 2 ms before their actuator_motors timestamp
 SMOOTH = 0.016  # s, Gaussian sigma: 8 ms left 19-24 ms of the light quad's roll lag (noise fed
 #                 back by PX4's rate loop biases the fit); 16 and 24 ms gave 27-29 ms
@@ -188,6 +189,7 @@ def identify_ulog(path: str | Path, window: tuple[float, float] | None = None,
     tg = np.arange(t0, t1, H)
     refused: dict[str, str] = {}
     axes: dict[str, AxisFit] = {}
+    notes: tuple[str, ...] = ()
     try:
         av = _need(ul, "vehicle_angular_velocity")
         _rate_check("vehicle_angular_velocity", av["t_sample"], t0, t1)
@@ -215,7 +217,6 @@ def identify_ulog(path: str | Path, window: tuple[float, float] | None = None,
             axes = {k: replace(f, delay=Estimate(f.delay.value + lag, f.delay.sigma))
                     for k, f in axes.items()}
     except NotExcited as e:
-        notes = ()
         for ax in AXES:
             refused[ax] = str(e)
     thrust = None
