@@ -252,6 +252,12 @@ def fit_rate_axis(axis: str, h: float, u: np.ndarray, w: np.ndarray, *,
         Zy = np.einsum("bni,bn->bi", Zb, yy[:nb].reshape(blocks, -1))
     sums: dict[tuple[int, int], tuple[np.ndarray, ...]] = {}
 
+    def rotor_term(tau: float) -> np.ndarray:
+        """The model's torque through the motor lag tau, the measurement's filter and the
+        smoothing: the regressor of a, before its delay."""
+        m = first_order_lag(u, tau, h)
+        return gaussian_smooth(m if measured is None else measured(m), smooth, h)
+
     def solve(i: int, j: int, k: int | None = None) -> tuple[np.ndarray, float]:
         """(a, b, c) and the criterion at grid point (i, j), block k left out (None: none)."""
         parts = [x.sum(0) - (0 if k is None else x[k]) for x in sums[i, j]]
@@ -260,8 +266,7 @@ def fit_rate_axis(axis: str, h: float, u: np.ndarray, w: np.ndarray, *,
     sse = np.full((len(taus), len(delays)), np.inf)
     sse_b = np.full((blocks, len(taus), len(delays)), np.inf)
     for i, tau in enumerate(taus):
-        m = first_order_lag(u, float(tau), h)
-        m = gaussian_smooth(m if measured is None else measured(m), smooth, h)
+        m = rotor_term(float(tau))
         if Z is not None:
             M = np.column_stack([_shift(m, int(n))[sl][:nb] for n in delays])
             Zm = np.einsum("bni,bnj->bij", Zb, M.reshape(blocks, -1, len(delays)))
@@ -289,9 +294,7 @@ def fit_rate_axis(axis: str, h: float, u: np.ndarray, w: np.ndarray, *,
     loo_d = np.array([v[1] for v in loo])
     loo_beta = np.array([v[2] for v in loo])
     # r2 of the plain residual at the estimate (for 2SLS too: how much of w' the model explains)
-    m = first_order_lag(u, float(taus[i]), h)
-    m = gaussian_smooth(m if measured is None else measured(m), smooth, h)
-    X = np.column_stack([_shift(m, int(delays[j]))[sl], fixed])
+    X = np.column_stack([_shift(rotor_term(float(taus[i])), int(delays[j]))[sl], fixed])
     b_ij, _ = solve(int(i), int(j))
     r2 = 1.0 - float(np.sum((yy - X @ b_ij) ** 2)) / float(np.sum((yy - yy.mean()) ** 2))
     d_est = _jackknife(d, loo_d)
